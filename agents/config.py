@@ -19,7 +19,8 @@ from typing import Any
 
 import yaml
 
-ENV_ID = "RoverSoilDrop-v0"
+from rover_soil_env.envs.spec import ENV_ID
+
 ZOO_KEYS = {
     "n_envs",
     "n_timesteps",

@@ -6,9 +6,8 @@ never the soil), then ``act(obs) -> action`` each control period. ``env_override
 constructor arguments the evaluator must set for it (the paper's reference is the *undamped*
 passive rover).
 
-Observation indices (see the env docstring): 0 stroke (compression minus static) [m],
-1 stroke rate [m/s], 2 body velocity (down +) [m/s], 3 body acceleration [m/s^2],
-4 wheel depth [m], 5 contact flag, 6 last action.
+Controllers read the observation by name: the indices come from the env's observation spec
+(:mod:`rover_soil_env.envs.spec`), never from literal positions.
 """
 
 from __future__ import annotations
@@ -19,9 +18,15 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from rover_soil_env.envs._core import EnvConfig
+from rover_soil_env.envs.config import EnvConfig
+from rover_soil_env.envs.spec import observation_index
 
-STROKE, STROKE_RATE, BODY_VEL, BODY_ACC, WHEEL_DEPTH, CONTACT, LAST_ACTION = range(7)
+STROKE = observation_index("stroke")
+STROKE_RATE = observation_index("stroke_rate")
+BODY_VEL = observation_index("body_velocity")
+WHEEL_DEPTH = observation_index("wheel_depth")
+CONTACT = observation_index("contact")
+LAST_ACTION = observation_index("last_action")
 
 
 class Controller:

@@ -32,12 +32,13 @@ import gymnasium as gym
 import numpy as np
 
 import rover_soil_env  # noqa: F401  (registers the env)
-from rover_soil_env.envs._core import EnvConfig, sample_scenarios
+from rover_soil_env.envs.config import EnvConfig, sample_scenarios
+from rover_soil_env.envs.spec import ENV_ID, observation_index
 
 from .config import ConfigError, load_project_config, tuned_controller_params
 from .controllers import Controller, make_controller
 
-ENV_ID = "RoverSoilDrop-v0"
+BODY_ACCELERATION = observation_index("body_acceleration")
 POLICY_DIR = Path(__file__).parent / "policies"
 DEFAULT_CONTROLLERS = ("passive-undamped", "passive", "pump", "capacity-pump", "ppo", "sac")
 REFERENCE = "passive-undamped"
@@ -94,7 +95,7 @@ def run_episode(
     while True:
         action = controller.act(obs)
         obs, _, terminated, truncated, info = env.step(action)
-        peak_acc = max(peak_acc, abs(float(obs[3])))
+        peak_acc = max(peak_acc, abs(float(obs[BODY_ACCELERATION])))
         sinking = info["stage"] == "sinkage"
         if was_sinking and not sinking and math.isnan(impact):
             impact = info["rut_depth"]

@@ -34,13 +34,11 @@ import gymnasium as gym
 import numpy as np
 
 import rover_soil_env  # noqa: F401
-from rover_soil_env import _kernel as kn
+from rover_soil_env import kernel
 from rover_soil_env.dynamics import simulate
-from rover_soil_env.envs._core import EnvConfig, RoverBatch, sample_scenarios
-from rover_soil_env.reference import simulate_reference
+from rover_soil_env.envs import ENV_ID, EnvConfig, RoverBatch, sample_scenarios
 from rover_soil_env.soil import SoilParameters
-
-ENV_ID = "RoverSoilDrop-v0"
+from rover_soil_env.validation.reference import simulate_reference
 
 
 def _median_rate(fn: Callable[[], float], repeats: int) -> float:
@@ -109,7 +107,7 @@ def table_accuracy(scenarios: int, seed: int = 0) -> str:
     n, k1, k2, h = sample_scenarios(rng, scenarios, cfg)
     rover = cfg.rover
     batch = RoverBatch(cfg, 1)
-    rtol = float(batch.PRM[0, kn.RTOL])
+    rtol = batch.rtol
     peak_err, time_err, n_events, cost, mismatched = [], [], 0, [], 0
     duration = 2.0
     simulate(rover, SoilParameters(n=0.8, k1=1e4, k2=1e6), drop_height=0.2, duration=0.5, rtol=rtol)  # compile
@@ -209,8 +207,8 @@ def table_scaling(num_envs: int = 256, steps: int = 150) -> str:
             for k in range(steps):
                 batch.step(actions[k], active)
             us = 1e6 * (time.perf_counter() - start) / (steps * num_envs)
-            events = batch.JS[:, kn.J_NEV].sum() / (steps * num_envs)
-            rk = batch.JS[:, kn.J_RKS].sum() / (steps * num_envs)
+            events = batch.event_count().sum() / (steps * num_envs)
+            rk = batch.rk_step_count().sum() / (steps * num_envs)
             lines.append(f"| {n:g} | {h:g} | {us:.2f} | {events:.3f} | {rk:.2f} |")
     return "\n".join(lines)
 
@@ -220,7 +218,7 @@ def run(quick: bool = False) -> str:
     parts = [
         f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python "
         f"{platform.python_version()}, numpy {np.__version__}, gymnasium {gym.__version__}; "
-        f"kernel compiled with numba: {kn.JIT_ENABLED}.",
+        f"kernel compiled with numba: {kernel.JIT_ENABLED}.",
         "\n### 1. Single environment\n",
         table_single(repeats, 5_000 if quick else 20_000),
         "\n### 2. Native vector environment\n",

@@ -44,9 +44,9 @@ from typing import Literal
 
 import numpy as np
 
-from . import _kernel as kn
+from . import kernel as kn
+from .laws import soil_law_curve
 from .soil import SoilParameters
-from .terramechanics import clamped_wheel_coefficients, clamped_wheel_kz_paper
 
 __all__ = [
     "GRAVITY",
@@ -65,8 +65,8 @@ __all__ = [
 #: Surface gravity presets [m/s^2].
 GRAVITY: dict[str, float] = {"mars": 3.71, "moon": 1.62, "earth": 9.81}
 STAGES: tuple[str, ...] = kn.STAGE_NAMES
-SoilLaw = Literal["series", "exact", "paper"]
-_LAW_TERMS = {"series": 4, "exact": 60}
+#: Names of the registered soil laws (:mod:`rover_soil_env.laws`).
+SoilLaw = str
 
 
 class SimulationError(RuntimeError):
@@ -200,7 +200,24 @@ class RoverParameters:
 
     def with_(self, **changes: object) -> RoverParameters:
         """Copy with fields changed (validated again)."""
-        return replace(self, **changes)
+        return replace(self, **changes)  # type: ignore[arg-type]
+
+    def kernel_params(self, *, rtol: float, atol_position: float, atol_velocity: float) -> np.ndarray:
+        """The kernel's fixed parameter block (:func:`rover_soil_env.kernel.fixed_params`), shape (N_FIXED,)."""
+        return kn.fixed_params(
+            m_s=self.m_s,
+            m_us=self.m_us,
+            k_s=self.k_s,
+            c_s=self.c_s,
+            gravity=self.gravity,
+            stroke_min=self.stroke_min,
+            stroke_max=self.stroke_max,
+            bump_stiffness=self.bump_stiffness,
+            radius=self.radius,
+            rtol=rtol,
+            atol_z=atol_position,
+            atol_v=atol_velocity,
+        )
 
 
 def modal_analysis(rover: RoverParameters) -> tuple[np.ndarray, np.ndarray]:
@@ -222,12 +239,12 @@ def modal_analysis(rover: RoverParameters) -> tuple[np.ndarray, np.ndarray]:
 
 
 def contact_law(soil: SoilParameters, rover: RoverParameters, law: SoilLaw = "series") -> tuple[float, np.ndarray]:
-    """Loading curve of the clamped wheel as ``F(z) = z^p sum_k C_k z^k``: returns ``(p, C)``."""
-    if law == "paper":
-        return soil.n + 0.5, np.array([clamped_wheel_kz_paper(soil, rover.radius, rover.width)])
-    if law in _LAW_TERMS:
-        return clamped_wheel_coefficients(soil, rover.radius, rover.width, _LAW_TERMS[law])
-    raise ValueError(f"law must be one of 'series', 'exact', 'paper'; got {law!r}")
+    """Loading curve of the rover's clamped wheel, ``F(z) = z^p sum_k C_k z^k``: returns ``(p, C)``.
+
+    ``law`` is a registered soil law (:data:`rover_soil_env.laws.LAWS`: ``"series"``,
+    ``"exact"``, ``"paper"``).
+    """
+    return soil_law_curve(soil, rover.radius, rover.width, law)
 
 
 def static_sinkage(rover: RoverParameters, soil: SoilParameters, law: SoilLaw = "series") -> float:
@@ -355,13 +372,8 @@ class RoverSimulator:
         atol_velocity = _check("atol_velocity", atol_velocity, 0.0, unit="m/s")
         self.rover, self.soil, self.law = rover, soil, law
         p, coef = contact_law(soil, rover, law)
-        prm = np.zeros(kn.N_FIXED + coef.size)
-        prm[kn.M_S], prm[kn.M_US], prm[kn.K_S], prm[kn.C_S] = rover.m_s, rover.m_us, rover.k_s, rover.c_s
-        prm[kn.GRAV], prm[kn.D_MIN], prm[kn.D_MAX] = rover.gravity, rover.stroke_min, rover.stroke_max
-        prm[kn.K_BUMP], prm[kn.RADIUS], prm[kn.P_EXP] = rover.bump_stiffness, rover.radius, p
-        prm[kn.RTOL], prm[kn.ATOL_Z], prm[kn.ATOL_V] = rtol, atol_position, atol_velocity
-        prm[kn.N_FIXED :] = coef
-        self.params = prm
+        fixed = rover.kernel_params(rtol=rtol, atol_position=atol_position, atol_velocity=atol_velocity)
+        self.params = kn.pack_params(fixed, p, coef)
 
     # --- start states ----------------------------------------------------------------------
     def initial_state(
@@ -387,17 +399,15 @@ class RoverSimulator:
                 h = _check("drop_height", drop_height, 0.0, low_open=False, unit="m")
                 impact_velocity = math.sqrt(2.0 * r.gravity * h)
             v0 = _check("impact_velocity", impact_velocity, 0.0, low_open=False, unit="m/s")
-            st = kn.KernelState([0.0, 0.0, v0, v0], 0.0, kn.SINKAGE, kn.zone_of(0.0, self.params), 0.0)
-            st.bnd = kn._B_STAGE if v0 == 0.0 else 0
-            return st
+            bnd = kn.BND_STAGE if v0 == 0.0 else 0  # at rest on the surface: v = 0 is on its boundary
+            return kn.KernelState([0.0, 0.0, v0, v0], 0.0, kn.SINKAGE, kn.zone_of(0.0, self.params), 0.0, bnd)
         if start != "rest":
             raise ValueError(f"start must be 'rest' or 'contact', got {start!r}")
         h = _check("drop_height", drop_height, 0.0, low_open=False, unit="m")
         d = r.static_compression
         stage = kn.AIR if h > 0.0 else kn.SINKAGE
-        st = kn.KernelState([-h + d, -h, 0.0, 0.0], 0.0, stage, kn.zone_of(d, self.params), 0.0)
-        st.bnd = kn._B_STAGE if h == 0.0 else 0
-        return st
+        bnd = kn.BND_STAGE if h == 0.0 else 0
+        return kn.KernelState([-h + d, -h, 0.0, 0.0], 0.0, stage, kn.zone_of(d, self.params), 0.0, bnd)
 
     def check_force(self, force: float) -> float:
         """Validate an actuator force [N] against the limit (raises; never clips)."""

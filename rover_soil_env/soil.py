@@ -24,6 +24,8 @@ import math
 from dataclasses import asdict, dataclass, replace
 from typing import Any
 
+from .checks import check_finite, check_range
+
 __all__ = [
     "SoilParameters",
     "BekkerSoil",
@@ -32,36 +34,6 @@ __all__ = [
     "soil_preset",
     "preset_names",
 ]
-
-
-def _check_finite(name: str, value: float) -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real number, got {value!r}") from None
-    if not math.isfinite(value):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return value
-
-
-def _check_range(
-    name: str,
-    value: float,
-    low: float,
-    high: float,
-    low_open: bool = False,
-    high_open: bool = False,
-    unit: str = "",
-) -> float:
-    value = _check_finite(name, value)
-    bad_low = value <= low if low_open else value < low
-    bad_high = value >= high if high_open else value > high
-    if bad_low or bad_high:
-        lo = "(" if low_open else "["
-        hi = ")" if high_open else "]"
-        unit_txt = f" {unit}" if unit else ""
-        raise ValueError(f"{name} must be in {lo}{low:g}, {high:g}{hi}{unit_txt}, got {value!r}")
-    return value
 
 
 @dataclass(frozen=True)
@@ -97,16 +69,16 @@ class SoilParameters:
     name: str = ""
 
     def __post_init__(self) -> None:
-        n = _check_range("n", self.n, 0.0, 2.0, low_open=True)
-        k1 = _check_range("k1", self.k1, 0.0, math.inf, high_open=True, unit="Pa")
-        k2 = _check_range("k2", self.k2, 0.0, math.inf, high_open=True, unit="N/m^3")
+        n = check_range("n", self.n, 0.0, 2.0, low_open=True)
+        k1 = check_range("k1", self.k1, 0.0, math.inf, high_open=True, unit="Pa")
+        k2 = check_range("k2", self.k2, 0.0, math.inf, high_open=True, unit="N/m^3")
         if k1 == 0.0 and k2 == 0.0:
             raise ValueError("k1 [Pa] and k2 [N/m^3] must not both be zero (the soil would carry no load)")
-        c = _check_range("c", self.c, 0.0, math.inf, high_open=True, unit="Pa")
-        phi = _check_range("phi", self.phi, 0.0, math.pi / 2, high_open=True, unit="rad")
-        K = _check_range("K", self.K, 0.0, math.inf, low_open=True, high_open=True, unit="m")
-        c1 = _check_range("c1", self.c1, 0.0, 1.0)
-        c2 = _check_range("c2", self.c2, 0.0, 1.0)
+        c = check_range("c", self.c, 0.0, math.inf, high_open=True, unit="Pa")
+        phi = check_range("phi", self.phi, 0.0, math.pi / 2, high_open=True, unit="rad")
+        K = check_range("K", self.K, 0.0, math.inf, low_open=True, high_open=True, unit="m")
+        c1 = check_range("c1", self.c1, 0.0, 1.0)
+        c2 = check_range("c2", self.c2, 0.0, 1.0)
         if c1 + c2 > 1.0 + 1e-12:
             raise ValueError(f"c1 + c2 must be <= 1 (theta_m <= theta_1 at slip 1), got {c1 + c2!r}")
         if not isinstance(self.name, str):
@@ -130,12 +102,12 @@ class SoilParameters:
 
     def modulus(self, width: float) -> float:
         """Combined modulus ``k1 + k2 * b`` [Pa] of Eq. (1) at wheel width ``b`` [m]."""
-        width = _check_range("width", width, 0.0, math.inf, low_open=True, high_open=True, unit="m")
+        width = check_range("width", width, 0.0, math.inf, low_open=True, high_open=True, unit="m")
         return self.k1 + self.k2 * width
 
     def to_bekker(self, width: float) -> BekkerSoil:
         """Bekker-form moduli that give the same pressure at width ``width`` [m]."""
-        width = _check_range("width", width, 0.0, math.inf, low_open=True, high_open=True, unit="m")
+        width = check_range("width", width, 0.0, math.inf, low_open=True, high_open=True, unit="m")
         scale = width ** (1.0 - self.n)
         return BekkerSoil(
             n=self.n,
@@ -168,7 +140,7 @@ class SoilParameters:
         if "phi_deg" in values:
             if "phi" in values:
                 raise ValueError("give either phi [rad] or phi_deg [deg], not both")
-            values["phi"] = math.radians(_check_finite("phi_deg", values.pop("phi_deg")))
+            values["phi"] = math.radians(check_finite("phi_deg", values.pop("phi_deg")))
         allowed = {"n", "k1", "k2", "c", "phi", "K", "c1", "c2", "name"}
         unknown = sorted(set(values) - allowed)
         if unknown:
@@ -234,12 +206,12 @@ def from_bekker(
     ``k1 = k_c * b**(n-1)`` [Pa], ``k2 = k_phi * b**(n-1)`` [N/m^3], so that
     ``(k_c/b + k_phi) z^n == (k1 + k2 b) (z/b)^n`` for every ``z`` at ``b = width``.
     """
-    n = _check_range("n", n, 0.0, 2.0, low_open=True)
-    width = _check_range("width", width, 0.0, math.inf, low_open=True, high_open=True, unit="m")
-    k_c = _check_range("k_c", k_c, 0.0, math.inf, high_open=True, unit="N/m^(n+1)")
-    k_phi = _check_range("k_phi", k_phi, 0.0, math.inf, high_open=True, unit="N/m^(n+2)")
+    n = check_range("n", n, 0.0, 2.0, low_open=True)
+    width = check_range("width", width, 0.0, math.inf, low_open=True, high_open=True, unit="m")
+    k_c = check_range("k_c", k_c, 0.0, math.inf, high_open=True, unit="N/m^(n+1)")
+    k_phi = check_range("k_phi", k_phi, 0.0, math.inf, high_open=True, unit="N/m^(n+2)")
     scale = width ** (n - 1.0)
-    phi = math.radians(_check_finite("phi_deg", phi_deg))
+    phi = math.radians(check_finite("phi_deg", phi_deg))
     return SoilParameters(n=n, k1=k_c * scale, k2=k_phi * scale, c=c, phi=phi, K=K, **extra)
 
 

@@ -68,7 +68,12 @@ FIT_GRADIENT_PAPER = 0.98
 F_PAPER = 2.0 / FIT_GRADIENT_PAPER
 
 _QUAD_NODES = 48
-_SERIES_TERMS = {"series": 4, "exact": 60}
+#: Terms of the clamped-wheel series: the default closed form (within 1.5e-4 of Eq. 17 for
+#: z/r <= 0.5, n in [0.2, 1.6]) and the round-off-exact one. The soil-law registry
+#: (:mod:`rover_soil_env.laws`) and :func:`clamped_wheel_force` both read these.
+SERIES_TERMS = 4
+EXACT_SERIES_TERMS = 60
+_SERIES_TERMS = {"series": SERIES_TERMS, "exact": EXACT_SERIES_TERMS}
 
 
 def _positive(name: str, value: float, unit: str) -> float:

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy import integrate, optimize
 
-import rover_soil_env._kernel as kn
+import rover_soil_env.kernel as kn
 from rover_soil_env.dynamics import (
     GRAVITY,
     BuriedWheelError,
@@ -16,8 +16,8 @@ from rover_soil_env.dynamics import (
     simulate,
     static_sinkage,
 )
-from rover_soil_env.reference import simulate_reference
 from rover_soil_env.soil import SoilParameters, soil_preset
+from rover_soil_env.validation.reference import simulate_reference
 
 ROVER = RoverParameters()
 SAND = soil_preset("dry_sand", ROVER.width)

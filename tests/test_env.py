@@ -13,7 +13,7 @@ from gymnasium.utils.env_checker import check_env
 import rover_soil_env
 from rover_soil_env.dynamics import simulate
 from rover_soil_env.envs import RoverSoilDropEnv
-from rover_soil_env.envs._core import ENV_RTOL
+from rover_soil_env.envs.core import ENV_RTOL
 from rover_soil_env.soil import SOIL_PRESETS, SoilParameters, soil_preset
 
 ENV_ID = "RoverSoilDrop-v0"

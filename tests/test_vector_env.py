@@ -90,7 +90,7 @@ def test_vector_env_many_envs_independent_and_finite():
 
 def test_random_actions_on_4096_default_scenarios_never_fail():
     """Regression: a pull-out with a reaction just below zero once chattered between stages."""
-    from rover_soil_env.envs._core import EnvConfig, RoverBatch, sample_scenarios
+    from rover_soil_env.envs import EnvConfig, RoverBatch, sample_scenarios
 
     cfg = EnvConfig()
     rng = np.random.default_rng(0)
@@ -101,4 +101,4 @@ def test_random_actions_on_4096_default_scenarios_never_fail():
     active = np.ones(4096, dtype=np.bool_)
     for k in range(150):
         batch.step(actions[k], active)  # raises RuntimeError on an integrator failure
-    assert np.all(np.isfinite(batch.Y))
+    assert np.all(np.isfinite(batch.y))

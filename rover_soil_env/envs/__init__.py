@@ -1,6 +1,32 @@
-"""Gymnasium environments of rover-soil-env."""
+"""Gymnasium environments of rover-soil-env.
 
-from .rover_soil_drop import DEFAULT_MAX_EPISODE_STEPS, RoverSoilDropEnv
-from .vector import RoverSoilDropVectorEnv
+Modules: :mod:`.spec` (observation and reward tables), :mod:`.config` (:class:`EnvConfig`,
+the scenario sampler), :mod:`.core` (:class:`RoverBatch`, the batched episode core),
+:mod:`.rover_soil_drop` (the single env), :mod:`.vector` (the native vector env) and
+:mod:`.rendering`. The names below load lazily, so that :mod:`.spec` and :mod:`.config` can be
+used without importing Gymnasium.
+"""
 
-__all__ = ["RoverSoilDropEnv", "RoverSoilDropVectorEnv", "DEFAULT_MAX_EPISODE_STEPS"]
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_LAZY = {
+    "DEFAULT_MAX_EPISODE_STEPS": ".rover_soil_drop",
+    "RoverSoilDropEnv": ".rover_soil_drop",
+    "RoverSoilDropVectorEnv": ".vector",
+    "RoverBatch": ".core",
+    "EnvConfig": ".config",
+    "Scenarios": ".config",
+    "sample_scenarios": ".config",
+    "ENV_ID": ".spec",
+}
+
+__all__ = sorted(_LAZY)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        return getattr(importlib.import_module(_LAZY[name], __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -7,9 +7,8 @@ import math
 import numpy as np
 from PIL import Image, ImageDraw
 
-from .. import _kernel as kn
 from ..dynamics import RoverParameters
-from ._core import EV_SOILF
+from .core import RoverBatch
 
 WIDTH, HEIGHT = 480, 640
 SKY, SOIL, RUT_EDGE = (236, 244, 252), (176, 132, 86), (120, 86, 52)
@@ -18,18 +17,18 @@ FREE_LENGTH = 0.30  # drawn distance wheel centre -> body bottom at zero compres
 BODY_SIZE = (0.36, 0.12)  # [m]
 
 
-def draw_frame(rover: RoverParameters, batch, i: int) -> np.ndarray:
+def draw_frame(rover: RoverParameters, batch: RoverBatch, i: int) -> np.ndarray:
     """Frame of rover ``i`` of ``batch`` as an (HEIGHT, WIDTH, 3) uint8 array.
 
     Shows the soil surface, the rut left by the wheel, wheel, body, suspension and the soil
     force (red arrow, 1 px per 10 N) with the stage and time.
     """
-    y = batch.Y[i]
-    z_s, z_us = float(y[0]), float(y[1])
-    rut = float(batch.FS[i, kn.F_ZMAX])
-    stage = kn.STAGE_NAMES[int(batch.JS[i, kn.J_STAGE])]
-    force = float(batch.EV[i, EV_SOILF])
-    t = float(batch.FS[i, kn.F_T])
+    info = batch.info_one(i)
+    z_s, z_us = info["z_s"], info["z_us"]
+    rut = info["rut_depth"]
+    stage = info["stage"]
+    force = info["soil_force"]
+    t = info["t"]
     r = rover.radius
     scale = HEIGHT / 1.3  # px per m; view from 0.2 m below to 1.1 m above the surface
     y_surface = HEIGHT - 0.2 * scale

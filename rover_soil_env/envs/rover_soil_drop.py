@@ -9,8 +9,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from . import _core
-from ._core import EnvConfig, RoverBatch, check_options, sample_scenarios
+from .config import EnvConfig, check_config_kwargs, check_options, sample_scenarios
+from .core import RoverBatch
+from .spec import observation_markdown, reward_markdown
 
 DEFAULT_MAX_EPISODE_STEPS = 250
 
@@ -43,35 +44,19 @@ class RoverSoilDropEnv(gym.Env):
     downward positive. Each value is clipped to its bounds (the bounds are far beyond what the
     default scenarios reach; ``info["obs_clipped"]`` reports a clip).
 
-    | Num | Observation | Unit | Min | Max |
-    |-----|-------------|------|-----|-----|
-    | 0 | suspension stroke: spring compression minus its static value | m | -0.5 | 0.5 |
-    | 1 | stroke rate (compression rate) | m/s | -20 | 20 |
-    | 2 | body vertical velocity (down +) | m/s | -20 | 20 |
-    | 3 | body vertical acceleration, mean over the last control period (down +) | m/s^2 | -2000 | 2000 |
-    | 4 | wheel depth: lowest rim point below the undisturbed surface | m | -5 | wheel radius |
-    | 5 | contact flag (1 while the wheel touches the rut bottom) | - | 0 | 1 |
-    | 6 | last action | - | -1 | 1 |
-    | 7 | (privileged) soil sinkage exponent n | - | 0 | 2 |
-    | 8 | (privileged) log10 of k1 in Pa (k1 < 1 Pa shown as 0) | - | 0 | 9 |
-    | 9 | (privileged) log10 of k2 in N/m^3 | - | 0 | 10 |
+    {observation_table}
 
     ## Rewards
 
-    Per step of length ``dt`` (all weights are constructor arguments, shown with defaults)::
+    Per step of length ``dt`` the reward is the sum of the terms below (weights are constructor
+    arguments, shown with their defaults; ``u`` is the actuator force, ``d`` the spring
+    compression, ``z_cm`` the centre of mass, ``clearance = success_clearance``,
+    ``progress_scale`` 0.05 m by default):
 
-        r = r_success + r_time + r_energy + r_accel + r_progress + r_buried
-        r_success  = +reward_success (10)          on the step that achieves the pull-out
-        r_time     = -reward_time (1 / s) * dt
-        r_energy   = -reward_energy (0.01 / J) * |actuator work| in the step  (int |u d'| dt)
-        r_accel    = -reward_accel (0.01) * (a_body / g)^2 * dt
-        r_progress = reward_progress (1) * (Phi(s') - Phi(s)),
-                     Phi = -(max(0, z_us + clearance) + max(0, z_cm - z_cm_standing)) / progress_scale (0.05 m)
-        r_buried   = -reward_buried (10)           if the wheel sinks deeper than its radius
+    {reward_table}
 
-    ``r_progress`` is potential-based shaping (it does not change the optimal policy). Each term
-    is returned in ``info`` as ``reward_success``, ``reward_time``, ``reward_energy``,
-    ``reward_accel``, ``reward_progress``, ``reward_buried``.
+    The ``progress`` term is potential-based shaping (it does not change the optimal policy).
+    Each term is returned in ``info`` as ``reward_<term>``.
 
     ## Starting State
 
@@ -134,7 +119,7 @@ class RoverSoilDropEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
 
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
-        self.config = EnvConfig(**_config_kwargs(kwargs))
+        self.config = EnvConfig(**check_config_kwargs(kwargs))
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         self.render_mode = render_mode
@@ -156,21 +141,20 @@ class RoverSoilDropEnv(gym.Env):
         self._has_reset = True
         info = self._batch.info_one(0)
         info["action_clipped"] = False
-        return self._batch.OBS[0].astype(np.float32), info
+        return self._batch.obs[0].astype(np.float32), info
 
     def step(self, action):
         if not self._has_reset:
             raise RuntimeError("call reset() before step()")
-        a = float(_scalar_action(action))
+        a = scalar_action(action)
         clipped = a < -1.0 or a > 1.0
         self._action[0] = min(1.0, max(-1.0, a))
         self._batch.step(self._action, self._active)
-        out = self._batch.OUT[0]
-        terminated = bool(out[_core.OUT_SUCCESS] or out[_core.OUT_BURIED])
+        terminated = bool(self._batch.terminated()[0])
         info = self._batch.info_one(0)
         info["action_clipped"] = clipped
-        reward = float(self._batch.REWC[0].sum())
-        return self._batch.OBS[0].astype(np.float32), reward, terminated, False, info
+        reward = float(self._batch.reward_terms[0].sum())
+        return self._batch.obs[0].astype(np.float32), reward, terminated, False, info
 
     def render(self):
         if self.render_mode is None:
@@ -181,19 +165,14 @@ class RoverSoilDropEnv(gym.Env):
         return draw_frame(self.config.rover, self._batch, 0)
 
 
-_CONFIG_KEYS = set(EnvConfig.__dataclass_fields__)
+assert RoverSoilDropEnv.__doc__ is not None
+RoverSoilDropEnv.__doc__ = RoverSoilDropEnv.__doc__.replace(
+    "{observation_table}", observation_markdown().replace("\n", "\n    ")
+).replace("{reward_table}", reward_markdown().replace("\n", "\n    "))
 
 
-def _config_kwargs(kwargs: dict[str, Any]) -> dict[str, Any]:
-    unknown = sorted(set(kwargs) - _CONFIG_KEYS)
-    if unknown:
-        raise ValueError(
-            f"unknown RoverSoilDrop-v0 argument(s) {unknown}; allowed: {sorted(_CONFIG_KEYS | {'render_mode'})}"
-        )
-    return kwargs
-
-
-def _scalar_action(action) -> float:
+def scalar_action(action: Any) -> float:
+    """The one number of an action of shape (1,) or a scalar (``ValueError`` otherwise)."""
     arr = np.asarray(action, dtype=float)
     if arr.size != 1:
         raise ValueError(f"action must have shape (1,), got shape {arr.shape}")

@@ -9,9 +9,9 @@ from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from . import _core
-from ._core import EnvConfig, RoverBatch, check_options, sample_scenarios
-from .rover_soil_drop import DEFAULT_MAX_EPISODE_STEPS, RoverSoilDropEnv, _config_kwargs
+from .config import EnvConfig, check_config_kwargs, check_options, sample_scenarios
+from .core import RoverBatch
+from .rover_soil_drop import DEFAULT_MAX_EPISODE_STEPS, RoverSoilDropEnv
 
 
 class RoverSoilDropVectorEnv(VectorEnv):
@@ -57,7 +57,7 @@ class RoverSoilDropVectorEnv(VectorEnv):
             raise ValueError(f"autoreset_mode must be NextStep or SameStep, got {autoreset_mode!r}") from None
         if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
             raise ValueError(f"autoreset_mode must be NextStep or SameStep, got {autoreset_mode!r}")
-        self.config = EnvConfig(**_config_kwargs(kwargs))
+        self.config = EnvConfig(**check_config_kwargs(kwargs))
         self.num_envs = int(num_envs)
         self.max_episode_steps = int(max_episode_steps)
         self.render_mode = render_mode
@@ -83,7 +83,7 @@ class RoverSoilDropVectorEnv(VectorEnv):
         self._steps[:] = 0
         self._prev_done[:] = False
         self._has_reset = True
-        return self._batch.OBS.astype(np.float32), self._info(np.zeros(self.num_envs, dtype=np.bool_))
+        return self._batch.obs.astype(np.float32), self._info(np.zeros(self.num_envs, dtype=np.bool_))
 
     def _advance(self, actions):
         """Validate, clip and apply actions; returns (reward, terminated, truncated, clipped)."""
@@ -101,17 +101,16 @@ class RoverSoilDropVectorEnv(VectorEnv):
         a = np.clip(a, -1.0, 1.0)
         active = ~self._prev_done
         self._batch.step(a, active)
-        out = self._batch.OUT
-        terminated = ((out[:, _core.OUT_SUCCESS] == 1) | (out[:, _core.OUT_BURIED] == 1)) & active
+        terminated = self._batch.terminated() & active
         self._steps[active] += 1
         truncated = (self._steps >= self.max_episode_steps) & active
-        return self._batch.REWC.sum(axis=1), terminated, truncated, clipped
+        return self._batch.reward(), terminated, truncated, clipped
 
     def step(self, actions):
         reward, terminated, truncated, clipped = self._advance(actions)
         if self.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP:
             idx = np.nonzero(terminated | truncated)[0]
-            final_obs = self._batch.OBS[idx].astype(np.float32) if idx.size else None
+            final_obs = self._batch.obs[idx].astype(np.float32) if idx.size else None
             final_info = self._info(clipped) if idx.size else None
             self._reset_envs(idx)
             info = self._info(clipped)
@@ -122,13 +121,13 @@ class RoverSoilDropVectorEnv(VectorEnv):
                 obs_arr[idx] = final_obs
                 info["final_obs"], info["_final_obs"] = obs_arr, mask
                 info["final_info"], info["_final_info"] = final_info, mask
-            return self._batch.OBS.astype(np.float32), reward, terminated, truncated, info
+            return self._batch.obs.astype(np.float32), reward, terminated, truncated, info
         idx = np.nonzero(self._prev_done)[0]
         self._reset_envs(idx)
         reward[idx] = 0.0
         clipped[idx] = False
         self._prev_done = terminated | truncated
-        return self._batch.OBS.astype(np.float32), reward, terminated, truncated, self._info(clipped)
+        return self._batch.obs.astype(np.float32), reward, terminated, truncated, self._info(clipped)
 
     def step_same_step_lean(self, actions):
         """SameStep autoreset without the info dict (for the SB3 adapter).
@@ -137,11 +136,11 @@ class RoverSoilDropVectorEnv(VectorEnv):
         has the last observation of the envs that ended (rows of the others are unspecified).
         """
         reward, terminated, truncated, _ = self._advance(actions)
-        pulled_out = self._batch.OUT[:, _core.OUT_SUCCESS] == 1
+        pulled_out = self._batch.success()
         idx = np.nonzero(terminated | truncated)[0]
-        final_obs = self._batch.OBS.astype(np.float32)
+        final_obs = self._batch.obs.astype(np.float32)
         self._reset_envs(idx)
-        return self._batch.OBS.astype(np.float32), reward, terminated, truncated, pulled_out, final_obs
+        return self._batch.obs.astype(np.float32), reward, terminated, truncated, pulled_out, final_obs
 
     def _reset_envs(self, idx: np.ndarray) -> None:
         if idx.size:

@@ -2,7 +2,7 @@
 
 Usage::
 
-    rover-soil-figures --out docs/figures          # or: python -m rover_soil_env.figures
+    rover-soil-figures --out docs/figures          # or: python -m rover_soil_env.validation.figures
 
 Scenario of Figs. 8-11: the default MER-class quarter rover (:class:`RoverParameters`) without
 stroke limits (the paper has none), dry sand (Wong) at the wheel width, first contact at the
@@ -20,9 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .dynamics import RoverParameters, Trajectory, simulate
-from .soil import SoilParameters, soil_preset
-from .terramechanics import clamped_wheel_force
+from ..dynamics import RoverParameters, Trajectory, simulate
+from ..soil import SoilParameters, soil_preset
+from ..terramechanics import clamped_wheel_force
 
 STAGE_COLOURS = {"air": "#dceefc", "sinkage": "#fde2cf", "stuck": "#e3f3dc"}
 DAMPING_CASES = ((0.0, "undamped"), (0.3, "damping ratio 0.3"), (0.7, "damping ratio 0.7"), (1.5, "overdamped (1.5)"))

@@ -2,8 +2,8 @@
 
 Usage::
 
-    python -m rover_soil_env.report            # all tables
-    python -m rover_soil_env.report --quick    # skip the integrator comparison
+    python -m rover_soil_env.validation.report            # all tables
+    python -m rover_soil_env.validation.report --quick    # skip the integrator comparison
 """
 
 from __future__ import annotations
@@ -15,10 +15,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .dynamics import RoverParameters, simulate
+from ..dynamics import RoverParameters, simulate
+from ..soil import SoilParameters, soil_preset
+from ..terramechanics import clamped_wheel_force, driven_wheel_forces, stress_areas
 from .reference import simulate_reference
-from .soil import SoilParameters, soil_preset
-from .terramechanics import clamped_wheel_force, driven_wheel_forces, stress_areas
 
 RADIUS, WIDTH = 0.13, 0.16
 N_GRID = np.round(np.linspace(0.2, 1.6, 8), 2)

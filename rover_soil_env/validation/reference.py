@@ -1,6 +1,6 @@
 """High-accuracy reference solution with ``scipy.integrate.solve_ivp`` (DOP853 and events).
 
-Written independently of :mod:`rover_soil_env._kernel`: every stage, including the linear ones,
+Written independently of :mod:`rover_soil_env.kernel`: every stage, including the linear ones,
 is integrated numerically (no closed forms), stage changes and bump-stop contacts are terminal
 events, and the integration restarts at each. Used by the accuracy tests and benchmarks.
 """
@@ -13,8 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .dynamics import RoverParameters, SoilLaw, contact_law
-from .soil import SoilParameters
+from ..dynamics import RoverParameters, SoilLaw, contact_law
+from ..soil import SoilParameters
 
 __all__ = ["ReferenceResult", "simulate_reference"]
 

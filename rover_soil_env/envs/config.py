@@ -1,0 +1,234 @@
+"""Configuration of ``RoverSoilDrop-v0``: validated arguments, reset options and the scenario sampler.
+
+Public API: :class:`EnvConfig` holds the validated constructor arguments of the single and the
+vector env; :func:`sample_scenarios` draws soils and drop heights from it (the env's own
+sampling, also used by the evaluation to build fixed scenario sets); :func:`check_options` and
+:func:`resolve_soil` validate ``reset(options=...)``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from ..checks import check_finite
+from ..dynamics import GRAVITY, RoverParameters
+from ..laws import law_names
+from ..soil import SoilParameters, soil_preset
+from .spec import ObservationField, observation_bounds, observation_fields
+
+__all__ = [
+    "CONFIG_KEYS",
+    "EnvConfig",
+    "Scenarios",
+    "check_options",
+    "check_config_kwargs",
+    "resolve_soil",
+    "sample_scenarios",
+]
+
+
+def _range_pair(name: str, value: Any, low: float, high: float, positive: bool = False) -> tuple[float, float]:
+    """Validate a (lo, hi) pair inside [low, high]."""
+    try:
+        lo, hi = value
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a (low, high) pair, got {value!r}") from None
+    lo, hi = check_finite(f"{name}[0]", lo), check_finite(f"{name}[1]", hi)
+    if lo > hi:
+        raise ValueError(f"{name} must have low <= high, got {value!r}")
+    if lo < low or hi > high or (positive and lo <= 0.0):
+        lo_txt = f"({low:g}" if positive else f"[{low:g}"
+        raise ValueError(f"{name} must lie in {lo_txt}, {high:g}], got {value!r}")
+    return lo, hi
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Validated constructor arguments of ``RoverSoilDrop-v0`` (see the env's Arguments table)."""
+
+    rover: RoverParameters = field(default_factory=RoverParameters)
+    gravity: float | str = "mars"
+    damping_ratio: float = 0.3
+    force_limit: float = 200.0
+    control_period: float = 0.02
+    n_range: tuple[float, float] = (0.5, 1.1)
+    k1_range: tuple[float, float] = (8.0e2, 1.5e5)
+    k2_range: tuple[float, float] = (2.5e5, 8.0e6)
+    moduli_sampling: str = "log-uniform"
+    drop_height_range: tuple[float, float] = (0.05, 0.5)
+    success_clearance: float = 0.01
+    reward_success: float = 10.0
+    reward_time: float = 1.0
+    reward_energy: float = 0.01
+    reward_accel: float = 0.01
+    reward_progress: float = 1.0
+    reward_buried: float = 10.0
+    progress_scale: float = 0.05
+    observation_mode: str = "default"
+    law: str = "series"
+
+    def __post_init__(self) -> None:
+        rover = self.rover
+        if isinstance(rover, dict):
+            try:
+                rover = RoverParameters(**rover)
+            except TypeError as exc:
+                raise ValueError(f"rover: {exc}") from None
+        if not isinstance(rover, RoverParameters):
+            raise ValueError(f"rover must be a RoverParameters or a dict of its fields, got {type(rover).__name__}")
+        g = self.gravity
+        if isinstance(g, str):
+            if g.lower() not in GRAVITY:
+                raise ValueError(f"gravity must be a number [m/s^2] or one of {sorted(GRAVITY)}, got {g!r}")
+            g = GRAVITY[g.lower()]
+        g = check_finite("gravity", g)
+        if g <= 0:
+            raise ValueError(f"gravity must be > 0 m/s^2, got {g!r}")
+        zeta = check_finite("damping_ratio", self.damping_ratio)
+        if zeta < 0:
+            raise ValueError(f"damping_ratio must be >= 0, got {zeta!r}")
+        fmax = check_finite("force_limit", self.force_limit)
+        if fmax <= 0:
+            raise ValueError(f"force_limit must be > 0 N, got {fmax!r}")
+        rover = rover.with_(gravity=g, force_limit=fmax).with_damping_ratio(zeta)
+        object.__setattr__(self, "rover", rover)
+        object.__setattr__(self, "gravity", g)
+        object.__setattr__(self, "damping_ratio", zeta)
+        object.__setattr__(self, "force_limit", fmax)
+        dt = check_finite("control_period", self.control_period)
+        if not 0 < dt <= 1.0:
+            raise ValueError(f"control_period must be in (0, 1] s, got {dt!r}")
+        object.__setattr__(self, "control_period", dt)
+        object.__setattr__(self, "n_range", _range_pair("n_range", self.n_range, 0.0, 2.0, positive=True))
+        object.__setattr__(self, "k1_range", _range_pair("k1_range", self.k1_range, 0.0, 1e9))
+        object.__setattr__(self, "k2_range", _range_pair("k2_range", self.k2_range, 0.0, 1e10))
+        if self.moduli_sampling not in ("log-uniform", "uniform"):
+            raise ValueError(f"moduli_sampling must be 'log-uniform' or 'uniform', got {self.moduli_sampling!r}")
+        if self.moduli_sampling == "log-uniform" and (self.k1_range[0] <= 0 or self.k2_range[0] <= 0):
+            raise ValueError("log-uniform moduli_sampling needs k1_range and k2_range with low > 0")
+        if self.k1_range[1] == 0 and self.k2_range[1] == 0:
+            raise ValueError("k1_range and k2_range must not both be zero")
+        object.__setattr__(
+            self, "drop_height_range", _range_pair("drop_height_range", self.drop_height_range, 0.0, 5.0)
+        )
+        clear = check_finite("success_clearance", self.success_clearance)
+        if not 0 <= clear <= 0.5:
+            raise ValueError(f"success_clearance must be in [0, 0.5] m, got {clear!r}")
+        object.__setattr__(self, "success_clearance", clear)
+        for key in (
+            "reward_success",
+            "reward_time",
+            "reward_energy",
+            "reward_accel",
+            "reward_progress",
+            "reward_buried",
+        ):
+            v = check_finite(key, getattr(self, key))
+            if v < 0:
+                raise ValueError(f"{key} must be >= 0 (it is a weight; signs are fixed), got {v!r}")
+            object.__setattr__(self, key, v)
+        ps = check_finite("progress_scale", self.progress_scale)
+        if ps <= 0:
+            raise ValueError(f"progress_scale must be > 0 m, got {ps!r}")
+        object.__setattr__(self, "progress_scale", ps)
+        if self.observation_mode not in ("default", "privileged"):
+            raise ValueError(f"observation_mode must be 'default' or 'privileged', got {self.observation_mode!r}")
+        if self.law not in law_names():
+            raise ValueError(f"law must be one of {list(law_names())}, got {self.law!r}")
+
+    @property
+    def privileged(self) -> bool:
+        """True in ``observation_mode="privileged"`` (the soil is observed)."""
+        return self.observation_mode == "privileged"
+
+    def observation_fields(self) -> tuple[ObservationField, ...]:
+        """The observation fields of this configuration, in vector order."""
+        return observation_fields(self.privileged)
+
+    def obs_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(low, high)`` of the observation Box, float64 (the wheel-depth bound is the radius)."""
+        return observation_bounds(self.rover.radius, self.privileged)
+
+
+def resolve_soil(value: Any, width: float) -> SoilParameters:
+    """A soil from ``options["soil"]``: a preset name, a SoilParameters or a dict of its fields."""
+    if isinstance(value, SoilParameters):
+        return value
+    if isinstance(value, str):
+        return soil_preset(value, width)
+    if isinstance(value, dict):
+        return SoilParameters.from_dict(value)
+    raise ValueError(f"options['soil'] must be a preset name, a SoilParameters or a dict, got {type(value).__name__}")
+
+
+def check_options(options: dict[str, Any] | None, cfg: EnvConfig) -> tuple[SoilParameters | None, float | None]:
+    """Validate reset options; returns (soil or None, drop height or None)."""
+    if options is None:
+        return None, None
+    if not isinstance(options, dict):
+        raise ValueError(f"options must be a dict, got {type(options).__name__}")
+    unknown = sorted(set(options) - {"soil", "drop_height"})
+    if unknown:
+        raise ValueError(f"unknown reset option(s) {unknown}; allowed: ['drop_height', 'soil']")
+    soil = resolve_soil(options["soil"], cfg.rover.width) if "soil" in options else None
+    h = None
+    if "drop_height" in options:
+        h = check_finite("options['drop_height']", options["drop_height"])
+        if not 0 <= h <= 5.0:
+            raise ValueError(f"options['drop_height'] must be in [0, 5] m, got {h!r}")
+    return soil, h
+
+
+class Scenarios(NamedTuple):
+    """Drawn scenarios, arrays of shape (k,)."""
+
+    n: np.ndarray  #: sinkage exponent [-]
+    k1: np.ndarray  #: cohesive modulus [Pa]
+    k2: np.ndarray  #: frictional modulus [N/m^3]
+    drop_height: np.ndarray  #: drop height [m]
+
+
+def sample_scenarios(
+    rng: np.random.Generator,
+    k: int,
+    cfg: EnvConfig,
+    soil: SoilParameters | None = None,
+    drop_height: float | None = None,
+) -> Scenarios:
+    """Draw ``k`` scenarios from ``cfg``'s ranges with ``rng`` (draw order fixed: n, k1, k2, h).
+
+    ``soil`` or ``drop_height`` given: that value for every scenario instead of a draw.
+    """
+    if soil is None:
+        n = rng.uniform(cfg.n_range[0], cfg.n_range[1], size=k)
+        if cfg.moduli_sampling == "log-uniform":
+            k1 = np.exp(rng.uniform(math.log(cfg.k1_range[0]), math.log(cfg.k1_range[1]), size=k))
+            k2 = np.exp(rng.uniform(math.log(cfg.k2_range[0]), math.log(cfg.k2_range[1]), size=k))
+        else:
+            k1 = rng.uniform(cfg.k1_range[0], cfg.k1_range[1], size=k)
+            k2 = rng.uniform(cfg.k2_range[0], cfg.k2_range[1], size=k)
+    else:
+        n, k1, k2 = np.full(k, soil.n), np.full(k, soil.k1), np.full(k, soil.k2)
+    if drop_height is None:
+        h = rng.uniform(cfg.drop_height_range[0], cfg.drop_height_range[1], size=k)
+    else:
+        h = np.full(k, drop_height)
+    return Scenarios(n, k1, k2, h)
+
+
+#: The env's keyword arguments held by :class:`EnvConfig` (``render_mode`` is the env's own).
+CONFIG_KEYS: frozenset[str] = frozenset(EnvConfig.__dataclass_fields__)
+
+
+def check_config_kwargs(kwargs: dict[str, Any]) -> dict[str, Any]:
+    """``kwargs`` if every key is an :class:`EnvConfig` argument, else ``ValueError`` listing the allowed ones."""
+    unknown = sorted(set(kwargs) - CONFIG_KEYS)
+    if unknown:
+        raise ValueError(
+            f"unknown RoverSoilDrop-v0 argument(s) {unknown}; allowed: {sorted(CONFIG_KEYS | {'render_mode'})}"
+        )
+    return kwargs

@@ -1,0 +1,66 @@
+"""The compiled, event-exact core of the quarter rover on plastic soil (numba).
+
+Internal to :mod:`rover_soil_env`: :mod:`rover_soil_env.dynamics` and
+:mod:`rover_soil_env.envs.core` are its public layers. Reading order:
+
+* :mod:`.layout`: the named layout of every array (state, parameters, records), status codes
+  and numerical constants;
+* :mod:`.jit`: the ``jit`` decorator and numba cache hygiene;
+* :mod:`.forces`: soil law, suspension and reaction forces;
+* :mod:`.oscillator`: the closed-form damped oscillator of the linear stages and the root
+  finding of its event functions;
+* :mod:`.dopri`: the Dormand-Prince 5(4) step of the sinkage stage;
+* :mod:`.stages`: the stage advancers (AIR, STUCK in closed form; SINKAGE by Runge-Kutta) with
+  their event location;
+* :mod:`.driver`: one rover through all stages, and :class:`KernelState`.
+"""
+
+from __future__ import annotations
+
+from .driver import KernelState, advance, advance_state
+from .forces import reaction, soil_force, soil_work, suspension_push, zone_of
+from .jit import JIT_ENABLED, drop_stale_cache, jit
+from .layout import (
+    AIR,
+    BND_STAGE,
+    BURIED,
+    N_FIXED,
+    OK,
+    SINKAGE,
+    STAGE_NAMES,
+    STATUS_NAMES,
+    STEP_UNDERFLOW,
+    STUCK,
+    TOO_MANY_EVENTS,
+    fixed_params,
+    new_scratch,
+    pack_params,
+)
+
+__all__ = [
+    "AIR",
+    "BND_STAGE",
+    "BURIED",
+    "JIT_ENABLED",
+    "N_FIXED",
+    "OK",
+    "SINKAGE",
+    "STAGE_NAMES",
+    "STATUS_NAMES",
+    "STEP_UNDERFLOW",
+    "STUCK",
+    "TOO_MANY_EVENTS",
+    "KernelState",
+    "advance",
+    "advance_state",
+    "drop_stale_cache",
+    "fixed_params",
+    "jit",
+    "new_scratch",
+    "pack_params",
+    "reaction",
+    "soil_force",
+    "soil_work",
+    "suspension_push",
+    "zone_of",
+]

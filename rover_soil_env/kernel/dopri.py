@@ -1,0 +1,143 @@
+"""Dormand-Prince 5(4) step of the SINKAGE stage, written on scalars.
+
+In SINKAGE the soil force ``F(z_us)`` is nonlinear, so the stage is integrated numerically
+(adaptive step control and event location are in :mod:`.stages`). The position rows of each
+Runge-Kutta stage derivative are the stage velocities, so only the two accelerations are
+evaluated per stage.
+"""
+
+from __future__ import annotations
+
+from .forces import bump_linear, soil_force
+from .jit import drop_stale_cache, jit
+from .layout import ATOL_V, ATOL_Z, C_S, GRAV, K_END, K_S, K_START, M_S, M_US, RTOL, V_S, V_US, V_YNEW, Z_S, Z_US
+
+drop_stale_cache(__file__)
+
+# Butcher tableau of Dormand & Prince (1980): A (stages), B (5th-order weights), E = B - B* (error)
+_A21 = 1 / 5
+_A31, _A32 = 3 / 40, 9 / 40
+_A41, _A42, _A43 = 44 / 45, -56 / 15, 32 / 9
+_A51, _A52, _A53, _A54 = 19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729
+_A61, _A62, _A63, _A64, _A65 = 9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656
+_B1, _B3, _B4, _B5, _B6 = 35 / 384, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84
+_E1, _E3, _E4, _E5, _E6, _E7 = 71 / 57600, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40
+
+
+@jit
+def sinkage_accel(zs, zus, vs, vus, u, k, f0, prm):
+    """Body and wheel accelerations in SINKAGE (down +) [m/s^2]."""
+    p = k * (zs - zus) + f0 + prm[C_S] * (vs - vus) + u
+    return prm[GRAV] - p / prm[M_S], prm[GRAV] + (p - soil_force(zus, prm)) / prm[M_US]
+
+
+@jit
+def dp_step(y, h, u, zone, prm, K, V, k1_valid):
+    """One DP5(4) step of length h from y into V[V_YNEW]; returns the error norm.
+
+    Written on scalars: the position rows of each stage derivative are the stage velocities,
+    so only the two accelerations are evaluated per stage. ``K[K_START, 2:]`` holds the accelerations
+    at ``y`` (valid if ``k1_valid``); ``K[K_END, 2:]`` receives those at the new state (first same
+    as last).
+    """
+    kb, f0 = bump_linear(zone, prm)
+    k = prm[K_S] + kb
+    y0, y1, y2, y3 = y[Z_S], y[Z_US], y[V_S], y[V_US]
+    if k1_valid:
+        a1s, a1u = K[K_START, V_S], K[K_START, V_US]
+    else:
+        a1s, a1u = sinkage_accel(y0, y1, y2, y3, u, k, f0, prm)
+        K[K_START, Z_S], K[K_START, Z_US], K[K_START, V_S], K[K_START, V_US] = y2, y3, a1s, a1u
+    # stage 2
+    v2s, v2u = y2 + h * _A21 * a1s, y3 + h * _A21 * a1u
+    a2s, a2u = sinkage_accel(y0 + h * _A21 * y2, y1 + h * _A21 * y3, v2s, v2u, u, k, f0, prm)
+    # stage 3
+    v3s = y2 + h * (_A31 * a1s + _A32 * a2s)
+    v3u = y3 + h * (_A31 * a1u + _A32 * a2u)
+    a3s, a3u = sinkage_accel(
+        y0 + h * (_A31 * y2 + _A32 * v2s), y1 + h * (_A31 * y3 + _A32 * v2u), v3s, v3u, u, k, f0, prm
+    )
+    # stage 4
+    v4s = y2 + h * (_A41 * a1s + _A42 * a2s + _A43 * a3s)
+    v4u = y3 + h * (_A41 * a1u + _A42 * a2u + _A43 * a3u)
+    a4s, a4u = sinkage_accel(
+        y0 + h * (_A41 * y2 + _A42 * v2s + _A43 * v3s),
+        y1 + h * (_A41 * y3 + _A42 * v2u + _A43 * v3u),
+        v4s,
+        v4u,
+        u,
+        k,
+        f0,
+        prm,
+    )
+    # stage 5
+    v5s = y2 + h * (_A51 * a1s + _A52 * a2s + _A53 * a3s + _A54 * a4s)
+    v5u = y3 + h * (_A51 * a1u + _A52 * a2u + _A53 * a3u + _A54 * a4u)
+    a5s, a5u = sinkage_accel(
+        y0 + h * (_A51 * y2 + _A52 * v2s + _A53 * v3s + _A54 * v4s),
+        y1 + h * (_A51 * y3 + _A52 * v2u + _A53 * v3u + _A54 * v4u),
+        v5s,
+        v5u,
+        u,
+        k,
+        f0,
+        prm,
+    )
+    # stage 6
+    v6s = y2 + h * (_A61 * a1s + _A62 * a2s + _A63 * a3s + _A64 * a4s + _A65 * a5s)
+    v6u = y3 + h * (_A61 * a1u + _A62 * a2u + _A63 * a3u + _A64 * a4u + _A65 * a5u)
+    a6s, a6u = sinkage_accel(
+        y0 + h * (_A61 * y2 + _A62 * v2s + _A63 * v3s + _A64 * v4s + _A65 * v5s),
+        y1 + h * (_A61 * y3 + _A62 * v2u + _A63 * v3u + _A64 * v4u + _A65 * v5u),
+        v6s,
+        v6u,
+        u,
+        k,
+        f0,
+        prm,
+    )
+    # fifth-order solution
+    n0 = y0 + h * (_B1 * y2 + _B3 * v3s + _B4 * v4s + _B5 * v5s + _B6 * v6s)
+    n1 = y1 + h * (_B1 * y3 + _B3 * v3u + _B4 * v4u + _B5 * v5u + _B6 * v6u)
+    n2 = y2 + h * (_B1 * a1s + _B3 * a3s + _B4 * a4s + _B5 * a5s + _B6 * a6s)
+    n3 = y3 + h * (_B1 * a1u + _B3 * a3u + _B4 * a4u + _B5 * a5u + _B6 * a6u)
+    a7s, a7u = sinkage_accel(n0, n1, n2, n3, u, k, f0, prm)
+    yn = V[V_YNEW]
+    yn[Z_S], yn[Z_US], yn[V_S], yn[V_US] = n0, n1, n2, n3
+    K[K_END, Z_S], K[K_END, Z_US], K[K_END, V_S], K[K_END, V_US] = n2, n3, a7s, a7u
+    e0 = h * (_E1 * y2 + _E3 * v3s + _E4 * v4s + _E5 * v5s + _E6 * v6s + _E7 * n2)
+    e1 = h * (_E1 * y3 + _E3 * v3u + _E4 * v4u + _E5 * v5u + _E6 * v6u + _E7 * n3)
+    e2 = h * (_E1 * a1s + _E3 * a3s + _E4 * a4s + _E5 * a5s + _E6 * a6s + _E7 * a7s)
+    e3 = h * (_E1 * a1u + _E3 * a3u + _E4 * a4u + _E5 * a5u + _E6 * a6u + _E7 * a7u)
+    rtol = prm[RTOL]
+    err = abs(e0) / (prm[ATOL_Z] + rtol * max(abs(y0), abs(n0)))
+    err = max(err, abs(e1) / (prm[ATOL_Z] + rtol * max(abs(y1), abs(n1))))
+    err = max(err, abs(e2) / (prm[ATOL_V] + rtol * max(abs(y2), abs(n2))))
+    return max(err, abs(e3) / (prm[ATOL_V] + rtol * max(abs(y3), abs(n3))))
+
+
+#: Bisections for the turning point of the Hermite interpolant (2^-60 of the step).
+HERMITE_BISECTIONS = 60
+
+
+@jit
+def hermite_travel(d0, dd0, d1, dd1, h):
+    """Total variation of d over one RK step, from the cubic Hermite interpolant."""
+    if dd0 * dd1 >= 0.0:
+        return abs(d1 - d0)
+    b = h * dd0
+    c = 3.0 * (d1 - d0) - h * (2.0 * dd0 + dd1)
+    e = 2.0 * (d0 - d1) + h * (dd0 + dd1)
+    # H'(s) = b + 2 c s + 3 e s^2 = 0 with a sign change on (0, 1)
+    lo, hi = 0.0, 1.0
+    flo = b
+    for _ in range(HERMITE_BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        fm = b + 2.0 * c * mid + 3.0 * e * mid * mid
+        if (fm > 0.0) == (flo > 0.0):
+            lo, flo = mid, fm
+        else:
+            hi = mid
+    s = 0.5 * (lo + hi)
+    d_ext = d0 + s * (b + s * (c + s * e))
+    return abs(d_ext - d0) + abs(d1 - d_ext)

@@ -1,0 +1,161 @@
+"""Driver of the kernel: advance one rover through its stages.
+
+:func:`advance_state` dispatches to the stage advancers of :mod:`.stages` until ``t_end``;
+:class:`KernelState` bundles one rover's arrays for Python callers.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from .jit import drop_stale_cache, jit
+from .layout import (
+    AIR,
+    F_ABSWORK,
+    F_T,
+    F_WORK,
+    F_ZMAX,
+    J_BND,
+    J_FLAGS,
+    J_NEV,
+    J_RKS,
+    J_STAGE,
+    J_ZONE,
+    MAX_EVENTS_PER_CALL,
+    N_FS,
+    N_JS,
+    OK,
+    SINKAGE,
+    TOO_MANY_EVENTS,
+    new_scratch,
+)
+from .stages import advance_air, advance_sinkage, advance_stuck
+
+drop_stale_cache(__file__)
+
+
+@jit
+def advance_state(y, fs, js, t_end, u, prm, K, V, stop_on_stage):
+    """Integrate one rover from ``fs[F_T]`` to ``t_end`` with constant force ``u`` [N]; returns a status.
+
+    ``stop_on_stage``: return right after the first stage change (at its exact time).
+    """
+    budget = MAX_EVENTS_PER_CALL
+    while fs[F_T] < t_end:
+        budget -= 1
+        if budget < 0:
+            return TOO_MANY_EVENTS
+        stage = js[J_STAGE]
+        if stage == SINKAGE:
+            status = advance_sinkage(y, fs, js, t_end, u, prm, K, V)
+            if status != OK:
+                return status
+        elif stage == AIR:
+            advance_air(y, fs, js, t_end, u, prm, V)
+        else:
+            advance_stuck(y, fs, js, t_end, u, prm, V)
+        if stop_on_stage and js[J_STAGE] != stage:
+            return OK
+    return OK
+
+
+class KernelState:
+    """One rover's integrator state: ``y`` (N_Y,), ``fs`` (N_FS,), ``js`` (N_JS,) and its scratch.
+
+    Args:
+        y: ``[z_s, z_us, v_s, v_us]`` [m, m, m/s, m/s].
+        t: Time [s].
+        stage: Stage index (``AIR``, ``SINKAGE``, ``STUCK``).
+        zone: Bump-stop zone (+1, 0, -1).
+        zmax: Rut depth [m].
+        boundary: ``BND_*`` bits of the event functions that start on their boundary.
+    """
+
+    __slots__ = ("y", "fs", "js", "K", "V")
+
+    def __init__(self, y: Sequence[float], t: float, stage: int, zone: int, zmax: float, boundary: int = 0) -> None:
+        self.y = np.array(y, dtype=float)
+        self.fs = np.zeros(N_FS)
+        self.js = np.zeros(N_JS, dtype=np.int64)
+        self.fs[F_T] = float(t)
+        self.fs[F_ZMAX] = float(zmax)
+        self.js[J_STAGE] = int(stage)
+        self.js[J_ZONE] = int(zone)
+        self.js[J_BND] = int(boundary)
+        self.K, self.V = new_scratch()
+
+    @property
+    def t(self) -> float:
+        """Time [s]."""
+        return float(self.fs[F_T])
+
+    @property
+    def zmax(self) -> float:
+        """Rut depth [m]."""
+        return float(self.fs[F_ZMAX])
+
+    @property
+    def stage(self) -> int:
+        """Stage index into ``STAGE_NAMES``."""
+        return int(self.js[J_STAGE])
+
+    @property
+    def zone(self) -> int:
+        """Bump-stop zone: +1 compression stop, -1 extension stop, 0 free."""
+        return int(self.js[J_ZONE])
+
+    @property
+    def actuator_work(self) -> float:
+        """Net actuator work on the rover, ``-int u d' dt`` [J]."""
+        return float(self.fs[F_WORK])
+
+    @property
+    def actuator_abs_work(self) -> float:
+        """``int |u d'| dt`` [J]."""
+        return float(self.fs[F_ABSWORK])
+
+    @property
+    def n_events(self) -> int:
+        """Stage and bump-stop changes so far."""
+        return int(self.js[J_NEV])
+
+    @property
+    def rk_steps(self) -> int:
+        """Accepted Runge-Kutta steps so far."""
+        return int(self.js[J_RKS])
+
+    @property
+    def flags(self) -> int:
+        """``FLAG_*`` bits."""
+        return int(self.js[J_FLAGS])
+
+
+def advance(
+    st: KernelState,
+    t_end: float,
+    u: float,
+    prm: np.ndarray,
+    events: list[tuple[float, int, int]] | None = None,
+    stop_on_stage: bool = False,
+) -> int:
+    """Advance ``st`` to ``t_end`` [s] with force ``u`` [N]; returns a status code.
+
+    Stage changes are appended to ``events`` as ``(t, from, to)`` stage indices; with
+    ``stop_on_stage`` the call returns at the first one.
+    """
+    if events is None:
+        return int(advance_state(st.y, st.fs, st.js, float(t_end), float(u), prm, st.K, st.V, stop_on_stage))
+    status = OK
+    while st.fs[F_T] < t_end:
+        before = int(st.js[J_STAGE])
+        status = int(advance_state(st.y, st.fs, st.js, float(t_end), float(u), prm, st.K, st.V, True))
+        after = int(st.js[J_STAGE])
+        if after != before:
+            events.append((float(st.fs[F_T]), before, after))
+            if stop_on_stage:
+                break
+        if status != OK:
+            break
+    return status

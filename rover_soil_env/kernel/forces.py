@@ -1,0 +1,69 @@
+"""Soil law, suspension and reaction forces of one rover (compiled scalar functions).
+
+Forces (downward positive, SI): ``P = k_s d + c_s d' + F_bump(d) + u`` pushes the body up and
+the wheel down (``u > 0`` extends the suspension); ``m_s z_s'' = m_s g - P`` and
+``m_us z_us'' = m_us g + P - F_soil`` (the paper's Eqs. 27-28 with the actuator added).
+"""
+
+from __future__ import annotations
+
+from .jit import drop_stale_cache, jit
+from .layout import C_S, D_MAX, D_MIN, GRAV, K_BUMP, K_S, M_US, N_FIXED, P_EXP, V_S, V_US, Z_S, Z_US
+
+drop_stale_cache(__file__)
+
+
+@jit
+def soil_force(z, prm):
+    """Loading-curve force ``F(z) = z^p sum_k C_k z^k`` [N]; 0 for z <= 0."""
+    if z <= 0.0:
+        return 0.0
+    acc = 0.0
+    for k in range(prm.shape[0] - 1, N_FIXED - 1, -1):
+        acc = acc * z + prm[k]
+    return z ** prm[P_EXP] * acc
+
+
+@jit
+def soil_work(z, prm):
+    """``int_0^z F dz`` [J]."""
+    if z <= 0.0:
+        return 0.0
+    p1 = prm[P_EXP] + 1.0
+    acc = 0.0
+    for k in range(prm.shape[0] - 1, N_FIXED - 1, -1):
+        acc = acc * z + prm[k] / (p1 + (k - N_FIXED))
+    return z**p1 * acc
+
+
+@jit
+def zone_of(d, prm):
+    """Bump-stop zone of compression d: +1 compression stop, -1 extension stop, 0 free."""
+    if d > prm[D_MAX]:
+        return 1
+    if d < prm[D_MIN]:
+        return -1
+    return 0
+
+
+@jit
+def bump_linear(zone, prm):
+    """Bump force as ``k_b d + f0`` in ``zone``: returns ``(k_b, f0)``."""
+    if zone == 1:
+        return prm[K_BUMP], -prm[K_BUMP] * prm[D_MAX]
+    if zone == -1:
+        return prm[K_BUMP], -prm[K_BUMP] * prm[D_MIN]
+    return 0.0, 0.0
+
+
+@jit
+def suspension_push(d, dd, u, zone, prm):
+    """``P = k_s d + c_s d' + F_bump + u`` [N] (up on the body, down on the wheel)."""
+    kb, f0 = bump_linear(zone, prm)
+    return (prm[K_S] + kb) * d + f0 + prm[C_S] * dd + u
+
+
+@jit
+def reaction(y, u, zone, prm):
+    """Reaction the wheel needs to stay at rest, ``R = m_us g + P`` [N]."""
+    return prm[M_US] * prm[GRAV] + suspension_push(y[Z_S] - y[Z_US], y[V_S] - y[V_US], u, zone, prm)

@@ -1,0 +1,62 @@
+"""The ``jit`` decorator of the kernel and numba's cache hygiene.
+
+Every compiled function of the package goes through :func:`jit`: ``numba.njit(cache=True,
+nogil=True)`` when numba is importable, else the plain Python function. ``ROVER_SOIL_ENV_JIT=0``
+in the environment runs the kernel as pure Python (for debugging or coverage).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, TypeVar
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+_numba_njit: Any = None
+if os.environ.get("ROVER_SOIL_ENV_JIT", "1") != "0":
+    try:
+        from numba import njit as _numba_njit
+    except ImportError:  # pragma: no cover - numba is a dependency
+        _numba_njit = None
+
+#: True when the kernel is compiled with numba.
+JIT_ENABLED: bool = _numba_njit is not None
+
+KERNEL_DIR = Path(__file__).resolve().parent
+
+
+def jit(fn: F) -> F:
+    """``numba.njit(cache=True, nogil=True)`` when available, else ``fn`` itself."""
+    if _numba_njit is None:
+        return fn
+    compiled: F = _numba_njit(cache=True, nogil=True)(fn)
+    return compiled
+
+
+def kernel_mtime() -> float:
+    """Newest modification time of the kernel's source files [s since the epoch]."""
+    return max(p.stat().st_mtime for p in KERNEL_DIR.glob("*.py"))
+
+
+def drop_stale_cache(module_file: str) -> None:
+    """Remove numba cache entries of ``module_file`` that are older than the kernel's sources.
+
+    numba keys a cached function on its own source file only; a function that calls a kernel
+    function of another file is compiled with it inlined, so after a kernel edit its cache
+    would be served stale. Every module with compiled functions calls this at import.
+    """
+    if not JIT_ENABLED:
+        return
+    newest = kernel_mtime()
+    src = Path(module_file)
+    cache_dir = src.parent / "__pycache__"
+    if not cache_dir.is_dir():
+        return
+    for entry in cache_dir.glob(f"{src.stem}.*.nb[ic]"):
+        try:
+            if entry.stat().st_mtime < newest:
+                entry.unlink()
+        except OSError:  # pragma: no cover - a concurrent process removed it
+            pass

@@ -1,0 +1,180 @@
+"""Named layout of the kernel's arrays: every index, bit, code and tolerance is defined here once.
+
+The compiled kernel works on plain float and integer arrays (numba compiles module-level
+integers as constants, so a named index costs nothing). One rover is:
+
+* ``y`` (:data:`N_Y`,) floats, the mechanical state, fields :data:`Y_FIELDS`;
+* ``fs`` (:data:`N_FS`,) floats and ``js`` (:data:`N_JS`,) integers, the integrator's record
+  (clock, rut depth, work, stage, bump zone, counters), fields :data:`FS_FIELDS` and
+  :data:`JS_FIELDS`;
+* ``prm`` (``N_FIXED + m``,) floats, the parameters :data:`PARAM_FIELDS` followed by the ``m``
+  coefficients ``C_k`` of the soil law ``F(z) = z^p sum_k C_k z^k``
+  (:mod:`rover_soil_env.laws`).
+
+Why arrays with named indices and not numpy structured dtypes: the parameter vector has a
+variable-length tail (1 to 60 law coefficients), which a record type can only hold padded to
+the longest law, and the batch step takes row views of 2-D arrays for free; the indices below
+compile to the same machine code as literals.
+
+Coordinates (downward positive, SI): ``z_us`` is the depth of the wheel's lowest point below
+the undisturbed surface, ``z_s`` the body displacement from its position when the wheel
+touches the surface with the spring at free length, ``d = z_s - z_us`` the spring compression.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# --- stages and status codes ----------------------------------------------------------------
+#: The paper's three contact stages.
+STAGE_NAMES: tuple[str, ...] = ("air", "sinkage", "stuck")
+AIR = STAGE_NAMES.index("air")
+SINKAGE = STAGE_NAMES.index("sinkage")
+STUCK = STAGE_NAMES.index("stuck")
+
+#: Return codes of the advancers.
+STATUS_NAMES: tuple[str, ...] = ("ok", "buried", "too many events", "step underflow")
+OK = 0
+BURIED = 1  # the wheel sank deeper than its radius (the model's end, not a failure)
+TOO_MANY_EVENTS = 2
+STEP_UNDERFLOW = 3
+
+# --- mechanical state y -----------------------------------------------------------------------
+#: ``y``: body and wheel displacement [m] and velocity [m/s], downward positive.
+Y_FIELDS: tuple[str, ...] = ("z_s", "z_us", "v_s", "v_us")
+Z_S = Y_FIELDS.index("z_s")
+Z_US = Y_FIELDS.index("z_us")
+V_S = Y_FIELDS.index("v_s")
+V_US = Y_FIELDS.index("v_us")
+N_Y = len(Y_FIELDS)
+
+# --- parameters prm ---------------------------------------------------------------------------
+#: ``prm[:N_FIXED]``: (name, unit, meaning). The soil-law coefficients ``C_k`` follow.
+PARAM_FIELDS: tuple[tuple[str, str, str], ...] = (
+    ("m_s", "kg", "sprung (body) mass"),
+    ("m_us", "kg", "unsprung (wheel) mass"),
+    ("k_s", "N/m", "suspension stiffness"),
+    ("c_s", "N s/m", "suspension damping"),
+    ("gravity", "m/s^2", "gravitational acceleration"),
+    ("stroke_min", "m", "extension limit of d (-inf: none)"),
+    ("stroke_max", "m", "compression limit of d (inf: none)"),
+    ("bump_stiffness", "N/m", "bump-stop stiffness beyond the limits"),
+    ("radius", "m", "wheel radius (sinkage limit of the model)"),
+    ("law_exponent", "-", "exponent p of the soil law F(z) = z^p sum_k C_k z^k"),
+    ("rtol", "-", "relative tolerance of the sinkage-stage Runge-Kutta steps"),
+    ("atol_z", "m", "absolute position tolerance"),
+    ("atol_v", "m/s", "absolute velocity tolerance"),
+)
+_PARAM_NAMES = tuple(f[0] for f in PARAM_FIELDS)
+M_S = _PARAM_NAMES.index("m_s")
+M_US = _PARAM_NAMES.index("m_us")
+K_S = _PARAM_NAMES.index("k_s")
+C_S = _PARAM_NAMES.index("c_s")
+GRAV = _PARAM_NAMES.index("gravity")
+D_MIN = _PARAM_NAMES.index("stroke_min")
+D_MAX = _PARAM_NAMES.index("stroke_max")
+K_BUMP = _PARAM_NAMES.index("bump_stiffness")
+RADIUS = _PARAM_NAMES.index("radius")
+P_EXP = _PARAM_NAMES.index("law_exponent")
+RTOL = _PARAM_NAMES.index("rtol")
+ATOL_Z = _PARAM_NAMES.index("atol_z")
+ATOL_V = _PARAM_NAMES.index("atol_v")
+N_FIXED = len(PARAM_FIELDS)
+
+# --- integrator record fs (floats) and js (integers) ------------------------------------------
+#: ``fs``: (name, unit, meaning).
+FS_FIELDS: tuple[tuple[str, str, str], ...] = (
+    ("t", "s", "time"),
+    ("rut_depth", "m", "deepest sinkage so far, the rut bottom z_max"),
+    ("last_step", "s", "last accepted sinkage step length (0: none yet)"),
+    ("actuator_net_work", "J", "-int u d' dt"),
+    ("actuator_work", "J", "int |u d'| dt"),
+)
+_FS_NAMES = tuple(f[0] for f in FS_FIELDS)
+F_T = _FS_NAMES.index("t")
+F_ZMAX = _FS_NAMES.index("rut_depth")
+F_H = _FS_NAMES.index("last_step")
+F_WORK = _FS_NAMES.index("actuator_net_work")
+F_ABSWORK = _FS_NAMES.index("actuator_work")
+N_FS = len(FS_FIELDS)
+
+#: ``js``: (name, meaning).
+JS_FIELDS: tuple[tuple[str, str], ...] = (
+    ("stage", "index into STAGE_NAMES"),
+    ("zone", "bump-stop zone: +1 compression stop, -1 extension stop, 0 free"),
+    ("boundary", "BND_* bits: event functions that start exactly on their boundary"),
+    ("events", "stage and bump-stop changes so far"),
+    ("rk_steps", "accepted Runge-Kutta steps so far"),
+    ("flags", "FLAG_* bits"),
+)
+_JS_NAMES = tuple(f[0] for f in JS_FIELDS)
+J_STAGE = _JS_NAMES.index("stage")
+J_ZONE = _JS_NAMES.index("zone")
+J_BND = _JS_NAMES.index("boundary")
+J_NEV = _JS_NAMES.index("events")
+J_RKS = _JS_NAMES.index("rk_steps")
+J_FLAGS = _JS_NAMES.index("flags")
+N_JS = len(JS_FIELDS)
+
+# bits of js[J_FLAGS]
+FLAG_LANDED = 1  # has entered SINKAGE at least once
+FLAG_LEFT = 2  # has gone from contact to AIR at least once
+
+# bits of js[J_BND]: which event function starts exactly on its boundary
+BND_STAGE = 1  # the stage event just crossed (landing, R = 0, v = 0 restart)
+BND_UP = 2  # the upper bump-zone boundary
+BND_DN = 4  # the lower bump-zone boundary
+BND_RF = 8  # the resume-sinkage boundary R = F(z_max)
+
+# --- scratch ------------------------------------------------------------------------------------
+#: Rows of the scratch array ``V`` (N_V, 5): event coefficients and the Runge-Kutta result.
+V_YNEW, V_LAND, V_UP, V_DN, V_R0, V_RF, V_EVENTS = range(7)
+N_V = V_EVENTS + 4  # the last four rows hold the pending events of a Runge-Kutta step
+#: Rows of the Runge-Kutta stage array ``K`` (N_K, N_Y): the derivative at the step's start
+#: and at its end (first same as last); the columns follow ``Y_FIELDS``.
+N_K = 7
+K_START, K_END = 0, N_K - 1
+
+# --- numerical constants ------------------------------------------------------------------------
+#: Smallest positive stand-in, against a division by zero [-].
+TINY = 1e-300
+#: Unit round-off of float64 as used by Brent's tolerance.
+EPS = 2.2e-16
+#: Stage and bump-stop changes allowed in one call of the driver before it gives up.
+MAX_EVENTS_PER_CALL = 10_000
+
+
+def new_scratch() -> tuple[np.ndarray, np.ndarray]:
+    """Fresh scratch arrays ``(K, V)`` of shapes (N_K, N_Y) and (N_V, 5) for the advancers."""
+    return np.zeros((N_K, N_Y)), np.zeros((N_V, 5))
+
+
+def fixed_params(
+    *,
+    m_s: float,
+    m_us: float,
+    k_s: float,
+    c_s: float,
+    gravity: float,
+    stroke_min: float,
+    stroke_max: float,
+    bump_stiffness: float,
+    radius: float,
+    rtol: float,
+    atol_z: float,
+    atol_v: float,
+) -> np.ndarray:
+    """The first :data:`N_FIXED` entries of a parameter vector; ``P_EXP`` is left at 0."""
+    prm = np.zeros(N_FIXED)
+    prm[M_S], prm[M_US], prm[K_S], prm[C_S] = m_s, m_us, k_s, c_s
+    prm[GRAV], prm[D_MIN], prm[D_MAX] = gravity, stroke_min, stroke_max
+    prm[K_BUMP], prm[RADIUS] = bump_stiffness, radius
+    prm[RTOL], prm[ATOL_Z], prm[ATOL_V] = rtol, atol_z, atol_v
+    return prm
+
+
+def pack_params(fixed: np.ndarray, exponent: float, coefficients: np.ndarray) -> np.ndarray:
+    """Full parameter vector: ``fixed`` (N_FIXED,), the law exponent and its coefficients (m,)."""
+    prm = np.concatenate([np.asarray(fixed, dtype=float), np.asarray(coefficients, dtype=float).reshape(-1)])
+    prm[P_EXP] = exponent
+    return prm

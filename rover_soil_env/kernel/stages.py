@@ -1,0 +1,506 @@
+"""Stage advancers of one rover: AIR and STUCK in closed form, SINKAGE by Runge-Kutta.
+
+Stages (the paper's three): AIR (``F_soil = 0``, wheel above the rut bottom), SINKAGE (wheel at
+and moving below the rut bottom, ``F_soil = F(z_us)``), STUCK (wheel at rest at the rut bottom,
+reaction ``R = m_us g + P`` in ``[0, F(z_max)]``). Each advancer integrates from ``fs[F_T]``
+towards ``t_end`` with a constant actuator force ``u`` [N] and returns at ``t_end`` or at the
+first event (a stage change or a bump-stop contact), located as the exact root of its event
+function: Brent's method on the closed form (:mod:`.oscillator`) in AIR and STUCK, regula falsi
+on the Runge-Kutta step length in SINKAGE.
+
+Arguments shared by the advancers: ``y`` (N_Y,) state, ``fs`` (N_FS,) and ``js`` (N_JS,) the
+integrator record, ``prm`` the parameter vector, ``K`` (N_K, N_Y) and ``V`` (N_V, 5) scratch
+(:mod:`.layout`). They update ``y``, ``fs`` and ``js`` in place.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .dopri import dp_step, hermite_travel
+from .forces import bump_linear, reaction, soil_force
+from .jit import drop_stale_cache, jit
+from .layout import (
+    AIR,
+    BND_DN,
+    BND_RF,
+    BND_STAGE,
+    BND_UP,
+    BURIED,
+    C_S,
+    D_MAX,
+    D_MIN,
+    F_ABSWORK,
+    F_H,
+    F_T,
+    F_WORK,
+    F_ZMAX,
+    FLAG_LANDED,
+    FLAG_LEFT,
+    GRAV,
+    J_BND,
+    J_FLAGS,
+    J_NEV,
+    J_RKS,
+    J_STAGE,
+    J_ZONE,
+    K_END,
+    K_S,
+    K_START,
+    M_S,
+    M_US,
+    N_Y,
+    OK,
+    P_EXP,
+    RADIUS,
+    SINKAGE,
+    STEP_UNDERFLOW,
+    STUCK,
+    TINY,
+    V_DN,
+    V_EVENTS,
+    V_LAND,
+    V_R0,
+    V_RF,
+    V_S,
+    V_UP,
+    V_US,
+    V_YNEW,
+    Z_S,
+    Z_US,
+)
+from .oscillator import ecs, first_rise, oscillator_travel
+
+drop_stale_cache(__file__)
+
+# events of the SINKAGE stage (sink_event_value): each crosses from > 0 to <= 0
+EV_WHEEL_STOPS = 0  # v_us reaches 0: end of sinkage
+EV_COMPRESSION_LIMIT = 1  # d crosses stroke_max
+EV_EXTENSION_LIMIT = 2  # d crosses stroke_min
+EV_BURIED = 3  # the sinkage reaches the wheel radius (the model's end)
+N_SINK_EVENTS = 4
+
+# Runge-Kutta step control in SINKAGE (Hairer, Norsett & Wanner, Solving ODEs I, II.4)
+STEP_SAFETY = 0.9  # safety factor of the step-size update
+STEP_SHRINK_MIN = 0.2  # smallest factor after a rejected step
+STEP_GROW_MAX = 5.0  # largest factor after an accepted step
+ERR_FLOOR = 1e-10  # error norm floor in the growth factor (an exact step would grow without bound)
+STEP_EXPONENT = -0.2  # -1 / (order + 1) of the 4th-order error estimate
+# Cold-start step estimate (initial_step): fractions of the time scales of the impact
+FIRST_STEP_TAU_FRACTION = 1e-2  # of the soil-contact time scale sqrt(m_us z / (p F))
+FIRST_STEP_TRAVEL_FRACTION = 1e-1  # of the time to travel the rut depth at the impact speed
+FIRST_STEP_MAX = 1e-3  # [s]
+FIRST_STEP_MIN = 1e-9  # [s]
+FIRST_STEP_V_FLOOR = 1e-3  # [m/s], speed floor of the travel-time scale
+FIRST_STEP_Z_FLOOR = 1e-6  # [m], depth floor of both scales
+# Clock: a remainder below this fraction of max(1, t) is round-off and ends the interval;
+# a step below STEP_UNDERFLOW_REL of it is an integrator failure.
+CLOCK_ROUNDOFF_REL = 1e-15
+STEP_UNDERFLOW_REL = 1e-14
+# Event location in SINKAGE: Hermite first guess by bisection, then Illinois regula falsi
+LOCATE_BISECTIONS = 40
+LOCATE_MAX_ITER = 100
+LOCATE_RTOL = 1e-12  # of the step length
+LOCATE_ATOL = 1e-18  # [s]
+
+
+@jit
+def zone_events(zone, d_eq, y0d, v0d, alpha, prm, q_up, q_dn):
+    """Event coefficients for leaving the current bump zone; returns (have_up, have_dn)."""
+    b = v0d + alpha * y0d
+    have_up = False
+    have_dn = False
+    if zone == 0:
+        if math.isfinite(prm[D_MAX]):
+            q_up[0], q_up[1], q_up[2], q_up[3], q_up[4] = d_eq - prm[D_MAX], 0.0, 0.0, y0d, b
+            have_up = True
+        if math.isfinite(prm[D_MIN]):
+            q_dn[0], q_dn[1], q_dn[2], q_dn[3], q_dn[4] = prm[D_MIN] - d_eq, 0.0, 0.0, -y0d, -b
+            have_dn = True
+    elif zone == 1:  # leave the compression stop: d falls below D_MAX
+        q_dn[0], q_dn[1], q_dn[2], q_dn[3], q_dn[4] = prm[D_MAX] - d_eq, 0.0, 0.0, -y0d, -b
+        have_dn = True
+    else:  # leave the extension stop: d rises above D_MIN
+        q_up[0], q_up[1], q_up[2], q_up[3], q_up[4] = d_eq - prm[D_MIN], 0.0, 0.0, y0d, b
+        have_up = True
+    return have_up, have_dn
+
+
+@jit
+def after_zone_change(js, new_zone):
+    """Switch the bump zone to ``new_zone``; the boundary just crossed starts the new zone's event."""
+    old = js[J_ZONE]
+    keep = js[J_BND] & ~(BND_UP | BND_DN)
+    js[J_BND] = (BND_DN if new_zone > old else BND_UP) | keep
+    js[J_ZONE] = new_zone
+
+
+@jit
+def enter_contact(js, stage, fs):
+    """Landing: enter ``stage`` (SINKAGE or STUCK) from AIR and count the event."""
+    js[J_STAGE] = stage
+    js[J_NEV] += 1
+    if stage == SINKAGE:
+        js[J_FLAGS] |= FLAG_LANDED
+        # keep fs[F_H]: the last sinkage step is a better first guess than the cold-start estimate
+
+
+@jit
+def advance_air(y, fs, js, t_end, u, prm, V):
+    """AIR: free-falling centre of mass plus the flexible mode (Eq. 32), in closed form.
+
+    Events: landing on the rut bottom (``z_us = z_max`` from above: SINKAGE, or STUCK for a
+    grazing landing at zero speed that the soil carries) and the bump-stop boundaries. Returns
+    nothing: AIR cannot fail.
+    """
+    ms, mus = prm[M_S], prm[M_US]
+    mt = ms + mus
+    mu = ms * mus / mt
+    zone = js[J_ZONE]
+    kb, f0 = bump_linear(zone, prm)
+    k = prm[K_S] + kb
+    alpha = prm[C_S] / (2.0 * mu)
+    w0sq = k / mu
+    beta2 = w0sq - alpha * alpha
+    d_eq = -(u + f0) / k
+    zc = (ms * y[Z_S] + mus * y[Z_US]) / mt
+    vc = (ms * y[V_S] + mus * y[V_US]) / mt
+    d0 = y[Z_S] - y[Z_US]
+    y0d = d0 - d_eq
+    v0d = y[V_S] - y[V_US]
+    w = math.sqrt(w0sq)
+    T = t_end - fs[F_T]
+    zmax = fs[F_ZMAX]
+    bnd = js[J_BND]
+    q = V[V_LAND]
+    # landing: z_us(t) - zmax = zc + vc t + g t^2 / 2 - ms/mt d(t) - zmax
+    q[0] = zc - ms / mt * d_eq - zmax
+    q[1] = vc
+    q[2] = 0.5 * prm[GRAV]
+    q[3] = -ms / mt * y0d
+    q[4] = -ms / mt * (v0d + alpha * y0d)
+    t_land = first_rise(T, q, alpha, beta2, w, (bnd & BND_STAGE) != 0)
+    have_up, have_dn = zone_events(zone, d_eq, y0d, v0d, alpha, prm, V[V_UP], V[V_DN])
+    t_up = first_rise(T, V[V_UP], alpha, beta2, w, (bnd & BND_UP) != 0) if have_up else math.inf
+    t_dn = first_rise(T, V[V_DN], alpha, beta2, w, (bnd & BND_DN) != 0) if have_dn else math.inf
+    t_ev = min(t_land, t_up, t_dn, T)
+    # state at t_ev
+    ec, es = ecs(t_ev, alpha, beta2)
+    yd = y0d * ec + (v0d + alpha * y0d) * es
+    vd = v0d * ec - (alpha * v0d + w0sq * y0d) * es
+    d = d_eq + yd
+    zct = zc + vc * t_ev + 0.5 * prm[GRAV] * t_ev * t_ev
+    vct = vc + prm[GRAV] * t_ev
+    y[Z_S] = zct + mus / mt * d
+    y[Z_US] = zct - ms / mt * d
+    y[V_S] = vct + mus / mt * vd
+    y[V_US] = vct - ms / mt * vd
+    fs[F_WORK] -= u * (d - d0)
+    if u != 0.0:
+        fs[F_ABSWORK] += abs(u) * oscillator_travel(t_ev, y0d, v0d, alpha, w0sq)
+    js[J_BND] = 0
+    if t_land > T and t_up > T and t_dn > T:
+        fs[F_T] = t_end
+        return
+    fs[F_T] += t_ev
+    if t_ev == t_land:
+        y[Z_US] = zmax
+        if y[V_US] > 0.0:
+            enter_contact(js, SINKAGE, fs)
+        else:  # grazing landing at zero speed
+            y[V_US] = 0.0
+            r = reaction(y, u, zone, prm)
+            if 0.0 <= r <= soil_force(zmax, prm):
+                enter_contact(js, STUCK, fs)
+                js[J_BND] = 0
+            elif r > 0.0:
+                enter_contact(js, SINKAGE, fs)
+                js[J_BND] = BND_STAGE
+            else:
+                js[J_BND] = BND_STAGE
+    else:
+        js[J_NEV] += 1
+        after_zone_change(js, zone + 1 if t_ev == t_up else zone - 1)
+
+
+@jit
+def advance_stuck(y, fs, js, t_end, u, prm, V):
+    """STUCK: the wheel rests at the rut bottom and the body rings on the spring, in closed form.
+
+    Events: pull-out (the needed reaction ``R`` falls to 0: AIR), resumed sinkage (``R`` rises to
+    ``F(z_max)``: SINKAGE) and the bump-stop boundaries. Returns nothing: STUCK cannot fail.
+    """
+    zone = js[J_ZONE]
+    zmax = fs[F_ZMAX]
+    kb, f0 = bump_linear(zone, prm)
+    k = prm[K_S] + kb
+    alpha = prm[C_S] / (2.0 * prm[M_S])
+    w0sq = k / prm[M_S]
+    beta2 = w0sq - alpha * alpha
+    d_eq = (prm[M_S] * prm[GRAV] - u - f0) / k
+    d0 = y[Z_S] - zmax
+    y0d = d0 - d_eq
+    v0d = y[V_S]
+    w = math.sqrt(w0sq)
+    T = t_end - fs[F_T]
+    c = prm[C_S]
+    bnd = js[J_BND]
+    # R(t) = m_us g + u + f0 + k d + c d'
+    r_const = prm[M_US] * prm[GRAV] + u + f0 + k * d_eq
+    a_c = k * y0d + c * v0d
+    b_c = k * (v0d + alpha * y0d) - c * (alpha * v0d + w0sq * y0d)
+    q = V[V_R0]  # pull-out when R <= 0: -R rises to >= 0
+    q[0], q[1], q[2], q[3], q[4] = -r_const, 0.0, 0.0, -a_c, -b_c
+    t_out = first_rise(T, q, alpha, beta2, w, (bnd & BND_STAGE) != 0)
+    f_max = soil_force(zmax, prm)
+    q = V[V_RF]  # resume sinkage when R >= F(zmax)
+    q[0], q[1], q[2], q[3], q[4] = r_const - f_max, 0.0, 0.0, a_c, b_c
+    t_sink = first_rise(T, q, alpha, beta2, w, (bnd & BND_RF) != 0)
+    have_up, have_dn = zone_events(zone, d_eq, y0d, v0d, alpha, prm, V[V_UP], V[V_DN])
+    t_up = first_rise(T, V[V_UP], alpha, beta2, w, (bnd & BND_UP) != 0) if have_up else math.inf
+    t_dn = first_rise(T, V[V_DN], alpha, beta2, w, (bnd & BND_DN) != 0) if have_dn else math.inf
+    t_ev = min(t_out, t_sink, t_up, t_dn, T)
+    ec, es = ecs(t_ev, alpha, beta2)
+    yd = y0d * ec + (v0d + alpha * y0d) * es
+    vd = v0d * ec - (alpha * v0d + w0sq * y0d) * es
+    y[Z_S] = zmax + d_eq + yd
+    y[Z_US] = zmax
+    y[V_S] = vd
+    y[V_US] = 0.0
+    fs[F_WORK] -= u * (d_eq + yd - d0)
+    if u != 0.0:
+        fs[F_ABSWORK] += abs(u) * oscillator_travel(t_ev, y0d, v0d, alpha, w0sq)
+    js[J_BND] = 0
+    if t_out > T and t_sink > T and t_up > T and t_dn > T:
+        fs[F_T] = t_end
+        return
+    fs[F_T] += t_ev
+    if t_ev == t_out:
+        js[J_STAGE] = AIR
+        js[J_NEV] += 1
+        js[J_FLAGS] |= FLAG_LEFT
+        js[J_BND] = BND_STAGE
+    elif t_ev == t_sink:
+        enter_contact(js, SINKAGE, fs)
+        js[J_BND] = BND_STAGE
+    else:
+        js[J_NEV] += 1
+        after_zone_change(js, zone + 1 if t_ev == t_up else zone - 1)
+
+
+@jit
+def sink_event_value(y, prm, zone, which):
+    """Event functions in SINKAGE, positive inside the current regime; event = crossing to <= 0.
+
+    ``EV_WHEEL_STOPS``: v_us (end of sinkage); ``EV_COMPRESSION_LIMIT`` and ``EV_EXTENSION_LIMIT``:
+    the bump-stop limits (entering or leaving); ``EV_BURIED``: the sinkage reaching the wheel
+    radius (end of the model's validity).
+    """
+    if which == EV_WHEEL_STOPS:
+        return y[V_US]
+    d = y[Z_S] - y[Z_US]
+    if which == EV_COMPRESSION_LIMIT:
+        if zone == 0:
+            return prm[D_MAX] - d
+        if zone == 1:
+            return d - prm[D_MAX]
+        return 1.0
+    if which == EV_EXTENSION_LIMIT:
+        if zone == 0:
+            return d - prm[D_MIN]
+        if zone == -1:
+            return prm[D_MIN] - d
+        return 1.0
+    return prm[RADIUS] - y[Z_US]  # EV_BURIED
+
+
+@jit
+def initial_step(y, zmax, prm):
+    """Cold-start Runge-Kutta step [s] on entering SINKAGE with no previous step to reuse."""
+    v = max(abs(y[V_US]), FIRST_STEP_V_FLOOR)
+    z = max(zmax, FIRST_STEP_Z_FLOOR)
+    f = soil_force(z, prm)
+    if f > 0.0:
+        tau = math.sqrt(prm[M_US] * z / max(prm[P_EXP] * f, TINY))
+    else:
+        tau = z / v
+    return max(min(FIRST_STEP_TAU_FRACTION * tau, z / v * FIRST_STEP_TRAVEL_FRACTION, FIRST_STEP_MAX), FIRST_STEP_MIN)
+
+
+@jit
+def event_slope(which, zone, krow):
+    """Time derivative of event ``which`` from a stage derivative row ``[v_s, v_us, a_s, a_us]``."""
+    if which == EV_WHEEL_STOPS:
+        return krow[V_US]
+    if which == EV_BURIED:
+        return -krow[Z_US]
+    dd = krow[Z_S] - krow[Z_US]
+    if which == EV_COMPRESSION_LIMIT:
+        return -dd if zone == 0 else (dd if zone == 1 else 0.0)
+    return dd if zone == 0 else (-dd if zone == -1 else 0.0)
+
+
+@jit
+def locate_sink_event(y, h, u, zone, prm, K, V, which, g0, s0, g1, s1):
+    """Smallest RK step length in (0, h] that brings event ``which`` to zero.
+
+    ``g0, s0`` and ``g1, s1`` are the event value and slope at the start and at the end of the
+    trial step (``g0 > 0 >= g1``, or ``g0 <= 0`` when the event starts on its boundary). The first
+    guess is the root of the cubic Hermite interpolant; Illinois regula falsi on the step length
+    then converges to 1e-12 of the step, each iteration one Runge-Kutta step.
+    """
+    a, b = 0.0, h
+    fa, fb = g0, g1
+    if fa <= 0.0:  # starts on its boundary: any positive stand-in brackets the crossing
+        fa = abs(fb) + TINY
+        c = 0.5 * h
+    else:
+        # root of H(x) = g0 h00 + h s0 h10 + g1 h01 + h s1 h11 on (0, 1), by bisection
+        lo, hi = 0.0, 1.0
+        for _ in range(LOCATE_BISECTIONS):
+            x = 0.5 * (lo + hi)
+            x2 = x * x
+            x3 = x2 * x
+            hx = g0 * (2 * x3 - 3 * x2 + 1) + h * s0 * (x3 - 2 * x2 + x) + g1 * (3 * x2 - 2 * x3) + h * s1 * (x3 - x2)
+            if hx > 0.0:
+                lo = x
+            else:
+                hi = x
+        c = 0.5 * (lo + hi) * h
+    tol = LOCATE_RTOL * h + LOCATE_ATOL
+    side = 0
+    for _ in range(LOCATE_MAX_ITER):
+        if not (a < c < b):
+            c = 0.5 * (a + b)
+        dp_step(y, c, u, zone, prm, K, V, True)
+        fc = sink_event_value(V[V_YNEW], prm, zone, which)
+        if fc > 0.0:
+            a, fa = c, fc
+            if side == -1:
+                fb *= 0.5
+            side = -1
+        else:
+            b, fb = c, fc
+            if side == 1:
+                fa *= 0.5
+            side = 1
+        if fc == 0.0 or b - a <= tol:
+            break
+        c = b - fb * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
+    return b
+
+
+@jit
+def enter_after_v_zero(y, fs, js, u, prm):
+    """Wheel velocity reached zero in SINKAGE: STUCK, pull-out, or (grazing) keep sinking."""
+    y[V_US] = 0.0
+    zmax = max(fs[F_ZMAX], y[Z_US])
+    fs[F_ZMAX] = zmax
+    y[Z_US] = zmax
+    r = reaction(y, u, js[J_ZONE], prm)
+    js[J_NEV] += 1
+    if r < 0.0:
+        js[J_STAGE] = AIR
+        js[J_FLAGS] |= FLAG_LEFT
+        js[J_BND] = BND_STAGE
+    elif r <= soil_force(zmax, prm):
+        js[J_STAGE] = STUCK
+        js[J_BND] = 0  # R < F(zmax) strictly: no event starts on its boundary
+    else:
+        js[J_BND] = BND_STAGE
+
+
+@jit
+def accept_step(y, yn, fs, u, h):
+    """Take the Runge-Kutta result ``yn``: actuator work, clock and rut depth follow."""
+    d0 = y[Z_S] - y[Z_US]
+    dd0 = y[V_S] - y[V_US]
+    d1 = yn[Z_S] - yn[Z_US]
+    dd1 = yn[V_S] - yn[V_US]
+    fs[F_WORK] -= u * (d1 - d0)
+    if u != 0.0:
+        fs[F_ABSWORK] += abs(u) * hermite_travel(d0, dd0, d1, dd1, h)
+    for i in range(N_Y):
+        y[i] = yn[i]
+    fs[F_T] += h
+    if y[Z_US] > fs[F_ZMAX]:
+        fs[F_ZMAX] = y[Z_US]
+
+
+@jit
+def advance_sinkage(y, fs, js, t_end, u, prm, K, V):
+    """SINKAGE: adaptive Dormand-Prince 5(4) on the nonlinear soil force; returns a status.
+
+    Events (:func:`sink_event_value`): the wheel stops (then STUCK, pull-out or, grazing, more
+    sinkage: :func:`enter_after_v_zero`), a bump-stop boundary, or burial at the wheel radius
+    (returns ``BURIED``). Returns ``STEP_UNDERFLOW`` when the step collapses below round-off of
+    the clock, else ``OK``. The last accepted step length is kept in ``fs[F_H]`` for the next
+    entry.
+    """
+    zone = js[J_ZONE]
+    G = V[V_EVENTS:]  # pending events of a step: which, g0, slope0, g1, slope1
+    h_prop = fs[F_H] if fs[F_H] > 0.0 else initial_step(y, fs[F_ZMAX], prm)
+    k1_valid = False
+    bnd_v = (js[J_BND] & BND_STAGE) != 0
+    while fs[F_T] < t_end:
+        remaining = t_end - fs[F_T]
+        if remaining <= CLOCK_ROUNDOFF_REL * max(1.0, fs[F_T]):
+            fs[F_T] = t_end
+            break
+        h = min(h_prop, remaining)
+        if h < STEP_UNDERFLOW_REL * max(1.0, fs[F_T]):
+            return STEP_UNDERFLOW
+        err = dp_step(y, h, u, zone, prm, K, V, k1_valid)
+        k1_valid = True
+        if not (err <= 1.0):
+            fac = STEP_SHRINK_MIN if not math.isfinite(err) else max(STEP_SHRINK_MIN, STEP_SAFETY * err**STEP_EXPONENT)
+            h_prop = h * fac
+            continue
+        yn = V[V_YNEW]
+        hit = -1
+        h_hit = h
+        n_hits = 0
+        for which in range(N_SINK_EVENTS):
+            g_new = sink_event_value(yn, prm, zone, which)
+            if g_new <= 0.0 and (which != EV_WHEEL_STOPS or y[V_US] > 0.0 or bnd_v):
+                G[n_hits, 0] = which
+                G[n_hits, 1] = sink_event_value(y, prm, zone, which)
+                G[n_hits, 2] = event_slope(which, zone, K[K_START])
+                G[n_hits, 3] = g_new
+                G[n_hits, 4] = event_slope(which, zone, K[K_END])
+                n_hits += 1
+        for m in range(n_hits):  # K[K_END] is overwritten by the searches: slopes were taken first
+            which = int(G[m, 0])
+            h_w = locate_sink_event(y, h, u, zone, prm, K, V, which, G[m, 1], G[m, 2], G[m, 3], G[m, 4])
+            if hit < 0 or h_w < h_hit:
+                hit, h_hit = which, h_w
+        if hit >= 0:
+            dp_step(y, h_hit, u, zone, prm, K, V, True)
+            accept_step(y, V[V_YNEW], fs, u, h_hit)
+            js[J_RKS] += 1
+            fs[F_H] = h_prop
+            js[J_BND] = 0
+            if hit == EV_BURIED:
+                y[Z_US] = prm[RADIUS]
+                fs[F_ZMAX] = prm[RADIUS]
+                return BURIED
+            if hit == EV_WHEEL_STOPS:
+                enter_after_v_zero(y, fs, js, u, prm)
+            elif hit == EV_COMPRESSION_LIMIT:
+                js[J_NEV] += 1
+                after_zone_change(js, 1 if zone == 0 else 0)
+            else:
+                js[J_NEV] += 1
+                after_zone_change(js, -1 if zone == 0 else 0)
+            return OK
+        accept_step(y, yn, fs, u, h)
+        for i in range(N_Y):
+            K[K_START, i] = K[K_END, i]  # first same as last
+        js[J_RKS] += 1
+        bnd_v = False
+        h_new = h * min(STEP_GROW_MAX, STEP_SAFETY * max(err, ERR_FLOOR) ** STEP_EXPONENT)
+        # a step clipped to t_end says nothing about the admissible step: keep the larger one
+        h_prop = max(h_new, h_prop) if h < h_prop else h_new
+    fs[F_H] = h_prop
+    js[J_BND] = 0
+    return OK
