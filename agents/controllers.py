@@ -152,7 +152,7 @@ class CapacityPump(Pump):
         r = config.rover
         self._r = r
         self._f_hat = 0.0
-        self._last_depth = None
+        self._last_depth: float | None = None
         self._stuck_seen = False
 
     def _passive_reaction(self, obs: np.ndarray) -> float:
@@ -205,7 +205,7 @@ class PolicyController(Controller):
     def __post_init__(self) -> None:
         from stable_baselines3 import PPO, SAC
 
-        classes = {"ppo": PPO, "sac": SAC}
+        classes: dict[str, type[PPO] | type[SAC]] = {"ppo": PPO, "sac": SAC}
         if self.algo not in classes:
             raise ValueError(f"algo must be one of {sorted(classes)}, got {self.algo!r}")
         run = Path(self.run_dir)

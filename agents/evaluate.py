@@ -23,7 +23,7 @@ from __future__ import annotations
 import argparse
 import csv
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -84,7 +84,7 @@ def run_episode(
 ) -> EpisodeResult:
     """One episode of ``controller`` on ``scenario`` (``record`` keeps the time series)."""
     obs, info = env.reset(seed=seed, options=scenario.options())
-    controller.reset(env.unwrapped.config)
+    controller.reset(env.unwrapped.config)  # type: ignore[attr-defined]
     impact = math.nan
     peak_acc = 0.0
     was_sinking = False
@@ -209,13 +209,15 @@ def evaluate(
         env = gym.make(ENV_ID, **{**env_kwargs, **ctl.env_overrides})
         label = spec if ":" not in spec else f"{spec.split(':', 1)[0]} ({Path(spec.split(':', 1)[1]).name})"
         descriptions[label] = ctl.describe() if ":" not in spec else label
-        iterator = range(len(scen))
+        iterator: Iterable[int] = range(len(scen))
         if progress:
             from tqdm.auto import tqdm
 
             iterator = tqdm(iterator, desc=label, unit="scenario", leave=False)
         results = [run_episode(env, ctl, scen[i], seed=i, record=(i == showcase)) for i in iterator]
-        traces[label] = results[showcase].trace
+        trace = results[showcase].trace
+        assert trace is not None
+        traces[label] = trace
         per_scenario[label] = results
         summary[label] = summarise(results)
         env.close()

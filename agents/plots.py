@@ -48,8 +48,8 @@ def success_vs_soil(successes: dict[str, list[bool]], n: np.ndarray, k2: np.ndar
     k_edges = np.geomspace(k2.min(), k2.max() * (1 + 1e-9), 6)
     styles = ("-", "--", "-.", ":")
     markers = ("o", "s", "^", "D", "v", "x", "P")
-    for j, (name, ok) in enumerate(successes.items()):
-        ok = np.asarray(ok, dtype=float)
+    for j, (name, flags) in enumerate(successes.items()):
+        ok = np.asarray(flags, dtype=float)
         for ax, x, edges in ((ax_n, n, n_edges), (ax_k, k2, k_edges)):
             idx = np.clip(np.digitize(x, edges) - 1, 0, len(edges) - 2)
             rate = [100 * ok[idx == b].mean() if np.any(idx == b) else np.nan for b in range(len(edges) - 1)]

@@ -227,7 +227,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
     except ConfigError as exc:
         raise SystemExit(f"error: {exc}") from None
-    summary = {"run": str(run)}
+    summary: dict[str, str | float] = {"run": str(run)}
     if (run / "evaluations.npz").is_file():
         ev = np.load(run / "evaluations.npz")
         summary["last_eval_mean_reward"] = float(ev["results"][-1].mean())

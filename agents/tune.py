@@ -41,7 +41,7 @@ def score(
     wins, times = 0, []
     for ep in range(episodes):
         obs, _ = env.reset(seed=seed + ep)
-        ctl.reset(env.unwrapped.config)
+        ctl.reset(env.unwrapped.config)  # type: ignore[attr-defined]
         while True:
             obs, _, terminated, truncated, info = env.step(ctl.act(obs))
             if terminated or truncated:

@@ -396,6 +396,7 @@ class RoverSimulator:
             raise ValueError("give exactly one of drop_height [m] or impact_velocity [m/s]")
         if impact_velocity is not None or start == "contact":
             if impact_velocity is None:
+                assert drop_height is not None
                 h = _check("drop_height", drop_height, 0.0, low_open=False, unit="m")
                 impact_velocity = math.sqrt(2.0 * r.gravity * h)
             v0 = _check("impact_velocity", impact_velocity, 0.0, low_open=False, unit="m/s")
@@ -403,6 +404,7 @@ class RoverSimulator:
             return kn.KernelState([0.0, 0.0, v0, v0], 0.0, kn.SINKAGE, kn.zone_of(0.0, self.params), 0.0, bnd)
         if start != "rest":
             raise ValueError(f"start must be 'rest' or 'contact', got {start!r}")
+        assert drop_height is not None
         h = _check("drop_height", drop_height, 0.0, low_open=False, unit="m")
         d = r.static_compression
         stage = kn.AIR if h > 0.0 else kn.SINKAGE
@@ -548,7 +550,7 @@ def simulate(
             sim.advance(st, t_next, u, events, stop_on_stage=True)
             if len(events) > n_events and st.t < t_next:
                 record(u)
-        if is_control:
+        if is_control and force_fn is not None:
             u = sim.check_force(force_fn(st.t, st.y.copy()))
         if is_output:
             record(u)

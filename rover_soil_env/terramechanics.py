@@ -61,6 +61,8 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
+#: Methods of :func:`clamped_wheel_force`.
+ClampedMethod = Literal["series", "exact", "integral", "paper", "triangle"]
 
 #: Gradient of the straight line the paper fits to ``2 (1 - cos t) / t`` on 0-45 deg, Eq. (19).
 FIT_GRADIENT_PAPER = 0.98
@@ -471,7 +473,7 @@ def clamped_wheel_force(
     soil: SoilParameters,
     radius: float,
     width: float,
-    method: Literal["series", "exact", "integral", "paper", "triangle"] = "series",
+    method: ClampedMethod = "series",
 ) -> FloatArray:
     """Vertical soil reaction on a clamped rigid wheel pressed to sinkage ``z`` [N].
 

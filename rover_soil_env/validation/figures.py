@@ -22,7 +22,7 @@ import numpy as np
 
 from ..dynamics import RoverParameters, Trajectory, simulate
 from ..soil import SoilParameters, soil_preset
-from ..terramechanics import clamped_wheel_force
+from ..terramechanics import ClampedMethod, clamped_wheel_force
 
 STAGE_COLOURS = {"air": "#dceefc", "sinkage": "#fde2cf", "stuck": "#e3f3dc"}
 DAMPING_CASES = ((0.0, "undamped"), (0.3, "damping ratio 0.3"), (0.7, "damping ratio 0.7"), (1.5, "overdamped (1.5)"))
@@ -60,7 +60,8 @@ def figure_6(path: Path, width: float = 0.16, radius: float = 0.13) -> None:
     fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
     for n in (0.2, 0.5, 0.8, 1.1, 1.4, 1.6):
         soil = SoilParameters(n=n, k1=1e3, k2=1.2e6)
-        for ax, method in zip(axes, ("paper", "series")):
+        methods: tuple[ClampedMethod, ...] = ("paper", "series")
+        for ax, method in zip(axes, methods, strict=True):
             ax.plot(z * 1e3, clamped_wheel_force(z, soil, radius, width, method) / 1e3, label=f"n = {n}")
     axes[0].set_title("Paper, Eq. (26): $k_z z^{n+1/2}$, f = 2.0408")
     axes[1].set_title("Eq. (17) integrated (series closed form)")

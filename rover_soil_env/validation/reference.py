@@ -8,7 +8,9 @@ events, and the integration restarts at each. Used by the accuracy tests and ben
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -17,6 +19,13 @@ from ..dynamics import RoverParameters, SoilLaw, contact_law
 from ..soil import SoilParameters
 
 __all__ = ["ReferenceResult", "simulate_reference"]
+
+
+def _terminal(event: Callable[[float, np.ndarray], float], direction: int) -> Any:
+    """A terminal solve_ivp event crossing in ``direction``."""
+    event.terminal = True  # type: ignore[attr-defined]
+    event.direction = direction  # type: ignore[attr-defined]
+    return event
 
 
 @dataclass
@@ -55,14 +64,17 @@ def simulate_reference(
         bump = kb * (d - dhi) if zone == 1 else (kb * (d - dlo) if zone == -1 else 0.0)
         return ks * d + cs * dd + bump + u
 
+    if impact_velocity is None and drop_height is None:
+        raise ValueError("give drop_height [m] or impact_velocity [m/s]")
     if impact_velocity is not None or start == "contact":
-        v0 = impact_velocity if impact_velocity is not None else math.sqrt(2 * g * drop_height)
+        v0 = impact_velocity if impact_velocity is not None else math.sqrt(2 * g * float(drop_height or 0.0))
         y = np.array([0.0, 0.0, v0, v0])
         stage = "sinkage"
     else:
+        h = float(drop_height or 0.0)
         d = rover.static_compression
-        y = np.array([-drop_height + d, -drop_height, 0.0, 0.0])
-        stage = "air" if drop_height > 0 else "sinkage"
+        y = np.array([-h + d, -h, 0.0, 0.0])
+        stage = "air" if h > 0 else "sinkage"
     d0 = y[0] - y[1]
     zone = 1 if d0 > dhi else (-1 if d0 < dlo else 0)
     zmax = 0.0
@@ -73,20 +85,16 @@ def simulate_reference(
         evs = []
         if zone == 0:
             if math.isfinite(dhi):
-                e = lambda t, s: get_d(s) - dhi  # noqa: E731
-                e.terminal, e.direction = True, 1
+                e = _terminal(lambda t, s: get_d(s) - dhi, 1)
                 evs.append((e, 1))
             if math.isfinite(dlo):
-                e = lambda t, s: get_d(s) - dlo  # noqa: E731
-                e.terminal, e.direction = True, -1
+                e = _terminal(lambda t, s: get_d(s) - dlo, -1)
                 evs.append((e, -1))
         elif zone == 1:
-            e = lambda t, s: get_d(s) - dhi  # noqa: E731
-            e.terminal, e.direction = True, -1
+            e = _terminal(lambda t, s: get_d(s) - dhi, -1)
             evs.append((e, 0))
         else:
-            e = lambda t, s: get_d(s) - dlo  # noqa: E731
-            e.terminal, e.direction = True, 1
+            e = _terminal(lambda t, s: get_d(s) - dlo, 1)
             evs.append((e, 0))
         return evs
 
@@ -104,11 +112,9 @@ def simulate_reference(
             def reaction(s):
                 return mus * g + push(s[0] - zmax, s[1], zone)
 
-            e_out = lambda t, s: reaction(s)  # noqa: E731
-            e_out.terminal, e_out.direction = True, -1
+            e_out = _terminal(lambda t, s: reaction(s), -1)
             fmax = soil_f(zmax)
-            e_sink = lambda t, s: reaction(s) - fmax  # noqa: E731
-            e_sink.terminal, e_sink.direction = True, 1
+            e_sink = _terminal(lambda t, s: reaction(s) - fmax, 1)
             zev = zone_events(lambda s: s[0] - zmax)
             sol = solve_ivp(
                 rhs,
@@ -134,7 +140,7 @@ def simulate_reference(
                     zone = zone + zev[i - 2][1] if zev[i - 2][1] else 0
             continue
 
-        def rhs(t, s, _stage=stage, _zone=zone):
+        def rhs_free(t: float, s: np.ndarray, _stage: str = stage, _zone: int = zone) -> list[float]:
             d = s[0] - s[1]
             pp = push(d, s[2] - s[3], _zone)
             f = soil_f(s[1]) if _stage == "sinkage" else 0.0
@@ -142,16 +148,16 @@ def simulate_reference(
 
         evs = []
         if stage == "sinkage":
-            e_v = lambda t, s: s[3]  # noqa: E731
-            e_v.terminal, e_v.direction = True, -1
+            e_v = _terminal(lambda t, s: s[3], -1)
             evs.append(e_v)
         else:
             zm = zmax
-            e_land = lambda t, s: s[1] - zm  # noqa: E731
-            e_land.terminal, e_land.direction = True, 1
+            e_land = _terminal(lambda t, s: s[1] - zm, 1)
             evs.append(e_land)
         zev = zone_events(lambda s: s[0] - s[1])
-        sol = solve_ivp(rhs, (t, duration), y, method="DOP853", rtol=rtol, atol=atol, events=evs + [e for e, _ in zev])
+        sol = solve_ivp(
+            rhs_free, (t, duration), y, method="DOP853", rtol=rtol, atol=atol, events=evs + [e for e, _ in zev]
+        )
         t = sol.t[-1]
         y = sol.y[:, -1].copy()
         if stage == "sinkage":
