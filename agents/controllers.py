@@ -19,7 +19,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from rover_soil_env.envs.config import EnvConfig
-from rover_soil_env.envs.spec import observation_index
+from rover_soil_env.envs.spec import check_observation_signature, observation_index
 
 STROKE = observation_index("stroke")
 STROKE_RATE = observation_index("stroke_rate")
@@ -191,7 +191,9 @@ class CapacityPump(Pump):
 class PolicyController(Controller):
     """A trained Stable-Baselines3 policy (PPO or SAC) with its VecNormalize statistics.
 
-    ``run_dir`` holds ``model.zip`` and, when the run normalised observations,
+    ``run_dir`` holds ``model.zip``, ``config.yml`` with the observation spec the policy was
+    trained with (:func:`rover_soil_env.envs.spec.observation_signature`; a policy for another
+    spec is refused, naming the difference) and, when the run normalised observations,
     ``vecnormalize.pkl`` (loaded in evaluation mode: statistics frozen, rewards not
     normalised). Actions are deterministic.
     """
@@ -212,6 +214,7 @@ class PolicyController(Controller):
         model_path = run / "model.zip"
         if not model_path.is_file():
             raise ValueError(f"no trained model at {model_path} (expected a run folder of `rover-soil train`)")
+        self._signature = _stored_observation_spec(run)
         self._model = classes[self.algo].load(model_path, device="cpu")
         norm_path = run / "vecnormalize.pkl"
         self._clip = 10.0
@@ -228,12 +231,29 @@ class PolicyController(Controller):
         if not self.name:
             self.name = f"{self.algo}:{run}"
 
+    def reset(self, config: EnvConfig) -> None:
+        check_observation_signature(self._signature, config.privileged, source=f"policy {self.run_dir}")
+        super().reset(config)
+
     def act(self, obs: np.ndarray) -> np.ndarray:
         x = np.asarray(obs, dtype=np.float32)
         if self._obs_rms is not None:
             x = np.clip((x - self._obs_rms.mean) / np.sqrt(self._obs_rms.var + self._eps), -self._clip, self._clip)
         action, _ = self._model.predict(x.astype(np.float32), deterministic=True)
         return np.asarray(action, dtype=np.float32).reshape(1)
+
+
+def _stored_observation_spec(run: Path) -> Any:
+    """The ``observation_spec`` entry of a run folder's ``config.yml`` (None when absent)."""
+    import yaml
+
+    path = run / "config.yml"
+    if not path.is_file():
+        raise ValueError(f"{path}: missing; a run folder of `rover-soil train` holds its config and observation spec")
+    data = yaml.safe_load(path.read_text()) or {}
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: expected a mapping")
+    return data.get("observation_spec")
 
 
 CLASSICAL = {"passive": Passive, "passive-undamped": PassiveUndamped, "pump": Pump, "capacity-pump": CapacityPump}

@@ -6,19 +6,12 @@ from pathlib import Path
 
 import numpy as np
 
-
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+from rover_soil_env.extras import pyplot
 
 
 def training_curves(runs: dict[str, Path], out: Path) -> Path:
     """Eval mean reward and success rate against timesteps for each ``label -> evaluations.npz``."""
-    plt = _plt()
+    plt = pyplot()
     fig, (ax_r, ax_s) = plt.subplots(1, 2, figsize=(11, 4))
     for label, path in runs.items():
         ev = np.load(path)
@@ -42,7 +35,7 @@ def training_curves(runs: dict[str, Path], out: Path) -> Path:
 
 def success_vs_soil(successes: dict[str, list[bool]], n: np.ndarray, k2: np.ndarray, out: Path) -> Path:
     """Success rate against the soil's n and k2 (binned) for every controller."""
-    plt = _plt()
+    plt = pyplot()
     fig, (ax_n, ax_k) = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
     n_edges = np.linspace(n.min(), n.max() + 1e-9, 6)
     k_edges = np.geomspace(k2.min(), k2.max() * (1 + 1e-9), 6)
@@ -80,7 +73,7 @@ def timeseries(traces: dict[str, dict[str, list]], scenario, out: Path) -> Path:
 
     The top panel shows each controller's contact stage as a shaded ribbon.
     """
-    plt = _plt()
+    plt = pyplot()
     names = list(traces)
     fig, axes = plt.subplots(
         5, 1, figsize=(10, 11), sharex=True, gridspec_kw={"height_ratios": [0.35 * max(len(names), 1), 1, 1, 1, 1]}

@@ -22,9 +22,12 @@ from typing import Any
 import numpy as np
 import yaml
 
+from rover_soil_env.envs.config import EnvConfig
+from rover_soil_env.envs.spec import ENV_ID, observation_signature
+
 from .config import ConfigError, TrainConfig, load_train_config
 
-ENV_SPEC = "rover_soil_env:RoverSoilDrop-v0"  # importable in subprocess workers
+ENV_SPEC = f"rover_soil_env:{ENV_ID}"  # importable in subprocess workers
 
 
 def make_envs(n_envs: int, seed: int, env_kwargs: dict[str, Any], subproc: bool | None = None):
@@ -57,9 +60,11 @@ def _resolved(cfg: TrainConfig, args: dict[str, Any]) -> dict[str, Any]:
             return value.__name__
         return value
 
+    privileged = EnvConfig(**cfg.env_kwargs).privileged
     return {
         "algo": cfg.algo,
         "config_file": str(cfg.path),
+        "observation_spec": observation_signature(privileged),
         "hyperparameters": plain(cfg.raw),
         "n_envs": cfg.n_envs,
         "env_kwargs": plain(cfg.env_kwargs),

@@ -5,10 +5,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from PIL import Image, ImageDraw
 
 from ..dynamics import RoverParameters
+from ..extras import require
 from .core import RoverBatch
+
+Image = require("PIL.Image", "render", 'render_mode="rgb_array"')
+ImageDraw = require("PIL.ImageDraw", "render", 'render_mode="rgb_array"')
 
 WIDTH, HEIGHT = 480, 640
 SKY, SOIL, RUT_EDGE = (236, 244, 252), (176, 132, 86), (120, 86, 52)

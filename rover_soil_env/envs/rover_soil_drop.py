@@ -123,6 +123,8 @@ class RoverSoilDropEnv(gym.Env):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         self.render_mode = render_mode
+        if render_mode is not None:
+            from . import rendering  # noqa: F401  (fails now, not at the first frame, without the render extra)
         self.metadata = dict(self.metadata, render_fps=int(round(1.0 / self.config.control_period)))
         self._batch = RoverBatch(self.config, 1)
         lo, hi = self.config.obs_bounds()

@@ -61,6 +61,8 @@ class RoverSoilDropVectorEnv(VectorEnv):
         self.num_envs = int(num_envs)
         self.max_episode_steps = int(max_episode_steps)
         self.render_mode = render_mode
+        if render_mode is not None:
+            from . import rendering  # noqa: F401  (fails now, not at the first frame, without the render extra)
         self.metadata = dict(
             self.metadata, render_fps=int(round(1.0 / self.config.control_period)), autoreset_mode=mode
         )

@@ -21,20 +21,12 @@ from pathlib import Path
 import numpy as np
 
 from ..dynamics import RoverParameters, Trajectory, simulate
+from ..extras import pyplot
 from ..soil import SoilParameters, soil_preset
 from ..terramechanics import ClampedMethod, clamped_wheel_force
 
 STAGE_COLOURS = {"air": "#dceefc", "sinkage": "#fde2cf", "stuck": "#e3f3dc"}
 DAMPING_CASES = ((0.0, "undamped"), (0.3, "damping ratio 0.3"), (0.7, "damping ratio 0.7"), (1.5, "overdamped (1.5)"))
-
-
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def shade_stages(ax, traj: Trajectory, legend: bool = False) -> None:
@@ -55,7 +47,7 @@ def paper_scenario(zeta: float, law: str = "paper", drop_height: float = 0.3, du
 
 def figure_6(path: Path, width: float = 0.16, radius: float = 0.13) -> None:
     """F_z against sinkage for several n: the paper's Eq. (26) and the exact Eq. (17)."""
-    plt = _plt()
+    plt = pyplot()
     z = np.linspace(0.0, 0.5 * radius, 300)
     fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
     for n in (0.2, 0.5, 0.8, 1.1, 1.4, 1.6):
@@ -79,7 +71,7 @@ def figure_6(path: Path, width: float = 0.16, radius: float = 0.13) -> None:
 
 def figure_response(path: Path, cases: Sequence[tuple[float, str]], quantity: str) -> None:
     """Displacements (Fig. 8), velocities (Fig. 9) or soil force (Figs. 10-11) vs time."""
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, len(cases), figsize=(5.5 * len(cases), 4), squeeze=False)
     for ax, (zeta, title) in zip(axes[0], cases):
         traj = paper_scenario(zeta)

@@ -28,3 +28,14 @@ history:
   resumed: false
 eval_freq: 20000
 eval_episodes: 50
+observation_spec:
+  env_id: RoverSoilDrop-v0
+  version: 1
+  names:
+  - stroke
+  - stroke_rate
+  - body_velocity
+  - body_acceleration
+  - wheel_depth
+  - contact
+  - last_action
