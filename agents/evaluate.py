@@ -167,6 +167,15 @@ def markdown_table(summary: dict[str, dict[str, float]], descriptions: dict[str,
     return "\n".join(lines)
 
 
+def controller_label(spec: str) -> str:
+    """Table label of a resolved spec: the classical name, ``ppo (shipped)`` or ``ppo (RUN_DIR name)``."""
+    if ":" not in spec:
+        return spec
+    algo, run_dir = spec.split(":", 1)
+    shipped = Path(run_dir).resolve() == (POLICY_DIR / algo).resolve()
+    return f"{algo} ({'shipped' if shipped else Path(run_dir).name})"
+
+
 def resolve_specs(specs: Sequence[str]) -> list[str]:
     out = []
     for spec in specs:
@@ -180,6 +189,67 @@ def resolve_specs(specs: Sequence[str]) -> list[str]:
     return out
 
 
+@dataclass
+class Evaluation:
+    """What :func:`run_evaluation` measured.
+
+    Attributes:
+        summary: ``{label: metrics}`` (see :data:`METRICS`), in controller order.
+        descriptions: ``{label: description}`` (the controller and its parameters).
+        per_scenario: ``{label: [EpisodeResult per scenario]}``.
+        traces: ``{label: time series of the showcase scenario}``.
+        scenarios: The scenario set.
+        seed: Evaluation seed.
+        showcase: Index of the scenario kept as time series.
+    """
+
+    summary: dict[str, dict[str, float]]
+    descriptions: dict[str, str]
+    per_scenario: dict[str, list[EpisodeResult]]
+    traces: dict[str, dict[str, list]]
+    scenarios: list[Scenario]
+    seed: int
+    showcase: int
+
+
+def run_evaluation(
+    controllers: Sequence[str] = DEFAULT_CONTROLLERS,
+    scenarios: int = 200,
+    seed: int = 2024,
+    project_config: str | Path | None = None,
+    showcase: int = 0,
+    progress: bool = True,
+) -> Evaluation:
+    """Run every controller on the same scenario set; nothing is written."""
+    project = load_project_config(project_config)
+    ev_cfg = project.get("evaluation", {})
+    env_kwargs = dict(ev_cfg.get("env_kwargs", {}))
+    params = tuned_controller_params()
+    params.update(project.get("controllers", {}))
+    scen = scenario_set(scenarios, seed, env_kwargs)
+    if not 0 <= showcase < len(scen):
+        raise ValueError(f"--showcase must index a scenario in [0, {len(scen) - 1}], got {showcase}")
+    result = Evaluation({}, {}, {}, {}, scen, seed, showcase)
+    for spec in resolve_specs(controllers):
+        ctl = make_controller(spec, params)
+        env = gym.make(ENV_ID, **{**env_kwargs, **ctl.env_overrides})
+        label = controller_label(spec)
+        result.descriptions[label] = ctl.describe() if ":" not in spec else label
+        iterator: Iterable[int] = range(len(scen))
+        if progress:
+            from tqdm.auto import tqdm
+
+            iterator = tqdm(iterator, desc=label, unit="scenario", leave=False)
+        results = [run_episode(env, ctl, scen[i], seed=i, record=(i == showcase)) for i in iterator]
+        trace = results[showcase].trace
+        assert trace is not None
+        result.traces[label] = trace
+        result.per_scenario[label] = results
+        result.summary[label] = summarise(results)
+        env.close()
+    return result
+
+
 def evaluate(
     controllers: Sequence[str] = DEFAULT_CONTROLLERS,
     scenarios: int = 200,
@@ -190,43 +260,18 @@ def evaluate(
     progress: bool = True,
 ) -> dict[str, dict[str, float]]:
     """Run the evaluation; returns ``{controller: metrics}`` and writes the files into ``out``."""
-    project = load_project_config(project_config)
-    ev_cfg = project.get("evaluation", {})
-    env_kwargs = dict(ev_cfg.get("env_kwargs", {}))
-    params = tuned_controller_params()
-    params.update(project.get("controllers", {}))
-    scen = scenario_set(scenarios, seed, env_kwargs)
-    if not 0 <= showcase < len(scen):
-        raise ValueError(f"--showcase must index a scenario in [0, {len(scen) - 1}], got {showcase}")
+    result = run_evaluation(controllers, scenarios, seed, project_config, showcase, progress)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    summary: dict[str, dict[str, float]] = {}
-    per_scenario: dict[str, list[EpisodeResult]] = {}
-    descriptions: dict[str, str] = {}
-    traces: dict[str, dict[str, list]] = {}
-    for spec in resolve_specs(controllers):
-        ctl = make_controller(spec, params)
-        env = gym.make(ENV_ID, **{**env_kwargs, **ctl.env_overrides})
-        label = spec if ":" not in spec else f"{spec.split(':', 1)[0]} ({Path(spec.split(':', 1)[1]).name})"
-        descriptions[label] = ctl.describe() if ":" not in spec else label
-        iterator: Iterable[int] = range(len(scen))
-        if progress:
-            from tqdm.auto import tqdm
-
-            iterator = tqdm(iterator, desc=label, unit="scenario", leave=False)
-        results = [run_episode(env, ctl, scen[i], seed=i, record=(i == showcase)) for i in iterator]
-        trace = results[showcase].trace
-        assert trace is not None
-        traces[label] = trace
-        per_scenario[label] = results
-        summary[label] = summarise(results)
-        env.close()
-    _write(out, summary, per_scenario, descriptions, scen, traces, seed, showcase)
-    return summary
+    _write(out, result)
+    return result.summary
 
 
-def _write(out, summary, per_scenario, descriptions, scen, traces, seed, showcase) -> None:
+def _write(out: Path, result: Evaluation) -> None:
     from .plots import success_vs_soil, timeseries
+
+    summary, per_scenario, scen, seed = result.summary, result.per_scenario, result.scenarios, result.seed
+    descriptions, traces, showcase = result.descriptions, result.traces, result.showcase
 
     table = markdown_table(summary, descriptions)
     (out / "results.md").write_text(

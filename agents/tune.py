@@ -22,6 +22,7 @@ import numpy as np
 import yaml
 
 import rover_soil_env  # noqa: F401
+from rover_soil_env.envs.spec import ENV_ID
 
 from .config import PACKAGE_DATA, load_project_config
 from .controllers import CLASSICAL
@@ -37,7 +38,7 @@ def score(
 ) -> tuple[float, float]:
     """(success rate, median time to pull-out [s]) of one parameter set on training scenarios."""
     ctl = CLASSICAL[name](**params)
-    env = gym.make("RoverSoilDrop-v0", **{**env_kwargs, **ctl.env_overrides})
+    env = gym.make(ENV_ID, **{**env_kwargs, **ctl.env_overrides})
     wins, times = 0, []
     for ep in range(episodes):
         obs, _ = env.reset(seed=seed + ep)

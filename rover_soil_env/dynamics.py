@@ -96,8 +96,8 @@ class RoverParameters:
 
     Defaults: a MER-class rover of about 180 kg on Mars (Spirit/Opportunity: 174-185 kg,
     6 wheels of 0.25-0.26 m diameter and 0.16 m width, NASA/JPL MER mission pages and
-    Lindemann & Voorhees 2005). The quarter model carries a quarter of the mass on one wheel,
-    as the issue specifies: ``m_s = 42 kg`` body share plus ``m_us = 3 kg`` wheel with its drive
+    Lindemann & Voorhees 2005). The quarter model carries a quarter of the mass on one wheel:
+    ``m_s = 42 kg`` body share plus ``m_us = 3 kg`` wheel with its drive
     (45 kg, 180 kg / 4). MER's rocker-bogie has no suspension springs; ``k_s`` stands for the
     structural and wheel-flexure compliance and is chosen to put the body mode on a fixed wheel
     at 3 Hz, ``k_s = m_s (2 pi 3)^2 = 14 923 N/m`` (static deflection 10.4 mm on Mars). The

@@ -53,8 +53,8 @@ class SoilParameters:
         name: Optional label (a preset name, for example).
 
     The default ``c1 = 0.43`` and ``c2 = 0.32`` are Wong and Reece's (J. Terramechanics 4(1),
-    1967) values as transcribed in public wheel-soil codes (the paper itself could not be
-    consulted here); the reference paper gives no values. They only matter for the driven
+    1967) values as transcribed in public wheel-soil codes (not checked against the 1967 paper);
+    the reference paper gives no values. They only matter for the driven
     wheel, not for the vertical (clamped-wheel) dynamics.
     """
 
@@ -276,8 +276,8 @@ SOIL_PRESETS: dict[str, BekkerSoil] = {
         phi_deg=17.8,
         K=0.010,
         name="mars_dlr_simulant",
-        source="DLR Mars soil simulant (n, k_c, k_phi, c, phi as given in issue 2 from the "
-        "planetary terramechanics literature); K not published with them: 0.010 m assumed",
+        source="DLR Mars soil simulant (n, k_c, k_phi, c, phi from the planetary terramechanics "
+        "literature, found in one source only); K not published with them: 0.010 m assumed",
     ),
 }
 

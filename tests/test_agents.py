@@ -122,6 +122,7 @@ def _small_config(tmp_path, algo):
     return _write(tmp_path, text, f"{algo}.yml")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
 def test_train_writes_every_artefact(tmp_path, algo):
     from agents.train import train
@@ -148,6 +149,7 @@ def test_train_writes_every_artefact(tmp_path, algo):
     assert ctl.act(obs).shape == (1,)
 
 
+@pytest.mark.slow
 def test_resume_continues_the_run(tmp_path):
     from agents.train import train
 
@@ -183,12 +185,48 @@ def test_evaluation_is_deterministic_and_writes_outputs(tmp_path):
     assert float(rows[0]["success_rate_ratio"]) == 1.0
 
 
-@pytest.mark.parametrize("algo", ["ppo", "sac"])
-def test_shipped_policies_evaluate(tmp_path, algo):
-    assert (POLICY_DIR / algo / "model.zip").is_file(), f"the package must ship a trained {algo.upper()} policy"
-    summary = evaluate(["passive-undamped", algo], scenarios=5, seed=2024, out=tmp_path, progress=False)
-    assert len(summary) == 2
-    assert 0.0 <= list(summary.values())[1]["success_rate"] <= 1.0
+def test_shipped_policies_beat_passive_on_held_out_scenarios(tmp_path):
+    """The README's headline: the shipped policies succeed where the damped passive rover fails.
+
+    Bounds: at least 85 % for each policy and at most 40 % for passive on the first 40 held-out
+    scenarios (seed 2024); measured on this implementation (regression values): PPO 95.0 %,
+    SAC 92.5 %, passive 32.5 %.
+    """
+    for algo in ("ppo", "sac"):
+        assert (POLICY_DIR / algo / "model.zip").is_file(), f"the package must ship a trained {algo.upper()} policy"
+    summary = evaluate(["passive", "ppo", "sac"], scenarios=40, seed=2024, out=tmp_path, progress=False)
+    rates = {name: s["success_rate"] for name, s in summary.items()}
+    assert rates["passive"] <= 0.40
+    assert rates["ppo (shipped)"] >= 0.85
+    assert rates["sac (shipped)"] >= 0.85
+
+
+def test_policy_trained_for_another_observation_spec_is_refused(tmp_path):
+    import shutil
+
+    from agents.controllers import PolicyController
+    from rover_soil_env.envs import EnvConfig
+
+    run = tmp_path / "run"
+    shutil.copytree(POLICY_DIR / "ppo", run)
+    cfg = yaml.safe_load((run / "config.yml").read_text())
+    ctl = PolicyController(algo="ppo", run_dir=run)
+    ctl.reset(EnvConfig())  # the shipped spec matches
+    with pytest.raises(ValueError, match="observation spec differs.*also observes \\['soil_n'"):
+        ctl.reset(EnvConfig(observation_mode="privileged"))
+    cfg["observation_spec"]["names"][0] = "stroke_mm"
+    (run / "config.yml").write_text(yaml.safe_dump(cfg))
+    with pytest.raises(ValueError, match="also observes \\['stroke'\\].*policy expects \\['stroke_mm'\\]"):
+        PolicyController(algo="ppo", run_dir=run).reset(EnvConfig())
+    cfg["observation_spec"]["names"][0] = "stroke"
+    cfg["observation_spec"]["version"] = 0
+    (run / "config.yml").write_text(yaml.safe_dump(cfg))
+    with pytest.raises(ValueError, match="spec version 0"):
+        PolicyController(algo="ppo", run_dir=run).reset(EnvConfig())
+    del cfg["observation_spec"]
+    (run / "config.yml").write_text(yaml.safe_dump(cfg))
+    with pytest.raises(ValueError, match="no observation spec stored"):
+        PolicyController(algo="ppo", run_dir=run).reset(EnvConfig())
 
 
 def test_rover_soil_cli_help():
@@ -196,6 +234,7 @@ def test_rover_soil_cli_help():
     assert proc.returncode == 0 and "evaluate" in proc.stdout
 
 
+@pytest.mark.slow
 def test_rl_zoo_smoke(tmp_path):
     pytest.importorskip("rl_zoo3")
     proc = subprocess.run(

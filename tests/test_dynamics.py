@@ -98,16 +98,17 @@ def _compare(rover, soil, **kw):
     traj = simulate(rover, soil, **kw)
     ref = simulate_reference(rover, soil, **kw)
     assert [(a, b) for _, a, b in traj.events] == [(a, b) for _, a, b in ref.events]
-    assert traj.peak_sinkage == pytest.approx(ref.peak_sinkage, rel=1e-4)
+    # bound from the independent reference (DOP853, rtol 1e-10); measured here: <= 1.3e-8 and 4.6e-10 s
+    assert traj.peak_sinkage == pytest.approx(ref.peak_sinkage, rel=1e-7)
     for (t1, _, _), (t2, _, _) in zip(traj.events, ref.events):
-        assert abs(t1 - t2) < 1e-5
+        assert abs(t1 - t2) < 1e-7
     return traj, ref
 
 
 @pytest.mark.parametrize("zeta", ZETAS)
 @pytest.mark.parametrize("n", NS)
 def test_matches_solve_ivp_dop853(zeta, n):
-    """Peak sinkage within 1e-4 relative, every stage change within 1e-5 s of DOP853 (rtol 1e-10)."""
+    """Peak sinkage within 1e-7 relative, every stage change within 1e-7 s of DOP853 (rtol 1e-10)."""
     rover = ROVER.with_damping_ratio(zeta)
     soil = SAND.with_(n=n)
     traj, ref = _compare(rover, soil, drop_height=0.3, duration=1.5)

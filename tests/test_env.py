@@ -300,6 +300,7 @@ def test_record_video(tmp_path):
     assert videos and videos[0].stat().st_size > 1000
 
 
+@pytest.mark.slow
 def test_sb3_trains_with_subproc_vec_env_forkserver(tmp_path):
     sb3 = pytest.importorskip("stable_baselines3")
     from stable_baselines3.common.env_util import make_vec_env

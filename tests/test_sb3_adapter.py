@@ -71,11 +71,39 @@ def test_sb3_vecenv_semantics():
     assert len(venv.get_attr("num_envs")) == 8
 
 
+def _deterministic_score(model, n: int = 64, seed: int = 123) -> tuple[float, float]:
+    """(mean return, success rate) of the deterministic policy on ``n`` fixed scenarios."""
+    venv = RoverSoilDropVectorEnv(num_envs=n, autoreset_mode="SameStep")
+    obs, _ = venv.reset(seed=seed)
+    ret, done, success = np.zeros(n), np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
+    for _ in range(250):
+        action, _ = model.predict(obs, deterministic=True)
+        obs, reward, term, trunc, pulled_out, _ = venv.step_same_step_lean(action)
+        ret += np.where(done, 0.0, reward)
+        success |= pulled_out & ~done
+        done |= term | trunc
+        if done.all():
+            break
+    return float(ret.mean()), float(success.mean())
+
+
+@pytest.mark.slow
 def test_ppo_learns_on_the_adapter():
+    """PPO on the native adapter improves the held-out score within 24,576 steps (about 6 s).
+
+    Measured for training seeds 0, 1, 2 (regression values): success 17 % -> 61 %, 53 %, 73 %
+    and mean return -3.9 -> 2.4, 1.2, 4.2. The bounds (+0.2 success, +3 return) leave room for
+    another machine's round-off.
+    """
+    import torch
     from stable_baselines3 import PPO
 
+    torch.set_num_threads(1)
     venv = make_native_vec_env(n_envs=16, seed=0)
-    model = PPO("MlpPolicy", venv, n_steps=32, batch_size=128, n_epochs=1, seed=0, device="cpu")
-    model.learn(total_timesteps=1024)
-    assert model.num_timesteps >= 1024
-    assert len(model.ep_info_buffer) > 0  # VecMonitor saw whole episodes
+    model = PPO("MlpPolicy", venv, n_steps=64, batch_size=256, n_epochs=4, learning_rate=1e-3, seed=0, device="cpu")
+    ret0, success0 = _deterministic_score(model)
+    model.learn(total_timesteps=24_576)
+    assert model.num_timesteps >= 24_576 and len(model.ep_info_buffer) > 0  # VecMonitor saw whole episodes
+    ret1, success1 = _deterministic_score(model)
+    assert success1 >= success0 + 0.2, (success0, success1)
+    assert ret1 >= ret0 + 3.0, (ret0, ret1)

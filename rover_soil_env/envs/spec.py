@@ -120,7 +120,7 @@ class RewardTerm:
 REWARD_TERMS: tuple[RewardTerm, ...] = (
     RewardTerm("success", "reward_success", 10.0, "-", "+w on the step that achieves the pull-out"),
     RewardTerm("time", "reward_time", 1.0, "1/s", "-w dt"),
-    RewardTerm("energy", "reward_energy", 0.01, "1/J", "-w int |u d'| dt over the step (actuator work)"),
+    RewardTerm("energy", "reward_energy", 0.01, "1/J", "-w int abs(u d') dt over the step (actuator work)"),
     RewardTerm("accel", "reward_accel", 0.01, "1/s", "-w (a_body / g)^2 dt"),
     RewardTerm(
         "progress",
@@ -187,9 +187,9 @@ def check_observation_signature(stored: Any, privileged: bool = False, source: s
         extra = [n for n in names if n not in current["names"]]
         detail = []
         if missing:
-            detail.append(f"missing {missing}")
+            detail.append(f"this env also observes {missing}, which the policy was not trained on")
         if extra:
-            detail.append(f"unknown {extra}")
+            detail.append(f"the policy expects {extra}, which this env does not observe")
         if not detail:
             detail.append(f"order {names} instead of {current['names']}")
         raise ValueError(f"{source}: observation spec differs from this env's: " + ", ".join(detail))

@@ -15,10 +15,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..dynamics import RoverParameters, simulate
+from ..dynamics import RoverParameters, Trajectory, simulate
 from ..soil import SoilParameters, soil_preset
 from ..terramechanics import clamped_wheel_force, driven_wheel_forces, stress_areas
-from .reference import simulate_reference
+from .reference import ReferenceResult, simulate_reference
 
 RADIUS, WIDTH = 0.13, 0.16
 N_GRID = np.round(np.linspace(0.2, 1.6, 8), 2)
@@ -75,15 +75,13 @@ def triangular_table(sinkage: float = 0.03) -> str:
     return "\n".join(lines)
 
 
-def integrator_table(drop_height: float = 0.3, duration: float = 1.5) -> str:
-    """Event-exact integrator against solve_ivp (DOP853, rtol 1e-10), and time per simulated second."""
+def _integrator_cases(
+    drop_height: float, duration: float
+) -> list[tuple[float, float, Trajectory, ReferenceResult, float, float]]:
+    """(zeta, n, trajectory, reference, library s, solve_ivp s) for damping 0-1.5 and n 0.2-1.6 on dry sand."""
     rover0 = RoverParameters()
     simulate(rover0, soil_preset("dry_sand", rover0.width), drop_height=drop_height, duration=0.6)  # compile / load
-    lines = [
-        "| damping ratio | n | stage changes | max event-time error [s] | peak-sinkage rel. error | "
-        "this library [s per sim. s] | solve_ivp [s per sim. s] |",
-        "|---|---|---|---|---|---|---|",
-    ]
+    cases = []
     for zeta in (0.0, 0.3, 0.7, 1.5):
         for n in (0.2, 0.8, 1.6):
             rover = rover0.with_damping_ratio(zeta)
@@ -93,14 +91,30 @@ def integrator_table(drop_height: float = 0.3, duration: float = 1.5) -> str:
             t1 = time.perf_counter()
             ref = simulate_reference(rover, soil, drop_height=drop_height, duration=duration)
             t2 = time.perf_counter()
-            same = [e[1:] for e in traj.events] == [e[1:] for e in ref.events]
-            dt = max((abs(a[0] - b[0]) for a, b in zip(traj.events, ref.events)), default=0.0)
-            rel = traj.peak_sinkage / ref.peak_sinkage - 1
-            count = f"{len(traj.events)}" + ("" if same else f" (reference {len(ref.events)}: MISMATCH)")
-            lines.append(
-                f"| {zeta:g} | {n:g} | {count} | {dt:.1e} | {rel:+.1e} | "
-                f"{(t1 - t0) / duration:.3f} | {(t2 - t1) / duration:.3f} |"
-            )
+            cases.append((zeta, n, traj, ref, t1 - t0, t2 - t1))
+    return cases
+
+
+def integrator_table(drop_height: float = 0.3, duration: float = 1.5) -> str:
+    """Event-exact integrator against solve_ivp (DOP853, rtol 1e-10): stage sequence, event times, peak sinkage."""
+    lines = [
+        "| damping ratio | n | stage changes | max event-time error [s] | peak-sinkage rel. error |",
+        "|---|---|---|---|---|",
+    ]
+    for zeta, n, traj, ref, _, _ in _integrator_cases(drop_height, duration):
+        same = [e[1:] for e in traj.events] == [e[1:] for e in ref.events]
+        dt = max((abs(a[0] - b[0]) for a, b in zip(traj.events, ref.events)), default=0.0)
+        rel = traj.peak_sinkage / ref.peak_sinkage - 1
+        count = f"{len(traj.events)}" + ("" if same else f" (reference {len(ref.events)}: MISMATCH)")
+        lines.append(f"| {zeta:g} | {n:g} | {count} | {dt:.1e} | {rel:+.1e} |")
+    return "\n".join(lines)
+
+
+def integrator_timing_table(drop_height: float = 0.3, duration: float = 1.5) -> str:
+    """CPU time per simulated second of this library and of solve_ivp on the cases of :func:`integrator_table`."""
+    lines = ["| damping ratio | n | this library [s per sim. s] | solve_ivp [s per sim. s] |", "|---|---|---|---|"]
+    for zeta, n, _, _, t_lib, t_ref in _integrator_cases(drop_height, duration):
+        lines.append(f"| {zeta:g} | {n:g} | {t_lib / duration:.3f} | {t_ref / duration:.3f} |")
     return "\n".join(lines)
 
 
@@ -115,6 +129,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not args.quick:
         print("\n### Integrator against solve_ivp (DOP853, rtol 1e-10), drop 0.3 m from rest, 1.5 s\n")
         print(integrator_table())
+        print("\n### Time per simulated second (output every 1 ms; machine-dependent)\n")
+        print(integrator_timing_table())
     return 0
 
 

@@ -1,0 +1,126 @@
+"""Regenerate every deterministic table of the README, or check that none has drifted.
+
+    python -m rover_soil_env.validation.readme            # check: exit 1 and a diff on drift
+    python -m rover_soil_env.validation.readme --write    # rewrite the tables in README.md
+    python -m rover_soil_env.validation.readme --only presets observations
+
+A table lives between ``<!-- generated: NAME -->`` and ``<!-- /generated: NAME -->`` in the
+README; the text between the markers is exactly what :data:`TABLES` ``[NAME]()`` returns.
+Timing tables are not generated (they depend on the machine); each says when and on what it
+was measured. The evaluation table needs the ``rl`` extra (it runs ``rover-soil evaluate`` on
+its defaults, about a minute).
+"""
+
+from __future__ import annotations
+
+import argparse
+import difflib
+import re
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from ..envs.spec import observation_markdown, reward_markdown
+from ..soil import SOIL_PRESETS
+from . import report
+from .passive import passive_table
+
+README = Path(__file__).resolve().parents[2] / "README.md"
+PRESET_WIDTH = 0.16  # [m], the default wheel width
+
+
+def presets_markdown(width: float = PRESET_WIDTH) -> str:
+    """The soil presets in Bekker form and in Reece form at ``width`` [m]."""
+    lines = [
+        f"| preset | n | k_c [N/m^(n+1)] | k_phi [N/m^(n+2)] | k1 [Pa] at b = {width:g} m | k2 [N/m^3] at b = {width:g} m "
+        "| c [Pa] | phi [deg] | K [m] |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name in SOIL_PRESETS:
+        b = SOIL_PRESETS[name]
+        r = b.to_reece(width)
+        lines.append(
+            f"| {name} | {b.n:g} | {b.k_c:.4g} | {b.k_phi:.4g} | {r.k1:.4g} | {r.k2:.4g} | {b.c:.4g} | {b.phi_deg:g} | {b.K:g} |"
+        )
+    return "\n".join(lines)
+
+
+def evaluation_markdown() -> str:
+    """The table of ``rover-soil evaluate`` on its defaults (200 scenarios, seed 2024, damping 0.3)."""
+    from agents.evaluate import markdown_table, run_evaluation
+
+    result = run_evaluation(progress=False)
+    return markdown_table(result.summary, result.descriptions)
+
+
+TABLES: dict[str, Callable[[], str]] = {
+    "presets": presets_markdown,
+    "clamped": report.clamped_table,
+    "triangular": report.triangular_table,
+    "integrator": report.integrator_table,
+    "observations": observation_markdown,
+    "rewards": reward_markdown,
+    "passive": passive_table,
+    "evaluation": evaluation_markdown,
+}
+
+_BLOCK = re.compile(r"(<!-- generated: (?P<name>[\w-]+) -->\n)(?P<body>.*?)(\n<!-- /generated: (?P=name) -->)", re.S)
+
+
+def blocks(text: str) -> dict[str, str]:
+    """The generated blocks of a README text, ``name -> body``."""
+    return {m.group("name"): m.group("body") for m in _BLOCK.finditer(text)}
+
+
+def regenerate(text: str, names: Sequence[str] | None = None) -> str:
+    """``text`` with the blocks ``names`` (default: all in :data:`TABLES`) regenerated."""
+    wanted = list(TABLES) if names is None else list(names)
+    unknown = sorted(set(wanted) - set(TABLES))
+    if unknown:
+        raise ValueError(f"unknown table(s) {unknown}; known: {sorted(TABLES)}")
+    present = blocks(text)
+    missing = [n for n in wanted if n not in present]
+    if missing:
+        raise ValueError(f"README has no generated block for {missing} (markers <!-- generated: NAME -->)")
+    fresh = {n: TABLES[n]().rstrip("\n") for n in wanted}
+
+    def sub(m: re.Match[str]) -> str:
+        name = m.group("name")
+        body = fresh.get(name, m.group("body"))
+        return f"{m.group(1)}{body}{m.group(4)}"
+
+    return _BLOCK.sub(sub, text)
+
+
+def drift(text: str, names: Sequence[str] | None = None) -> str:
+    """A unified diff of the blocks that differ from what their generator prints ('' when none)."""
+    new = regenerate(text, names)
+    if new == text:
+        return ""
+    return "".join(difflib.unified_diff(text.splitlines(True), new.splitlines(True), "README.md", "regenerated"))
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--write", action="store_true", help="rewrite the tables in README.md")
+    parser.add_argument("--only", nargs="+", metavar="NAME", help=f"tables to regenerate (default all: {list(TABLES)})")
+    parser.add_argument("--readme", type=Path, default=README, help="the README to check or rewrite")
+    args = parser.parse_args(argv)
+    text = args.readme.read_text()
+    try:
+        if args.write:
+            args.readme.write_text(regenerate(text, args.only))
+            print(f"regenerated {args.only or list(TABLES)} in {args.readme}")
+            return 0
+        diff = drift(text, args.only)
+    except ValueError as exc:
+        raise SystemExit(f"error: {exc}") from None
+    if diff:
+        sys.stdout.write(diff)
+        return 1
+    print("README tables match their generators")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
