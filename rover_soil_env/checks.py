@@ -5,15 +5,32 @@ from __future__ import annotations
 import math
 from typing import Any
 
-__all__ = ["check_finite", "check_range"]
+import numpy as np
+
+__all__ = ["ParameterTypeError", "check_finite", "check_range", "check_real"]
+
+
+class ParameterTypeError(TypeError, ValueError):
+    """A parameter of the wrong type (a ``TypeError`` that ``except ValueError`` also catches)."""
+
+
+def check_real(name: str, value: Any) -> float:
+    """``float(value)`` for a real number (an int, a float or a numpy real scalar or 0-d array).
+
+    Refused with :class:`ParameterTypeError` naming ``name``: bools (``True`` is not a damping ratio), strings
+    (``"0.3"`` is not converted silently), complex numbers and anything else ``float`` would
+    coerce. ``inf`` and ``nan`` pass (see :func:`check_finite`).
+    """
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value[()]
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.integer | np.floating):
+        raise ParameterTypeError(f"{name} must be a real number, got {type(value).__name__} {value!r}")
+    return float(value)
 
 
 def check_finite(name: str, value: Any) -> float:
-    """``float(value)`` if it is a finite real number, else ``ValueError`` naming ``name``."""
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real number, got {value!r}") from None
+    """A finite real number (:func:`check_real`), else an error naming ``name``."""
+    value = check_real(name, value)
     if not math.isfinite(value):
         raise ValueError(f"{name} must be finite, got {value!r}")
     return value

@@ -45,6 +45,7 @@ from typing import Literal
 import numpy as np
 
 from . import kernel as kn
+from .checks import check_real
 from .laws import soil_law_curve
 from .soil import SoilParameters
 
@@ -54,6 +55,11 @@ __all__ = [
     "Trajectory",
     "RoverSimulator",
     "SimulationError",
+    "failure_message",
+    "GRAVITY_RANGE",
+    "MAX_SUSPENSION_RATE",
+    "MAX_SIMULATE_SAMPLES",
+    "MAX_SIMULATE_RK_STEPS",
     "BuriedWheelError",
     "contact_law",
     "simulate",
@@ -64,13 +70,26 @@ __all__ = [
 
 #: Surface gravity presets [m/s^2].
 GRAVITY: dict[str, float] = {"mars": 3.71, "moon": 1.62, "earth": 9.81}
+#: Accepted gravity [m/s^2]: from Deimos (0.003) to Jupiter's cloud tops (24.8), with margin.
+GRAVITY_RANGE: tuple[float, float] = (1e-3, 100.0)
+#: Fastest suspension rate the integrator supports [1/s] (:attr:`RoverParameters.fastest_rate`).
+#: The explicit Runge-Kutta sinkage stage needs about one step per 3 / rate seconds and the
+#: closed-form event scan one piece per 0.39 / omega seconds, so at this rate one simulated
+#: second costs at most some 3e5 steps (0.1 s of CPU) instead of a hang; the default rover is
+#: at 5e2 1/s. Beyond it the suspension is, for the dynamics, rigid: model it with a stiffer
+#: rover within this bound.
+MAX_SUSPENSION_RATE = 1e6
+#: Output samples plus control updates one :func:`simulate` call may produce (about 0.5 GB).
+MAX_SIMULATE_SAMPLES = 1_000_000
+#: Runge-Kutta steps one :func:`simulate` call may take (some 6 s of CPU) before it gives up.
+MAX_SIMULATE_RK_STEPS = 20_000_000
 STAGES: tuple[str, ...] = kn.STAGE_NAMES
 #: Names of the registered soil laws (:mod:`rover_soil_env.laws`).
 SoilLaw = str
 
 
 class SimulationError(RuntimeError):
-    """The integrator could not continue (step underflow or runaway event count)."""
+    """The integrator could not continue (step underflow, runaway event count or work budget)."""
 
 
 class BuriedWheelError(SimulationError):
@@ -78,16 +97,34 @@ class BuriedWheelError(SimulationError):
 
 
 def _check(name: str, value: float, low: float, high: float = math.inf, low_open: bool = True, unit: str = "") -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real number, got {value!r}") from None
+    value = check_real(name, value)
     ok = math.isfinite(value) and (value > low if low_open else value >= low) and value <= high
     if not ok:
         lo = "(" if low_open else "["
         hi = "]" if math.isfinite(high) else ")"
-        raise ValueError(f"{name} must be in {lo}{low:g}, {high:g}{hi} {unit}, got {value!r}".replace("  ", " "))
+        unit_txt = f" {unit}" if unit else ""
+        raise ValueError(f"{name} must be in {lo}{low:g}, {high:g}{hi}{unit_txt}, got {value!r}")
     return value
+
+
+def failure_message(status: int, stage: int, t: float, rover: RoverParameters, where: str = "") -> str:
+    """Why the kernel stopped: the status, the stage and time, and the parameter most likely at fault."""
+    what = kn.STATUS_NAMES[status] if 0 <= status < len(kn.STATUS_NAMES) else f"status {status}"
+    budget = {
+        kn.WORK_BUDGET_EXCEEDED: f" (more than {kn.layout.MAX_RK_STEPS_PER_CALL} Runge-Kutta steps in one call)",
+        kn.TOO_MANY_EVENTS: f" (more than {kn.layout.MAX_EVENTS_PER_CALL} stage changes in one call)",
+        kn.STEP_UNDERFLOW: " (the step fell below the round-off of the clock)",
+    }.get(status, "")
+    stage_name = kn.STAGE_NAMES[stage] if 0 <= stage < len(kn.STAGE_NAMES) else str(stage)
+    likely = (
+        "the soil's stiffness (k1, k2, n) against the wheel mass m_us"
+        if stage == kn.SINKAGE
+        else "the suspension (k_s, bump_stiffness, c_s against m_s, m_us)"
+    )
+    return (
+        f"integrator failed: {what}{budget} in stage {stage_name!r} at t = {t:.6g} s{where}; likely cause: "
+        f"{likely} (fastest suspension rate {rover.fastest_rate:.3g} 1/s, limit {MAX_SUSPENSION_RATE:g})"
+    )
 
 
 @dataclass(frozen=True)
@@ -110,7 +147,7 @@ class RoverParameters:
         c_s: Suspension damping [N s/m], >= 0.
         radius: Wheel radius [m], > 0.
         width: Wheel width [m], > 0.
-        gravity: Gravitational acceleration [m/s^2], > 0 (presets in :data:`GRAVITY`).
+        gravity: Gravitational acceleration [m/s^2], in :data:`GRAVITY_RANGE` (presets in :data:`GRAVITY`).
         stroke_min: Extension limit of the spring compression ``d`` [m] (``-inf``: none).
         stroke_max: Compression limit of ``d`` [m] (``inf``: none). The static compression
             ``m_s g / k_s`` must lie inside ``[stroke_min, stroke_max]``.
@@ -142,12 +179,14 @@ class RoverParameters:
             "c_s": _check("c_s", self.c_s, 0.0, low_open=False, unit="N s/m"),
             "radius": _check("radius", self.radius, 0.0, unit="m"),
             "width": _check("width", self.width, 0.0, unit="m"),
-            "gravity": _check("gravity", self.gravity, 0.0, unit="m/s^2"),
+            "gravity": _check(
+                "gravity", self.gravity, GRAVITY_RANGE[0], GRAVITY_RANGE[1], low_open=False, unit="m/s^2"
+            ),
             "bump_stiffness": _check("bump_stiffness", self.bump_stiffness, 0.0, unit="N/m"),
             "force_limit": _check("force_limit", self.force_limit, 0.0, unit="N"),
         }
         for key in ("stroke_min", "stroke_max"):
-            v = float(getattr(self, key))
+            v = check_real(key, getattr(self, key))
             if math.isnan(v):
                 raise ValueError(f"{key} must be a number or +-inf [m], got nan")
             vals[key] = v
@@ -161,6 +200,13 @@ class RoverParameters:
             )
         for key, v in vals.items():
             object.__setattr__(self, key, v)
+        if self.fastest_rate > MAX_SUSPENSION_RATE:
+            raise ValueError(
+                f"the suspension's fastest rate sqrt((k_s + bump_stiffness) / mu) + c_s / mu = {self.fastest_rate:.3g} 1/s "
+                f"exceeds {MAX_SUSPENSION_RATE:g} 1/s, the fastest time scale the integrator supports "
+                f"(k_s = {self.k_s:g} N/m, bump_stiffness = {self.bump_stiffness:g} N/m, c_s = {self.c_s:g} N s/m, "
+                f"m_s = {self.m_s:g} kg, m_us = {self.m_us:g} kg): lower the stiffness or damping, or raise m_us"
+            )
 
     # --- derived quantities -------------------------------------------------------------
     @property
@@ -189,13 +235,28 @@ class RoverParameters:
         return self.c_s / (2.0 * math.sqrt(self.k_s * self.reduced_mass))
 
     @property
+    def fastest_rate(self) -> float:
+        """``sqrt((k_s + bump_stiffness) / mu) + c_s / mu`` [1/s]: the wheel-hop frequency on the
+        bump-stopped spring plus the damper's relaxation rate, the fastest time scale of the
+        suspension (bounded by :data:`MAX_SUSPENSION_RATE`)."""
+        mu = self.reduced_mass
+        return math.sqrt((self.k_s + self.bump_stiffness) / mu) + self.c_s / mu
+
+    @property
+    def max_damping_ratio(self) -> float:
+        """Largest damping ratio :meth:`with_damping_ratio` accepts for this rover (from :data:`MAX_SUSPENSION_RATE`)."""
+        mu = self.reduced_mass
+        room = MAX_SUSPENSION_RATE - math.sqrt((self.k_s + self.bump_stiffness) / mu)
+        return max(room, 0.0) * mu / (2.0 * math.sqrt(self.k_s * self.m_s))
+
+    @property
     def static_compression(self) -> float:
         """Spring compression standing at rest, ``m_s g / k_s`` [m]."""
         return self.m_s * self.gravity / self.k_s
 
     def with_damping_ratio(self, zeta: float) -> RoverParameters:
-        """Copy with ``c_s = 2 zeta sqrt(k_s m_s)``; ``zeta >= 0`` (0 = the paper's undamped case)."""
-        zeta = _check("damping_ratio", zeta, 0.0, low_open=False)
+        """Copy with ``c_s = 2 zeta sqrt(k_s m_s)``; ``0 <= zeta <=`` :attr:`max_damping_ratio` (0 = the paper's undamped case)."""
+        zeta = _check("damping_ratio", zeta, 0.0, self.max_damping_ratio, low_open=False)
         return replace(self, c_s=2.0 * zeta * math.sqrt(self.k_s * self.m_s))
 
     def with_(self, **changes: object) -> RoverParameters:
@@ -440,7 +501,7 @@ class RoverSimulator:
                 f"at t = {state.t:.6g} s"
             )
         if status != kn.OK:
-            raise SimulationError(f"integrator failed (status {status}) at t = {state.t:.6g} s")
+            raise SimulationError(failure_message(status, state.stage, state.t, self.rover))
 
     def soil_force(self, state: kn.KernelState, force: float = 0.0) -> float:
         """Soil reaction on the wheel in ``state`` [N]."""
@@ -496,6 +557,12 @@ def simulate(
     duration = _check("duration", duration, 0.0, unit="s")
     control_period = _check("control_period", control_period, 0.0, unit="s")
     output_dt = _check("output_dt", output_dt, 0.0, unit="s")
+    samples = duration / output_dt + (duration / control_period if callable(force) else 0.0)
+    if samples > MAX_SIMULATE_SAMPLES:
+        raise ValueError(
+            f"duration / output_dt{' + duration / control_period' if callable(force) else ''} = {samples:.3g} samples "
+            f"exceeds {MAX_SIMULATE_SAMPLES:,} (about 0.5 GB); raise output_dt or control_period, or shorten duration"
+        )
     sim = RoverSimulator(rover, soil, law, rtol=rtol)
     st = sim.initial_state(drop_height=drop_height, impact_velocity=impact_velocity, start=start)
     if force is None:
@@ -550,6 +617,12 @@ def simulate(
             sim.advance(st, t_next, u, events, stop_on_stage=True)
             if len(events) > n_events and st.t < t_next:
                 record(u)
+            if st.rk_steps > MAX_SIMULATE_RK_STEPS:
+                raise SimulationError(
+                    failure_message(
+                        kn.WORK_BUDGET_EXCEEDED, st.stage, st.t, rover, f" ({st.rk_steps:,} steps in this call)"
+                    )
+                )
         if is_control and force_fn is not None:
             u = sim.check_force(force_fn(st.t, st.y.copy()))
         if is_output:

@@ -36,6 +36,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import special
 
+from .checks import check_range, check_real
 from .soil import SoilParameters
 
 __all__ = [
@@ -79,10 +80,18 @@ _SERIES_TERMS = {"series": SERIES_TERMS, "exact": EXACT_SERIES_TERMS}
 
 
 def _positive(name: str, value: float, unit: str) -> float:
-    value = float(value)
+    value = check_real(name, value)
     if not (math.isfinite(value) and value > 0.0):
         raise ValueError(f"{name} must be a finite number > 0 {unit}, got {value!r}")
     return value
+
+
+def _finite(name: str, values: ArrayLike) -> FloatArray:
+    """``values`` as a float array; ``ValueError`` naming ``name`` if any entry is NaN or infinite."""
+    arr = np.asarray(values, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {arr[~np.isfinite(arr)].ravel()[:3].tolist()} among its values")
+    return arr
 
 
 def _as_sinkage(sinkage: ArrayLike, radius: float) -> FloatArray:
@@ -109,7 +118,7 @@ def pressure_sinkage(sinkage: ArrayLike, soil: SoilParameters, width: float) -> 
         ``(k1 + k2 b) (z / b)^n`` [Pa], same shape as ``sinkage``.
     """
     width = _positive("width", width, "m")
-    z = np.maximum(np.asarray(sinkage, dtype=float), 0.0)
+    z = np.maximum(_finite("sinkage", sinkage), 0.0)
     return soil.modulus(width) * (z / width) ** soil.n
 
 
@@ -123,8 +132,8 @@ def janosi_shear(normal_stress: ArrayLike, shear_disp: ArrayLike, soil: SoilPara
     Returns:
         ``sign(j) (c + sigma tan phi) (1 - exp(-|j| / K))`` [Pa].
     """
-    sigma = np.asarray(normal_stress, dtype=float)
-    j = np.asarray(shear_disp, dtype=float)
+    sigma = _finite("normal_stress", normal_stress)
+    j = _finite("shear_disp", shear_disp)
     return np.sign(j) * (soil.c + sigma * math.tan(soil.phi)) * -np.expm1(-np.abs(j) / soil.K)
 
 
@@ -135,8 +144,8 @@ def slip_ratio(travel_speed: ArrayLike, wheel_speed: ArrayLike) -> FloatArray:
         travel_speed: Forward speed of the axle ``v`` [m/s].
         wheel_speed: Rim speed ``r omega`` [m/s], non-zero.
     """
-    v = np.asarray(travel_speed, dtype=float)
-    w = np.asarray(wheel_speed, dtype=float)
+    v = _finite("travel_speed", travel_speed)
+    w = _finite("wheel_speed", wheel_speed)
     if np.any(w == 0.0):
         raise ValueError("wheel_speed (r * omega) must be non-zero for the slip of Eq. (3)")
     return 1.0 - v / w
@@ -151,7 +160,7 @@ def entry_angle(sinkage: ArrayLike, radius: float) -> FloatArray:
 
 def max_stress_angle(theta_1: ArrayLike, slip: ArrayLike, soil: SoilParameters) -> FloatArray:
     """Angle of the maximum normal stress, Eq. (4): ``theta_m = (c1 + c2 i) theta_1`` [rad]."""
-    return (soil.c1 + soil.c2 * np.asarray(slip, dtype=float)) * np.asarray(theta_1, dtype=float)
+    return (soil.c1 + soil.c2 * _finite("slip", slip)) * _finite("theta_1", theta_1)
 
 
 def _shape_stress(x: FloatArray, theta_1: FloatArray, span_1: FloatArray, scale: float, n: float) -> FloatArray:
@@ -177,7 +186,12 @@ def normal_stress(
     """
     radius = _positive("radius", radius, "m")
     width = _positive("width", width, "m")
-    th, th1, thm, th2 = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (theta, theta_1, theta_m, theta_2)))
+    th, th1, thm, th2 = np.broadcast_arrays(
+        *(
+            _finite(name, a)
+            for name, a in (("theta", theta), ("theta_1", theta_1), ("theta_m", theta_m), ("theta_2", theta_2))
+        )
+    )
     scale = soil.modulus(width) * (radius / width) ** soil.n
     front = (th >= thm) & (th <= th1)
     rear = (th >= th2) & (th < thm)
@@ -190,9 +204,9 @@ def normal_stress(
 def shear_displacement(theta: ArrayLike, theta_1: ArrayLike, slip: ArrayLike, radius: float) -> FloatArray:
     """Shear displacement along the rim, Eq. (8): ``j = r [theta_1 - theta - (1 - i)(sin theta_1 - sin theta)]`` [m]."""
     radius = _positive("radius", radius, "m")
-    th = np.asarray(theta, dtype=float)
-    th1 = np.asarray(theta_1, dtype=float)
-    i = np.asarray(slip, dtype=float)
+    th = _finite("theta", theta)
+    th1 = _finite("theta_1", theta_1)
+    i = _finite("slip", slip)
     return radius * (th1 - th - (1.0 - i) * (np.sin(th1) - np.sin(th)))
 
 
@@ -285,6 +299,8 @@ def _driven_integrals(sinkage, slip, soil, radius, width, theta_2, method, n_nod
         raise ValueError(f"theta_2 must be in [-pi/2, 0] rad (signed rear angle), got {theta_2!r}")
     if method not in ("integral", "triangular"):
         raise ValueError(f"method must be 'integral' or 'triangular', got {method!r}")
+    if isinstance(n_nodes, bool) or not isinstance(n_nodes, int | np.integer) or not 2 <= n_nodes <= 1000:
+        raise ValueError(f"n_nodes must be an integer in [2, 1000] (quadrature nodes per zone), got {n_nodes!r}")
     z, i = np.broadcast_arrays(_as_sinkage(sinkage, radius), np.asarray(slip, dtype=float))
     _check_slip(i)
     th1 = np.arccos(1.0 - z / radius)
@@ -405,8 +421,15 @@ def series_coefficients(
     Returns:
         ``(p, C)``: exponents ``n + 1/2``, shape (N,), and coefficients, shape (N, terms).
     """
-    n = np.atleast_1d(np.asarray(n, dtype=float))
-    modulus = np.atleast_1d(np.asarray(modulus, dtype=float))
+    n = np.atleast_1d(_finite("n", n))
+    modulus = np.atleast_1d(_finite("modulus", modulus))
+    if np.any(n <= 0.0) or np.any(n > 2.0):
+        raise ValueError(f"n must be in (0, 2], got values in [{n.min():g}, {n.max():g}]")
+    if np.any(modulus <= 0.0):
+        raise ValueError(f"modulus k1 + k2 b must be > 0 Pa, got values down to {modulus.min():g}")
+    radius = _positive("radius", radius, "m")
+    width = _positive("width", width, "m")
+    terms = int(check_range("terms", terms, 1, 10_000))
     j0 = math.sqrt(math.pi) * np.exp(special.gammaln(n + 1.0) - special.gammaln(n + 1.5)) / 2.0
     lead = 2.0**1.5 * modulus * width ** (1.0 - n) * math.sqrt(radius) * j0
     coef = np.empty((n.size, int(terms)))

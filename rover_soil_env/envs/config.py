@@ -14,11 +14,20 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from ..checks import check_finite
-from ..dynamics import GRAVITY, RoverParameters
+from ..checks import check_finite, check_range
+from ..dynamics import GRAVITY, GRAVITY_RANGE, RoverParameters
 from ..laws import law_names
 from ..soil import SoilParameters, soil_preset
-from .spec import ObservationField, observation_bounds, observation_fields
+from .spec import REWARD_TERMS, ObservationField, observation_bounds, observation_fields
+
+#: Accepted control period [s]: a 10 kHz controller (faster than any rover actuator loop) to 1 s.
+CONTROL_PERIOD_RANGE: tuple[float, float] = (1e-4, 1.0)
+#: Accepted progress_scale [m]: the potential divides ruts of mm to dm by it.
+PROGRESS_SCALE_RANGE: tuple[float, float] = (1e-4, 10.0)
+#: Largest reward weight (keeps every reward term finite for any accepted state).
+REWARD_WEIGHT_MAX = 1e6
+#: Largest actuator force [N] (a thousand times the default 200 N).
+FORCE_LIMIT_MAX = 2e5
 
 __all__ = [
     "CONFIG_KEYS",
@@ -85,23 +94,15 @@ class EnvConfig:
             if g.lower() not in GRAVITY:
                 raise ValueError(f"gravity must be a number [m/s^2] or one of {sorted(GRAVITY)}, got {g!r}")
             g = GRAVITY[g.lower()]
-        g = check_finite("gravity", g)
-        if g <= 0:
-            raise ValueError(f"gravity must be > 0 m/s^2, got {g!r}")
-        zeta = check_finite("damping_ratio", self.damping_ratio)
-        if zeta < 0:
-            raise ValueError(f"damping_ratio must be >= 0, got {zeta!r}")
-        fmax = check_finite("force_limit", self.force_limit)
-        if fmax <= 0:
-            raise ValueError(f"force_limit must be > 0 N, got {fmax!r}")
+        g = check_range("gravity", g, *GRAVITY_RANGE, unit="m/s^2")
+        zeta = check_range("damping_ratio", self.damping_ratio, 0.0, math.inf, high_open=True)
+        fmax = check_range("force_limit", self.force_limit, 0.0, FORCE_LIMIT_MAX, low_open=True, unit="N")
         rover = rover.with_(gravity=g, force_limit=fmax).with_damping_ratio(zeta)
         object.__setattr__(self, "rover", rover)
         object.__setattr__(self, "gravity", g)
         object.__setattr__(self, "damping_ratio", zeta)
         object.__setattr__(self, "force_limit", fmax)
-        dt = check_finite("control_period", self.control_period)
-        if not 0 < dt <= 1.0:
-            raise ValueError(f"control_period must be in (0, 1] s, got {dt!r}")
+        dt = check_range("control_period", self.control_period, *CONTROL_PERIOD_RANGE, unit="s")
         object.__setattr__(self, "control_period", dt)
         object.__setattr__(self, "n_range", _range_pair("n_range", self.n_range, 0.0, 2.0, positive=True))
         object.__setattr__(self, "k1_range", _range_pair("k1_range", self.k1_range, 0.0, 1e9))
@@ -115,25 +116,12 @@ class EnvConfig:
         object.__setattr__(
             self, "drop_height_range", _range_pair("drop_height_range", self.drop_height_range, 0.0, 5.0)
         )
-        clear = check_finite("success_clearance", self.success_clearance)
-        if not 0 <= clear <= 0.5:
-            raise ValueError(f"success_clearance must be in [0, 0.5] m, got {clear!r}")
+        clear = check_range("success_clearance", self.success_clearance, 0.0, 0.5, unit="m")
         object.__setattr__(self, "success_clearance", clear)
-        for key in (
-            "reward_success",
-            "reward_time",
-            "reward_energy",
-            "reward_accel",
-            "reward_progress",
-            "reward_buried",
-        ):
-            v = check_finite(key, getattr(self, key))
-            if v < 0:
-                raise ValueError(f"{key} must be >= 0 (it is a weight; signs are fixed), got {v!r}")
-            object.__setattr__(self, key, v)
-        ps = check_finite("progress_scale", self.progress_scale)
-        if ps <= 0:
-            raise ValueError(f"progress_scale must be > 0 m, got {ps!r}")
+        for term in REWARD_TERMS:  # weights >= 0: the signs are fixed by the spec
+            v = check_range(term.weight_arg, getattr(self, term.weight_arg), 0.0, REWARD_WEIGHT_MAX)
+            object.__setattr__(self, term.weight_arg, v)
+        ps = check_range("progress_scale", self.progress_scale, *PROGRESS_SCALE_RANGE, unit="m")
         object.__setattr__(self, "progress_scale", ps)
         if self.observation_mode not in ("default", "privileged"):
             raise ValueError(f"observation_mode must be 'default' or 'privileged', got {self.observation_mode!r}")

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from .. import kernel as kn
-from ..dynamics import SimulationError
+from ..dynamics import SimulationError, failure_message
 from ..kernel.layout import (
     F_ABSWORK,
     F_T,
@@ -350,6 +350,9 @@ class RoverBatch:
             self.obs,
             self.outputs,
         )
+        rows = np.zeros(self.num, dtype=np.bool_)
+        rows[idx] = True
+        self._check_finite(rows)
 
     def step(self, actions: np.ndarray, active: np.ndarray) -> None:
         """Advance the active rovers by one control period with normalised actions in [-1, 1], shape (N,)."""
@@ -368,14 +371,39 @@ class RoverBatch:
             self.reward_terms,
             self.outputs,
         )
+        self._check_finite(active)
         status = self.outputs[:, OUT_STATUS]
         bad = (status != kn.OK) & (status != kn.BURIED) & active
         if np.any(bad):
             i = int(np.argmax(bad))
-            raise SimulationError(
-                f"integrator failed ({kn.STATUS_NAMES[int(status[i])]}) in env {i} at t = {self.float_state[i, F_T]:.6g} s "
-                f"(soil n={self.soil[i, 0]:.4g}, k1={self.soil[i, 1]:.4g}, k2={self.soil[i, 2]:.4g}, "
+            where = (
+                f" in env {i} (soil n={self.soil[i, 0]:.4g}, k1={self.soil[i, 1]:.4g} Pa, k2={self.soil[i, 2]:.4g} N/m^3, "
                 f"drop {self.drop_height[i]:.4g} m)"
+            )
+            raise SimulationError(
+                failure_message(
+                    int(status[i]),
+                    int(self.int_state[i, J_STAGE]),
+                    float(self.float_state[i, F_T]),
+                    self.cfg.rover,
+                    where,
+                )
+            )
+
+    def _check_finite(self, rows: np.ndarray) -> None:
+        """Raise :class:`SimulationError` if an observation or reward term of ``rows`` is not finite.
+
+        The validation keeps every accepted configuration finite; this is the last guard, so
+        that a NaN or an infinity never reaches an agent.
+        """
+        finite = np.isfinite(self.obs).all(axis=1) & np.isfinite(self.reward_terms).all(axis=1)
+        bad = rows & ~finite
+        if np.any(bad):
+            i = int(np.argmax(bad))
+            raise SimulationError(
+                f"non-finite observation {self.obs[i].tolist()} or reward terms {self.reward_terms[i].tolist()} in env {i} "
+                f"at t = {self.float_state[i, F_T]:.6g} s (soil n={self.soil[i, 0]:.4g}, k1={self.soil[i, 1]:.4g} Pa, "
+                f"k2={self.soil[i, 2]:.4g} N/m^3, drop {self.drop_height[i]:.4g} m); please report it"
             )
 
     # --- accessors ---------------------------------------------------------------------------

@@ -24,11 +24,13 @@ from .layout import (
     J_STAGE,
     J_ZONE,
     MAX_EVENTS_PER_CALL,
+    MAX_RK_STEPS_PER_CALL,
     N_FS,
     N_JS,
     OK,
     SINKAGE,
     TOO_MANY_EVENTS,
+    WORK_BUDGET_EXCEEDED,
     new_scratch,
 )
 from .stages import advance_air, advance_sinkage, advance_stuck
@@ -43,10 +45,13 @@ def advance_state(y, fs, js, t_end, u, prm, K, V, stop_on_stage):
     ``stop_on_stage``: return right after the first stage change (at its exact time).
     """
     budget = MAX_EVENTS_PER_CALL
+    rk_steps_at_start = js[J_RKS]
     while fs[F_T] < t_end:
         budget -= 1
         if budget < 0:
             return TOO_MANY_EVENTS
+        if js[J_RKS] - rk_steps_at_start > MAX_RK_STEPS_PER_CALL:
+            return WORK_BUDGET_EXCEEDED
         stage = js[J_STAGE]
         if stage == SINKAGE:
             status = advance_sinkage(y, fs, js, t_end, u, prm, K, V)

@@ -33,11 +33,12 @@ SINKAGE = STAGE_NAMES.index("sinkage")
 STUCK = STAGE_NAMES.index("stuck")
 
 #: Return codes of the advancers.
-STATUS_NAMES: tuple[str, ...] = ("ok", "buried", "too many events", "step underflow")
+STATUS_NAMES: tuple[str, ...] = ("ok", "buried", "too many events", "step underflow", "work budget exceeded")
 OK = 0
 BURIED = 1  # the wheel sank deeper than its radius (the model's end, not a failure)
 TOO_MANY_EVENTS = 2
 STEP_UNDERFLOW = 3
+WORK_BUDGET_EXCEEDED = 4
 
 # --- mechanical state y -----------------------------------------------------------------------
 #: ``y``: body and wheel displacement [m] and velocity [m/s], downward positive.
@@ -142,6 +143,10 @@ TINY = 1e-300
 EPS = 2.2e-16
 #: Stage and bump-stop changes allowed in one call of the driver before it gives up.
 MAX_EVENTS_PER_CALL = 10_000
+#: Runge-Kutta step attempts (accepted or rejected) allowed in one call of the driver: at
+#: about 0.3 us a step, a call gives up after some 30 ms instead of hanging. A default rover
+#: needs about one step per 0.02 s control period.
+MAX_RK_STEPS_PER_CALL = 100_000
 
 
 def new_scratch() -> tuple[np.ndarray, np.ndarray]:

@@ -49,6 +49,7 @@ from .layout import (
     K_START,
     M_S,
     M_US,
+    MAX_RK_STEPS_PER_CALL,
     N_Y,
     OK,
     P_EXP,
@@ -66,6 +67,7 @@ from .layout import (
     V_UP,
     V_US,
     V_YNEW,
+    WORK_BUDGET_EXCEEDED,
     Z_S,
     Z_US,
 )
@@ -434,11 +436,13 @@ def advance_sinkage(y, fs, js, t_end, u, prm, K, V):
     Events (:func:`sink_event_value`): the wheel stops (then STUCK, pull-out or, grazing, more
     sinkage: :func:`enter_after_v_zero`), a bump-stop boundary, or burial at the wheel radius
     (returns ``BURIED``). Returns ``STEP_UNDERFLOW`` when the step collapses below round-off of
-    the clock, else ``OK``. The last accepted step length is kept in ``fs[F_H]`` for the next
+    the clock, ``WORK_BUDGET_EXCEEDED`` after ``MAX_RK_STEPS_PER_CALL`` step attempts (a
+    system stiffer than the validation allows), else ``OK``. The last accepted step length is kept in ``fs[F_H]`` for the next
     entry.
     """
     zone = js[J_ZONE]
     G = V[V_EVENTS:]  # pending events of a step: which, g0, slope0, g1, slope1
+    attempts = 0
     h_prop = fs[F_H] if fs[F_H] > 0.0 else initial_step(y, fs[F_ZMAX], prm)
     k1_valid = False
     bnd_v = (js[J_BND] & BND_STAGE) != 0
@@ -450,6 +454,10 @@ def advance_sinkage(y, fs, js, t_end, u, prm, K, V):
         h = min(h_prop, remaining)
         if h < STEP_UNDERFLOW_REL * max(1.0, fs[F_T]):
             return STEP_UNDERFLOW
+        attempts += 1
+        if attempts > MAX_RK_STEPS_PER_CALL:
+            fs[F_H] = h_prop
+            return WORK_BUDGET_EXCEEDED
         err = dp_step(y, h, u, zone, prm, K, V, k1_valid)
         k1_valid = True
         if not (err <= 1.0):
