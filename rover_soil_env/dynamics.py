@@ -353,6 +353,7 @@ class RoverSimulator:
         rtol = _check("rtol", rtol, 0.0, 1e-3)
         atol_position = _check("atol_position", atol_position, 0.0, unit="m")
         atol_velocity = _check("atol_velocity", atol_velocity, 0.0, unit="m/s")
+        soil.check_width(rover.width)  # a negative k1 needs a positive modulus at this wheel's width
         self.rover, self.soil, self.law = rover, soil, law
         p, coef = contact_law(soil, rover, law)
         prm = np.zeros(kn.N_FIXED + coef.size)

@@ -14,14 +14,27 @@ Bekker's form is ``sigma = (k_c / b + k_phi) * z ** n`` with ``k_c`` [N/m^(n+1)]
 so a Bekker-form soil maps to a Reece-form soil *at one width*; :func:`from_bekker` takes that
 width explicitly and :meth:`SoilParameters.to_bekker` inverts it.
 
+Negative ``k_c`` / ``k1``. Cohesionless sands often show the inverse size effect (larger plates
+sink less at the same pressure), which a Bekker fit expresses as ``k_c < 0``. What must hold is a
+positive modulus at the width in use, ``k_c / b + k_phi > 0`` or ``k1 + k2 b > 0``; it is checked
+where a width is known (:meth:`SoilParameters.check_width`, called by :meth:`~SoilParameters.modulus`,
+:func:`from_bekker`, :meth:`~SoilParameters.to_bekker`, :func:`soil_preset`, the simulator and
+the env). :func:`from_bekker`, :meth:`SoilParameters.from_dict` and :func:`load_soil` accept a
+negative ``k_c``/``k1`` (with ``k_phi``/``k2 > 0``); the bare constructor keeps rejecting
+``k1 < 0`` unless ``allow_negative_k1=True`` is given, so that a sign slip in code is still caught.
+
 Angles: ``phi`` is stored in **radians** (SI); :meth:`SoilParameters.phi_deg` and the
 ``phi_deg=`` argument of the constructors that read published tables take degrees.
 """
 
 from __future__ import annotations
 
+import json
 import math
+import os
 from dataclasses import asdict, dataclass, replace
+from dataclasses import field as dc_field
+from pathlib import Path
 from typing import Any
 
 __all__ = [
@@ -31,6 +44,7 @@ __all__ = [
     "from_bekker",
     "soil_preset",
     "preset_names",
+    "load_soil",
 ]
 
 
@@ -70,8 +84,9 @@ class SoilParameters:
 
     Attributes:
         n: Sinkage exponent, dimensionless, in (0, 2].
-        k1: Cohesive pressure-sinkage modulus [Pa], >= 0.
-        k2: Frictional pressure-sinkage modulus [N/m^3], >= 0; ``k1`` and ``k2`` not both 0.
+        k1: Cohesive pressure-sinkage modulus [Pa], >= 0 (or < 0 with ``allow_negative_k1``).
+        k2: Frictional pressure-sinkage modulus [N/m^3], >= 0; ``k1`` and ``k2`` not both 0;
+            > 0 when ``k1 < 0``.
         c: Cohesion [Pa], >= 0.
         phi: Internal friction angle [rad], in [0, pi/2).
         K: Janosi-Hanamoto shear deformation modulus [m], > 0.
@@ -79,6 +94,10 @@ class SoilParameters:
         c2: Wong-Reece slip coefficient of Eq. (4), in [0, 1]; ``c1 + c2 <= 1`` so that the
             peak stress stays inside the contact patch at every slip in [0, 1].
         name: Optional label (a preset name, for example).
+        allow_negative_k1: Accept ``k1 < 0`` (sands whose larger plates sink less; needs ``k2 > 0``).
+            The modulus ``k1 + k2 b`` is then positive only for ``b > -k1 / k2``, which
+            :meth:`check_width` verifies wherever a width is used. Set automatically by
+            :func:`from_bekker`, :meth:`from_dict` and :func:`load_soil` for such soils.
 
     The default ``c1 = 0.43`` and ``c2 = 0.32`` are Wong and Reece's (J. Terramechanics 4(1),
     1967) values as transcribed in public wheel-soil codes (the paper itself could not be
@@ -95,11 +114,23 @@ class SoilParameters:
     c1: float = 0.43
     c2: float = 0.32
     name: str = ""
+    allow_negative_k1: bool = dc_field(default=False, repr=False)
 
     def __post_init__(self) -> None:
         n = _check_range("n", self.n, 0.0, 2.0, low_open=True)
-        k1 = _check_range("k1", self.k1, 0.0, math.inf, high_open=True, unit="Pa")
-        k2 = _check_range("k2", self.k2, 0.0, math.inf, high_open=True, unit="N/m^3")
+        if not isinstance(self.allow_negative_k1, bool):
+            raise ValueError(f"allow_negative_k1 must be True or False, got {self.allow_negative_k1!r}")
+        if self.allow_negative_k1 and _check_finite("k1", self.k1) < 0.0:
+            k1 = _check_finite("k1", self.k1)
+            k2 = _check_range("k2", self.k2, 0.0, math.inf, low_open=True, high_open=True, unit="N/m^3")
+        else:
+            try:
+                k1 = _check_range("k1", self.k1, 0.0, math.inf, high_open=True, unit="Pa")
+            except ValueError as exc:
+                raise ValueError(
+                    f"{exc}; a negative k1 (larger plates sink less) needs allow_negative_k1=True and k2 > 0"
+                ) from None
+            k2 = _check_range("k2", self.k2, 0.0, math.inf, high_open=True, unit="N/m^3")
         if k1 == 0.0 and k2 == 0.0:
             raise ValueError("k1 [Pa] and k2 [N/m^3] must not both be zero (the soil would carry no load)")
         c = _check_range("c", self.c, 0.0, math.inf, high_open=True, unit="Pa")
@@ -129,13 +160,34 @@ class SoilParameters:
         return math.degrees(self.phi)
 
     def modulus(self, width: float) -> float:
-        """Combined modulus ``k1 + k2 * b`` [Pa] of Eq. (1) at wheel width ``b`` [m]."""
+        """Combined modulus ``k1 + k2 * b`` [Pa] of Eq. (1) at wheel width ``b`` [m].
+
+        Raises:
+            ValueError: the modulus is not positive at this width (only possible with ``k1 < 0``).
+        """
+        return self.check_width(width)
+
+    def check_width(self, width: float) -> float:
+        """Check that the modulus ``k1 + k2 b`` is positive at width ``b`` [m]; returns it [Pa].
+
+        Raises:
+            ValueError: naming the width and the modulus when ``k1 + k2 b <= 0``.
+        """
         width = _check_range("width", width, 0.0, math.inf, low_open=True, high_open=True, unit="m")
-        return self.k1 + self.k2 * width
+        modulus = self.k1 + self.k2 * width
+        if not modulus > 0.0:
+            label = f"soil {self.name!r}" if self.name else "soil"
+            raise ValueError(
+                f"{label} has no bearing modulus at width b = {width:g} m: k1 + k2 b = {self.k1:g} Pa + "
+                f"{self.k2:g} N/m^3 * {width:g} m = {modulus:g} Pa <= 0 (a negative k1 needs b > "
+                f"-k1/k2 = {-self.k1 / self.k2 if self.k2 > 0 else math.inf:g} m)"
+            )
+        return modulus
 
     def to_bekker(self, width: float) -> BekkerSoil:
         """Bekker-form moduli that give the same pressure at width ``width`` [m]."""
         width = _check_range("width", width, 0.0, math.inf, low_open=True, high_open=True, unit="m")
+        self.check_width(width)
         scale = width ** (1.0 - self.n)
         return BekkerSoil(
             n=self.n,
@@ -152,12 +204,18 @@ class SoilParameters:
         return replace(self, **changes)
 
     def as_dict(self) -> dict[str, Any]:
-        """Plain dict of the fields (``phi`` in radians)."""
-        return asdict(self)
+        """Plain dict of the fields (``phi`` in radians); ``allow_negative_k1`` only when set."""
+        values = asdict(self)
+        if not values["allow_negative_k1"]:
+            del values["allow_negative_k1"]
+        return values
 
     @classmethod
     def from_dict(cls, values: dict[str, Any]) -> SoilParameters:
         """Build from a dict with the field names; ``phi_deg`` may replace ``phi``.
+
+        A negative ``k1`` is accepted (``allow_negative_k1`` is then set, ``k2 > 0`` required);
+        the modulus is checked where the width is known.
 
         Raises:
             ValueError: unknown keys, missing ``n``/``k1``/``k2``, or out-of-range values.
@@ -169,13 +227,18 @@ class SoilParameters:
             if "phi" in values:
                 raise ValueError("give either phi [rad] or phi_deg [deg], not both")
             values["phi"] = math.radians(_check_finite("phi_deg", values.pop("phi_deg")))
-        allowed = {"n", "k1", "k2", "c", "phi", "K", "c1", "c2", "name"}
+        allowed = {"n", "k1", "k2", "c", "phi", "K", "c1", "c2", "name", "allow_negative_k1"}
         unknown = sorted(set(values) - allowed)
         if unknown:
             raise ValueError(f"unknown soil field(s) {unknown}; allowed: {sorted(allowed | {'phi_deg'})}")
         missing = [key for key in ("n", "k1", "k2") if key not in values]
         if missing:
             raise ValueError(f"soil dict is missing required field(s) {missing}")
+        if "allow_negative_k1" not in values:
+            try:
+                values["allow_negative_k1"] = float(values["k1"]) < 0.0
+            except (TypeError, ValueError):
+                pass  # the constructor names the bad value
         return cls(**values)
 
 
@@ -233,14 +296,32 @@ def from_bekker(
 
     ``k1 = k_c * b**(n-1)`` [Pa], ``k2 = k_phi * b**(n-1)`` [N/m^3], so that
     ``(k_c/b + k_phi) z^n == (k1 + k2 b) (z/b)^n`` for every ``z`` at ``b = width``.
+
+    A negative ``k_c`` (the inverse size effect of many sands) is accepted when ``k_phi > 0``
+    and the modulus ``k_c / b + k_phi`` is positive at ``b = width``.
+
+    Raises:
+        ValueError: out-of-range values, or a modulus ``<= 0`` at this width (naming both).
     """
     n = _check_range("n", n, 0.0, 2.0, low_open=True)
     width = _check_range("width", width, 0.0, math.inf, low_open=True, high_open=True, unit="m")
-    k_c = _check_range("k_c", k_c, 0.0, math.inf, high_open=True, unit="N/m^(n+1)")
-    k_phi = _check_range("k_phi", k_phi, 0.0, math.inf, high_open=True, unit="N/m^(n+2)")
+    if _check_finite("k_c", k_c) < 0.0:
+        k_c = _check_finite("k_c", k_c)
+        k_phi = _check_range("k_phi", k_phi, 0.0, math.inf, low_open=True, high_open=True, unit="N/m^(n+2)")
+        if not k_c / width + k_phi > 0.0:
+            raise ValueError(
+                f"Bekker soil has no bearing modulus at width b = {width:g} m: k_c / b + k_phi = "
+                f"{k_c:g} / {width:g} + {k_phi:g} = {k_c / width + k_phi:g} N/m^(n+2) <= 0"
+            )
+        extra.setdefault("allow_negative_k1", True)
+    else:
+        k_c = _check_range("k_c", k_c, 0.0, math.inf, high_open=True, unit="N/m^(n+1)")
+        k_phi = _check_range("k_phi", k_phi, 0.0, math.inf, high_open=True, unit="N/m^(n+2)")
     scale = width ** (n - 1.0)
     phi = math.radians(_check_finite("phi_deg", phi_deg))
-    return SoilParameters(n=n, k1=k_c * scale, k2=k_phi * scale, c=c, phi=phi, K=K, **extra)
+    soil = SoilParameters(n=n, k1=k_c * scale, k2=k_phi * scale, c=c, phi=phi, K=K, **extra)
+    soil.check_width(width)
+    return soil
 
 
 # Published Bekker-form values. Units: k_c N/m^(n+1), k_phi N/m^(n+2), c Pa, phi deg, K m.
@@ -324,3 +405,79 @@ def soil_preset(name: str, width: float, **extra: Any) -> SoilParameters:
     if name not in SOIL_PRESETS:
         raise ValueError(f"unknown soil preset {name!r}; known presets: {preset_names()}")
     return SOIL_PRESETS[name].to_reece(width, **extra)
+
+
+_BEKKER_KEYS = {"n", "k_c", "k_phi", "c", "phi_deg", "K", "name", "source"}
+
+
+def load_soil(path: str | os.PathLike[str], width: float | None = None) -> SoilParameters:
+    """Read a soil file: JSON (stdlib) or YAML (``.yml``/``.yaml``, needs PyYAML; ``safe_load``).
+
+    The file holds one flat mapping, either the fields of :class:`SoilParameters` (Reece form,
+    what :meth:`SoilParameters.from_dict` accepts; ``rover-soil identify`` writes these) or a
+    Bekker-form soil with the keys of :class:`BekkerSoil` (``n``, ``k_c``, ``k_phi``, optional
+    ``c``, ``phi_deg``, ``K``, ``name``, ``source``), converted at ``width``. Nothing in the file
+    is executed.
+
+    Args:
+        path: File path.
+        width: Wheel width ``b`` [m]; needed for a Bekker-form file, and when given the modulus
+            of a Reece-form soil is checked at it.
+
+    Raises:
+        ValueError: unreadable file, not a mapping, unknown keys, bad values (the path is named).
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ValueError(f"cannot read soil file {str(path)!r}: {exc.strerror or exc}") from None
+    if suffix == ".json":
+        try:
+            values = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"soil file {str(path)!r} is not valid JSON: {exc}") from None
+    elif suffix in (".yml", ".yaml"):
+        try:
+            import yaml
+        except ImportError:
+            raise ValueError(
+                f"reading the YAML soil file {str(path)!r} needs PyYAML (pip install pyyaml, or the 'rl' extra); "
+                "or use the JSON file written next to it"
+            ) from None
+        try:
+            values = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            raise ValueError(f"soil file {str(path)!r} is not valid YAML: {exc}") from None
+    else:
+        raise ValueError(f"soil file {str(path)!r} must end in .json, .yml or .yaml")
+    if not isinstance(values, dict):
+        raise ValueError(f"soil file {str(path)!r} must hold one mapping of soil fields, got {type(values).__name__}")
+    try:
+        if "k_c" in values or "k_phi" in values:
+            unknown = sorted(set(values) - _BEKKER_KEYS)
+            if unknown:
+                raise ValueError(f"unknown Bekker soil field(s) {unknown}; allowed: {sorted(_BEKKER_KEYS)}")
+            missing = [key for key in ("n", "k_c", "k_phi") if key not in values]
+            if missing:
+                raise ValueError(f"Bekker soil is missing required field(s) {missing}")
+            if width is None:
+                raise ValueError("a Bekker-form soil needs the wheel width to convert at (width=...)")
+            bekker = BekkerSoil(
+                n=values["n"],
+                k_c=values["k_c"],
+                k_phi=values["k_phi"],
+                c=values.get("c", 0.0),
+                phi_deg=values.get("phi_deg", 30.0),
+                K=values.get("K", 0.01),
+                name=values.get("name", ""),
+                source=values.get("source", ""),
+            )
+            return bekker.to_reece(width)
+        soil = SoilParameters.from_dict(values)
+        if width is not None:
+            soil.check_width(width)
+        return soil
+    except ValueError as exc:
+        raise ValueError(f"soil file {str(path)!r}: {exc}") from None

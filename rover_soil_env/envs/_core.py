@@ -10,6 +10,7 @@ termination bookkeeping.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -17,7 +18,7 @@ import numpy as np
 
 from .. import _kernel as kn
 from ..dynamics import GRAVITY, RoverParameters
-from ..soil import SoilParameters, soil_preset
+from ..soil import SoilParameters, load_soil, soil_preset
 from ..soil import _check_finite as _num
 from ..terramechanics import clamped_wheel_kz_paper, series_coefficients
 
@@ -214,14 +215,25 @@ class EnvConfig:
 
 
 def resolve_soil(value: Any, width: float) -> SoilParameters:
-    """A soil from ``options["soil"]``: a preset name, a SoilParameters or a dict of its fields."""
+    """A soil from ``options["soil"]``: a preset name, a soil file path (.yml/.yaml/.json, see
+    :func:`~rover_soil_env.soil.load_soil`), a SoilParameters, an object with ``to_reece(width)``
+    (a BekkerSoil or an identified fit) or a dict of SoilParameters fields; the modulus is checked at ``width``."""
+    if hasattr(value, "to_reece") and not isinstance(value, SoilParameters):
+        value = value.to_reece(width)
     if isinstance(value, SoilParameters):
+        value.check_width(width)
         return value
+    if isinstance(value, str | os.PathLike) and str(value).lower().endswith((".yml", ".yaml", ".json")):
+        return load_soil(value, width)
     if isinstance(value, str):
         return soil_preset(value, width)
     if isinstance(value, dict):
-        return SoilParameters.from_dict(value)
-    raise ValueError(f"options['soil'] must be a preset name, a SoilParameters or a dict, got {type(value).__name__}")
+        soil = SoilParameters.from_dict(value)
+        soil.check_width(width)
+        return soil
+    raise ValueError(
+        f"options['soil'] must be a preset name, a soil file, a SoilParameters or a dict, got {type(value).__name__}"
+    )
 
 
 def check_options(options: dict | None, cfg: EnvConfig) -> tuple[SoilParameters | None, float | None]:
@@ -395,7 +407,11 @@ class RoverBatch:
             p = n + 0.5
             coef = np.array(
                 [
-                    [clamped_wheel_kz_paper(SoilParameters(n=a, k1=b, k2=c), r.radius, r.width)]
+                    [
+                        clamped_wheel_kz_paper(
+                            SoilParameters(n=a, k1=b, k2=c, allow_negative_k1=bool(b < 0)), r.radius, r.width
+                        )
+                    ]
                     for a, b, c in zip(n, k1, k2)
                 ]
             )
