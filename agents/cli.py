@@ -1,4 +1,4 @@
-"""``rover-soil`` command line: ``train``, ``evaluate``, ``tune`` and ``benchmark``."""
+"""``rover-soil`` command line: ``train``, ``evaluate``, ``tune``, ``benchmark`` and ``identify``."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ COMMANDS = {
     "evaluate": ("agents.evaluate", "rank controllers against the passive, undamped reference"),
     "tune": ("agents.tune", "tune the classical controllers on training scenarios"),
     "benchmark": ("benchmarks.run", "speed and accuracy benchmarks"),
+    "identify": ("agents.identify", "fit soil parameters to plate-sinkage tests, with uncertainty"),
 }
 
 
