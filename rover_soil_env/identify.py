@@ -181,24 +181,24 @@ def _check_curve(where: str, z: FloatArray, f: FloatArray, first_line: int | Non
     for name, values in (("sinkage_m", z), ("force_N", f)):
         bad = np.flatnonzero(~np.isfinite(values))
         if bad.size:
-            raise PlateDataError(f"{where}: {row(int(bad[0]))}: {name} is {values[bad[0]]!r} (NaN or infinite)")
+            raise PlateDataError(f"{where}: {row(int(bad[0]))}: {name} is {float(values[bad[0]])!r} (NaN or infinite)")
     neg = np.flatnonzero(z < 0.0)
     if neg.size:
         i = int(neg[0])
         raise PlateDataError(
-            f"{where}: {row(i)}: negative sinkage_m {z[i]!r} m (sinkage is measured downward from the surface, >= 0)"
+            f"{where}: {row(i)}: negative sinkage_m {float(z[i])!r} m (sinkage is measured downward from the surface, >= 0)"
         )
     dec = np.flatnonzero(np.diff(z) < 0.0)
     if dec.size:
         i = int(dec[0]) + 1
         raise PlateDataError(
-            f"{where}: {row(i)}: sinkage_m decreases from {z[i - 1]!r} to {z[i]!r} m; give the loading part only "
+            f"{where}: {row(i)}: sinkage_m decreases from {float(z[i - 1])!r} to {float(z[i])!r} m; give the loading part only "
             "(sinkage non-decreasing)"
         )
     if not np.max(f) > 0.0:
         raise PlateDataError(f"{where}: no positive force in the curve")
     if not z[-1] > z[0]:
-        raise PlateDataError(f"{where}: sinkage does not increase (all rows at {z[0]!r} m)")
+        raise PlateDataError(f"{where}: sinkage does not increase (all rows at {float(z[0])!r} m)")
 
 
 def parse_diameter(path: str | Path) -> float | None:
@@ -477,8 +477,8 @@ class ModelFit:
     offsets: FloatArray
     test_names: tuple[str, ...]
     test_diameters: tuple[float, ...]
-    offset: str
-    plate_length: str
+    offset: OffsetMode
+    plate_length: PlateLength
     rms_rel_error: float
     success: bool
     at_bound: tuple[str, ...] = ()
@@ -486,7 +486,7 @@ class ModelFit:
 
     def pressure(self, diameter: float, sinkage: ArrayLike) -> FloatArray:
         """Pressure [Pa] under a plate of diameter ``diameter`` [m] at ``sinkage`` [m]."""
-        return model_pressure(self.model, self.params, diameter, sinkage, self.plate_length)  # type: ignore[arg-type]
+        return model_pressure(self.model, self.params, diameter, sinkage, self.plate_length)
 
     def force(self, diameter: float, sinkage: ArrayLike) -> FloatArray:
         """Force [N] on a plate of diameter ``diameter`` [m] at (offset-corrected) ``sinkage`` [m]."""
@@ -511,7 +511,7 @@ class ModelFit:
             k_c, k_phi = self.params["k1"] * scale, self.params["k2"] * scale
         else:
             d = self.wheel_plate_diameter(width) if plate_diameter is None else float(plate_diameter)
-            k_c, k_phi = 0.0, float(model_modulus(self.model, self.params, d, self.plate_length))  # type: ignore[arg-type]
+            k_c, k_phi = 0.0, float(model_modulus(self.model, self.params, d, self.plate_length))
         return BekkerSoil(
             n=n,
             k_c=k_c,
@@ -582,7 +582,8 @@ def _initial_theta(
     tests: Sequence[PlateTest], model: str, d_ref: tuple[float, float]
 ) -> tuple[float, dict[float, float]]:
     """Per-test log-log line over the upper part of each curve: n and ln P(z_ref) per diameter."""
-    ns, lps = [], {}
+    ns: list[float] = []
+    lps: dict[float, list[float]] = {}
     for t in tests:
         keep = (t.force > 0.2 * t.force.max()) & (t.sinkage > 0.0)
         if np.count_nonzero(keep) < 3:
@@ -737,7 +738,7 @@ def fit_model(
 def _rel_errors(fit: ModelFit, tests: Sequence[PlateTest], force_floor: float, bins: int | None) -> tuple[float, float]:
     """Weighted RMS and weighted mean relative force error (fractions) of ``fit`` on ``tests``."""
     data = _Data.build(tests, force_floor, bins)
-    pred = data.predict(fit.model, fit.params, fit.offsets, fit.plate_length)  # type: ignore[arg-type]
+    pred = data.predict(fit.model, fit.params, fit.offsets, fit.plate_length)
     rel = (pred - data.f) / data.scale
     rms = float(np.sqrt(np.sum(data.share * rel**2) / len(tests)))
     mean = float(np.sum(data.share * rel) / len(tests))
@@ -755,7 +756,7 @@ def _fit_offsets_only(
         data = _Data.build([t], force_floor, bins)
 
         def residual(x: FloatArray, data: _Data = data) -> FloatArray:
-            return data.w * (data.predict(fit.model, fit.params, x, fit.plate_length) - data.f)  # type: ignore[arg-type]
+            return data.w * (data.predict(fit.model, fit.params, x, fit.plate_length) - data.f)
 
         sol = least_squares(residual, np.zeros(1), bounds=([-offset_bound], [offset_bound]))
         out[j] = sol.x[0]
@@ -810,10 +811,7 @@ class Bootstrap:
         """Band [N] of the fitted force on a plate of diameter ``diameter`` [m] at ``sinkage`` [m]."""
         area = math.pi * diameter**2 / 4.0
         pl = self.point.plate_length
-        return self.band(
-            model_pressure(self.model, p, diameter, sinkage, pl) * area  # type: ignore[arg-type]
-            for p in self.sample_params()
-        )
+        return self.band(model_pressure(self.model, p, diameter, sinkage, pl) * area for p in self.sample_params())
 
     def to_dict(self) -> dict[str, Any]:
         return {
