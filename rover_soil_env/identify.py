@@ -1422,8 +1422,9 @@ def report_markdown(
         lines += [
             "## Cross-validation (leave one diameter out)",
             "",
-            "Fit on the other diameters, predict the held-out tests (only their own offsets fitted). "
-            "Weighted RMS relative force error, with the weighted mean error (bias; > 0 over-predicts) in brackets.",
+            "Fit on the other diameters, predict the held-out tests"
+            + (" (only their own offsets fitted). " if s["offset"] == "fit" else " (offsets 0). ")
+            + "Weighted RMS relative force error, with the weighted mean error (bias; > 0 over-predicts) in brackets.",
             "",
             "| model |" + head + " mean RMS |",
             "|---|" + "---|" * (len(cv.diameters) + 1),
