@@ -89,9 +89,17 @@ __all__ = [
     "bootstrap",
     "cross_validate",
     "predict_wheel",
+    "model_modulus",
     "model_pressure",
     "synthetic_plate_tests",
     "write_soil_file",
+    "soil_file_values",
+    "Identification",
+    "identify",
+    "write_outputs",
+    "report_markdown",
+    "plot_fits",
+    "plot_wheel_prediction",
 ]
 
 FloatArray = NDArray[np.float64]
