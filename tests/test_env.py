@@ -114,9 +114,15 @@ def test_fresh_observation_arrays():
 
 
 def test_default_ranges_cover_every_preset():
+    """Every literature preset; the measured CMU sand is out of distribution by design (n 1.37, k1 < 0)."""
+    from rover_soil_env.soil import MEASURED_PRESETS
+
     env = gym.make(ENV_ID)
     cfg = env.unwrapped.config
-    for name in SOIL_PRESETS:
+    assert set(MEASURED_PRESETS) == {"cmu_sandbox_sand"}
+    cmu = soil_preset("cmu_sandbox_sand", cfg.rover.width)
+    assert cmu.n > cfg.n_range[1] and cmu.k1 < cfg.k1_range[0]
+    for name in sorted(set(SOIL_PRESETS) - set(MEASURED_PRESETS)):
         s = soil_preset(name, cfg.rover.width)
         assert cfg.n_range[0] <= s.n <= cfg.n_range[1], name
         assert cfg.k1_range[0] <= s.k1 <= cfg.k1_range[1], name

@@ -17,7 +17,8 @@ from rover_soil_env.terramechanics import pressure_sinkage
         ("n", 0.0, r"n must be in \(0, 2\]"),
         ("n", 2.5, r"n must be in \(0, 2\]"),
         ("n", float("nan"), "n must be finite"),
-        ("k1", -1.0, "k1 must be in"),
+        # k1 = -1 with k2 > 0 is a valid sand since the negative-k1 change (issue: soils from measurements)
+        ("k1", 2e12, "k1 must be in"),
         ("k2", -1.0, "k2 must be in"),
         ("c", -5.0, "c must be in"),
         ("phi", math.pi / 2, "phi must be in"),

@@ -9,6 +9,7 @@ sampling, also used by the evaluation to build fixed scenario sets); :func:`chec
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
@@ -17,7 +18,7 @@ import numpy as np
 from ..checks import check_finite, check_range
 from ..dynamics import GRAVITY, GRAVITY_RANGE, RoverParameters
 from ..laws import law_names
-from ..soil import SoilParameters, soil_preset
+from ..soil import SoilParameters, load_soil, soil_preset
 from .spec import REWARD_TERMS, ObservationField, observation_bounds, observation_fields
 
 #: Accepted control period [s]: a 10 kHz controller (faster than any rover actuator loop) to 1 s.
@@ -143,14 +144,29 @@ class EnvConfig:
 
 
 def resolve_soil(value: Any, width: float) -> SoilParameters:
-    """A soil from ``options["soil"]``: a preset name, a SoilParameters or a dict of its fields."""
+    """A soil from ``options["soil"]``, checked at the wheel width ``width`` [m].
+
+    Accepted: a preset name, a soil file path (``.yml``/``.yaml``/``.json``, read by
+    :func:`~rover_soil_env.soil.load_soil`, which runs no code from it), a SoilParameters, an
+    object with ``to_reece(width)`` (a BekkerSoil or an identified fit) or a dict of
+    SoilParameters fields.
+    """
+    if hasattr(value, "to_reece") and not isinstance(value, SoilParameters):
+        value = value.to_reece(width)
     if isinstance(value, SoilParameters):
+        value.check_width(width)
         return value
+    if isinstance(value, str | os.PathLike) and str(value).lower().endswith((".yml", ".yaml", ".json")):
+        return load_soil(value, width)
     if isinstance(value, str):
         return soil_preset(value, width)
     if isinstance(value, dict):
-        return SoilParameters.from_dict(value)
-    raise ValueError(f"options['soil'] must be a preset name, a SoilParameters or a dict, got {type(value).__name__}")
+        soil = SoilParameters.from_dict(value)
+        soil.check_width(width)
+        return soil
+    raise ValueError(
+        f"options['soil'] must be a preset name, a soil file, a SoilParameters or a dict, got {type(value).__name__}"
+    )
 
 
 def check_options(options: dict[str, Any] | None, cfg: EnvConfig) -> tuple[SoilParameters | None, float | None]:

@@ -107,8 +107,8 @@ class RoverSoilDropEnv(gym.Env):
     | ``law`` | str | ``"series"`` | soil loading law of :mod:`rover_soil_env.dynamics` (``"series"``, ``"exact"``, ``"paper"``) |
     | ``render_mode`` | str or None | None | ``"rgb_array"`` |
 
-    The default soil ranges cover every shipped preset converted to Reece form at the default
-    wheel width (0.16 m): n 0.5 (clayey soil) to 1.1 (dry sand), k1 824 Pa (dry sand) to
+    The default soil ranges cover every literature preset converted to Reece form at the default
+    wheel width (0.16 m; the measured ``cmu_sandbox_sand`` is out of distribution by design): n 0.5 (clayey soil) to 1.1 (dry sand), k1 824 Pa (dry sand) to
     1.50e5 Pa (LETE sand), k2 2.60e5 N/m^3 (DLR Mars simulant) to 7.79e6 N/m^3 (LETE sand).
 
     ## Version History
