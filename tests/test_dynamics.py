@@ -25,6 +25,7 @@ SAND = soil_preset("dry_sand", ROVER.width)
 
 def test_default_rover_is_documented_mer_class():
     r = ROVER
+    # independent: the documented MER-class values and the definitions of the damping ratios (README)
     assert 4 * r.total_mass == pytest.approx(180.0)
     assert (r.radius, r.width, r.gravity) == (0.13, 0.16, GRAVITY["mars"])
     assert r.damping_ratio == pytest.approx(0.3)
@@ -54,6 +55,7 @@ def test_invalid_rover_parameters(kwargs, match):
 
 def test_modal_analysis_eqs_31_33():
     omega, phi = modal_analysis(ROVER)
+    # independent: Eqs. (31)-(33); round-off (measured: omega_1 = 2.4e-7 rad/s, a sqrt of round-off; else <= 2e-15)
     assert omega[0] == pytest.approx(0.0, abs=1e-6)
     assert omega[1] == pytest.approx(math.sqrt(ROVER.k_s / ROVER.reduced_mass), rel=1e-12)
     np.testing.assert_allclose(phi[:, 0], [1.0, 1.0], rtol=1e-12)
@@ -69,6 +71,7 @@ def test_airborne_motion_is_free_fall_plus_mode_2():
     t = traj.t
     w2 = math.sqrt(rover.k_s / rover.reduced_mass)
     d = traj.z_s - traj.z_us
+    # independent: closed-form free fall plus mode 2; round-off (measured: 1.1e-15 m, 1.1e-12 N s)
     np.testing.assert_allclose(d, rover.static_compression * np.cos(w2 * t), atol=1e-13)
     momentum = rover.m_s * traj.v_s + rover.m_us * traj.v_us
     np.testing.assert_allclose(momentum, rover.total_mass * rover.gravity * t, rtol=1e-12, atol=1e-12)
@@ -77,7 +80,7 @@ def test_airborne_motion_is_free_fall_plus_mode_2():
 def test_airborne_momentum_between_bounces():
     traj = simulate(ROVER.with_damping_ratio(0.0), SAND, drop_height=0.3, duration=2.0, output_dt=1e-3)
     air = [iv for iv in traj.stage_intervals() if iv[2] == "air"]
-    assert len(air) >= 2
+    assert len(air) >= 2  # regression value (measured here: 4 airborne intervals)
     m = ROVER.total_mass
     checked = 0
     for a, b, _ in air:
@@ -85,9 +88,10 @@ def test_airborne_momentum_between_bounces():
         if idx.size < 3:
             continue
         p = ROVER.m_s * traj.v_s[idx] + ROVER.m_us * traj.v_us[idx]
+        # independent: momentum gains M g t in free fall; round-off (measured: 4.1e-13 N s)
         np.testing.assert_allclose(p - p[0], m * ROVER.gravity * (traj.t[idx] - traj.t[idx[0]]), atol=1e-11)
         checked += 1
-    assert checked >= 2
+    assert checked >= 2  # regression value (measured here: 4 intervals checked)
 
 
 ZETAS = [0.0, 0.3, 0.7, 1.5]
@@ -98,7 +102,7 @@ def _compare(rover, soil, **kw):
     traj = simulate(rover, soil, **kw)
     ref = simulate_reference(rover, soil, **kw)
     assert [(a, b) for _, a, b in traj.events] == [(a, b) for _, a, b in ref.events]
-    # bound from the independent reference (DOP853, rtol 1e-10); measured here: <= 1.3e-8 and 4.6e-10 s
+    # independent: solve_ivp DOP853 reference (rtol 1e-10); measured here: <= 1.3e-8 relative and 4.6e-10 s
     assert traj.peak_sinkage == pytest.approx(ref.peak_sinkage, rel=1e-7)
     for (t1, _, _), (t2, _, _) in zip(traj.events, ref.events):
         assert abs(t1 - t2) < 1e-7
@@ -112,7 +116,7 @@ def test_matches_solve_ivp_dop853(zeta, n):
     rover = ROVER.with_damping_ratio(zeta)
     soil = SAND.with_(n=n)
     traj, ref = _compare(rover, soil, drop_height=0.3, duration=1.5)
-    assert len(traj.events) >= 2
+    assert len(traj.events) >= 2  # regression value (measured here: 2 to 12 stage changes)
 
 
 @pytest.mark.parametrize("law", ["paper", "exact"])
@@ -125,6 +129,7 @@ def test_matches_reference_with_bump_stops_and_force():
     rover = ROVER.with_damping_ratio(0.1).with_(stroke_min=-0.002, stroke_max=0.02)
     traj = simulate(rover, SAND, drop_height=0.4, duration=1.0, output_dt=1e-4)
     d = traj.z_s - traj.z_us
+    # regression value (measured here: stroke from -2.39 mm to 26.9 mm against limits of -2 mm and 20 mm)
     assert d.max() > rover.stroke_max and d.min() < rover.stroke_min
     _compare(rover, SAND, drop_height=0.4, duration=1.0, force=-40.0)
 
@@ -153,14 +158,16 @@ def test_energy_balance(zeta):
     e0 = traj.mechanical_energy()[0]
     balance = traj.mechanical_energy() + traj.soil_work() + _damper_loss_running(traj) - traj.actuator_work
     scale = abs(e0) + traj.soil_work()[-1]
-    assert np.max(np.abs(balance - e0)) / scale < 1e-6
+    assert np.max(np.abs(balance - e0)) / scale < 1e-6  # independent: energy balance (measured here: <= 1.6e-9)
     # the actuator work is the closed form -sum u (delta d) per hold; check against quadrature too
     power = -traj.force[:-1] * np.diff(traj.z_s - traj.z_us)
+    # independent: exact identity for the zero-order-hold force; round-off (measured here: <= 3.8e-14)
     assert traj.actuator_work[-1] == pytest.approx(np.sum(power), rel=1e-9, abs=1e-9)
     # |u d'| integrated exactly (split at the stroke's turning points) against dense samples
     abs_power = np.abs(traj.force[:-1] * np.diff(traj.z_s - traj.z_us))
+    # independent: dense-sample sum of |u delta d| (measured here: <= 1.1e-7, turning points inside samples)
     assert traj.actuator_abs_work[-1] == pytest.approx(np.sum(abs_power), rel=1e-6)
-    assert traj.actuator_abs_work[-1] > abs(traj.actuator_work[-1])
+    assert traj.actuator_abs_work[-1] > abs(traj.actuator_work[-1])  # independent: triangle inequality
 
 
 def _damper_loss_running(traj):
@@ -201,29 +208,33 @@ def test_rigid_suspension_limit_matches_energy_solution():
 
     z_rigid = optimize.brentq(balance, 1e-6, rover.radius, xtol=1e-16)
     err = [z / z_rigid - 1 for z in sinkage]
+    # independent: 1/k_s convergence to the energy solution (measured here: ratios 9.959 and 9.9996)
     assert err[0] / err[1] == pytest.approx(10.0, rel=0.02)
     assert err[1] / err[2] == pytest.approx(10.0, rel=0.02)
-    assert abs(err[2]) < 1.1e-5
+    assert abs(err[2]) < 1.1e-5  # regression value (measured here: -1.014e-5)
     extrapolated = (10.0 * sinkage[2] - sinkage[1]) / 9.0
-    assert extrapolated == pytest.approx(z_rigid, rel=1e-8)
+    assert extrapolated == pytest.approx(z_rigid, rel=1e-8)  # independent: energy solution (measured here: -4.8e-10)
 
 
 def test_static_equilibrium_sinkage():
     """At rest at the static sinkage the rover stays put; slightly shallower, it sinks to it."""
     z_star = static_sinkage(ROVER, SAND)
     sim = RoverSimulator(ROVER, SAND)
+    # independent: static equilibrium F(z*) = M g; round-off (measured 1.0e-15)
     assert sim.loading_force(z_star) == pytest.approx(ROVER.total_mass * ROVER.gravity, rel=1e-12)
     d = ROVER.static_compression
     st = kn.KernelState([z_star * (1 - 1e-9) + d, z_star * (1 - 1e-9), 0.0, 0.0], 0.0, kn.STUCK, 0, z_star * (1 - 1e-9))
     events = []
     sim.advance(st, 2.0, 0.0, events)
     # the weight exceeds the soil's capacity by 1e-9 relative: it creeps to z_star and rests
+    # independent: equilibrium at z*, at rest (measured here: zmax 3.6e-10 relative, v_s 3.2e-15 m/s)
     assert st.zmax == pytest.approx(z_star, rel=1e-8)
     assert st.stage == kn.STUCK
     assert abs(st.y[2]) < 1e-6
     # deeper rut: the rover simply rests, nothing moves
     st = kn.KernelState([1.2 * z_star + d, 1.2 * z_star, 0.0, 0.0], 0.0, kn.STUCK, 0, 1.2 * z_star)
     sim.advance(st, 2.0, 0.0, events)
+    # independent: nothing moves, round-off (measured: exact)
     assert st.stage == kn.STUCK and st.y[0] == pytest.approx(1.2 * z_star + d, abs=1e-15)
 
 
@@ -239,13 +250,15 @@ def test_pullout_condition_eq34():
         if events and events[-1][1:] == (kn.STUCK, kn.AIR):
             d = st.y[0] - st.y[1]
             accel = rover.gravity - kn.suspension_push(d, st.y[2], 0.0, st.zone, sim.params) / rover.m_s
+            # independent: Eq. (34) closed form (measured here: <= 6.0e-15)
             assert accel == pytest.approx((1 + 1 / rover.eta) * rover.gravity, rel=1e-9)
             found += 1
-    assert found >= 1
+    assert found >= 1  # regression value (measured here: 2, the loop's cap; 4 pull-outs in 3 s)
 
 
 def test_plastic_rut_and_stage_invariants():
     traj = simulate(ROVER.with_damping_ratio(0.0), SAND, drop_height=0.4, duration=3.0, output_dt=5e-4)
+    # independent: plastic-soil stage invariants, exact or round-off (measured: hold exactly, stuck reaction >= 5.5 N)
     assert np.all(np.diff(traj.rut_depth) >= 0)
     stuck = traj.stage_names == "stuck"
     np.testing.assert_allclose(traj.v_us[stuck], 0.0, atol=0)
@@ -262,6 +275,7 @@ def test_plastic_rut_and_stage_invariants():
 def test_paper_law_sinks_deeper():
     a = simulate(ROVER, SAND, drop_height=0.3, duration=0.6, law="paper")
     b = simulate(ROVER, SAND, drop_height=0.3, duration=0.6, law="series")
+    # independent: the paper's force is below Eq. (17)'s (sqrt(f) < 2^1.5 J_0); measured here: 50.1 mm vs 44.4 mm
     assert a.peak_sinkage > b.peak_sinkage
 
 

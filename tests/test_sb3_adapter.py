@@ -28,9 +28,9 @@ def test_same_step_autoreset_matches_next_step_stream():
             np.testing.assert_array_equal(info_s["final_obs"][0], o_n[0])
             assert info_s["_final_obs"][0]
             o_n, r0, *_ = nxt.step(a)  # NextStep: the reset happens now
-            assert r0[0] == 0.0
+            assert r0[0] == 0.0  # independent: Gymnasium's NextStep autoreset contract
         np.testing.assert_array_equal(o_s, o_n)
-    assert ends >= 2
+    assert ends >= 2  # regression value (measured here: 21 episode ends)
     with pytest.raises(ValueError, match="autoreset_mode"):
         RoverSoilDropVectorEnv(num_envs=1, autoreset_mode="Disabled")
 
@@ -66,7 +66,7 @@ def test_sb3_vecenv_semantics():
         if done.any():
             np.testing.assert_array_equal(info["final_obs"][done], final[done])
             np.testing.assert_array_equal(info["final_info"]["pulled_out"][done], success[done])
-    assert seen_done > 0
+    assert seen_done > 0  # regression value (measured here: 89 episode ends)
     assert venv.env_is_wrapped(object) == [False] * 8
     assert len(venv.get_attr("num_envs")) == 8
 
@@ -91,7 +91,7 @@ def _deterministic_score(model, n: int = 64, seed: int = 123) -> tuple[float, fl
 def test_ppo_learns_on_the_adapter():
     """PPO on the native adapter improves the held-out score within 24,576 steps (about 6 s).
 
-    Measured for training seeds 0, 1, 2 (regression values): success 17 % -> 61 %, 53 %, 73 %
+    Regression values (measured here for training seeds 0, 1, 2): success 17 % -> 61 %, 53 %, 73 %
     and mean return -3.9 -> 2.4, 1.2, 4.2. The bounds (+0.2 success, +3 return) leave room for
     another machine's round-off.
     """
@@ -103,6 +103,7 @@ def test_ppo_learns_on_the_adapter():
     model = PPO("MlpPolicy", venv, n_steps=64, batch_size=256, n_epochs=4, learning_rate=1e-3, seed=0, device="cpu")
     ret0, success0 = _deterministic_score(model)
     model.learn(total_timesteps=24_576)
+    # independent: the requested total_timesteps; regression value (measured here: 100 episodes in the buffer)
     assert model.num_timesteps >= 24_576 and len(model.ep_info_buffer) > 0  # VecMonitor saw whole episodes
     ret1, success1 = _deterministic_score(model)
     assert success1 >= success0 + 0.2, (success0, success1)

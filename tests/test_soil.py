@@ -46,7 +46,7 @@ def test_c1_plus_c2_bounded():
 
 def test_from_dict_validation():
     soil = SoilParameters.from_dict({"n": 0.8, "k1": 1e3, "k2": 2e5, "phi_deg": 30.0})
-    assert soil.phi == pytest.approx(math.radians(30.0))
+    assert soil.phi == pytest.approx(math.radians(30.0))  # independent: degree conversion (default approx rel 1e-6)
     with pytest.raises(ValueError, match="unknown soil field"):
         SoilParameters.from_dict({"n": 0.8, "k1": 1e3, "k2": 2e5, "kphi": 3})
     with pytest.raises(ValueError, match="missing required"):
@@ -65,6 +65,7 @@ def test_from_dict_validation():
 def test_bekker_reece_same_pressure_both_ways(n, k_c, k_phi, b, z):
     soil = from_bekker(n=n, k_c=k_c, k_phi=k_phi, width=b)
     bekker_pressure = (k_c / b + k_phi) * z**n
+    # independent: Bekker's form and the exact k = k_(c|phi) b^(n-1) identities; round-off (measured <= 6.7e-16)
     assert pressure_sinkage(z, soil, b) == pytest.approx(bekker_pressure, rel=1e-12, abs=1e-300)
     back = soil.to_bekker(b)
     assert back.k_c == pytest.approx(k_c, rel=1e-12, abs=1e-300)
@@ -82,12 +83,14 @@ def test_presets_are_complete_and_valid():
         soil = soil_preset(name, 0.16)
         assert soil.name == name
         # the Reece form reproduces the published Bekker pressure at the conversion width
+        # independent: Bekker's form with the preset's own n, k_c, k_phi; round-off (measured <= 3.3e-16)
         p = SOIL_PRESETS[name]
         z = np.linspace(0, 0.1, 7)
         np.testing.assert_allclose(pressure_sinkage(z, soil, 0.16), (p.k_c / 0.16 + p.k_phi) * z**p.n, rtol=1e-12)
 
 
 def test_preset_values_as_published():
+    # independent: Wong, Theory of Ground Vehicles, as published (exact equality)
     dry = SOIL_PRESETS["dry_sand"]
     assert (dry.n, dry.k_c, dry.k_phi, dry.c, dry.phi_deg, dry.K) == (1.1, 0.99e3, 1528.43e3, 1.04e3, 28.0, 0.010)
     lete = SOIL_PRESETS["lete_sand"]

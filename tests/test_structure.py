@@ -42,6 +42,7 @@ def test_physics_imports_and_runs_without_gymnasium_matplotlib_or_torch():
         "from rover_soil_env.envs import spec, config\n"
         "r = RoverParameters()\n"
         "t = simulate(r, soil_preset('dry_sand', r.width), drop_height=0.2, duration=1.0)\n"
+        # independent: physics sign (a drop sinks the wheel)
         "assert t.peak_sinkage > 0\n"
         "print('ok')\n"
     )

@@ -16,7 +16,7 @@ def test_make_vec_uses_native_vector_env():
     assert isinstance(venv.unwrapped, RoverSoilDropVectorEnv)
     assert venv.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
     assert venv.observation_space.shape == (16, 7) and venv.action_space.shape == (16, 1)
-    assert venv.unwrapped.max_episode_steps == 250
+    assert venv.unwrapped.max_episode_steps == 250  # independent: the documented spec (README)
     obs, info = venv.reset(seed=0)
     assert obs.shape == (16, 7) and obs.dtype == np.float32
     assert info["z_us"].shape == (16,) and info["_z_us"].all()
@@ -27,7 +27,10 @@ def test_make_vec_uses_native_vector_env():
 
 @pytest.mark.parametrize("damping_ratio", [0.0, 0.3])
 def test_num_envs_1_matches_single_env_step_by_step(damping_ratio):
-    """Observations, rewards, flags and autoreset agree with the single env (+TimeLimit) to 1e-9."""
+    """Observations, rewards, flags and autoreset agree with the single env (+TimeLimit) to 1e-9.
+
+    Regression values: the single env is this implementation (measured here: bit-identical, 28 and 6 episode ends).
+    """
     single = gym.make(ENV_ID, damping_ratio=damping_ratio)
     venv = gym.make_vec(ENV_ID, num_envs=1, damping_ratio=damping_ratio)
     rng = np.random.default_rng(7)
@@ -41,7 +44,7 @@ def test_num_envs_1_matches_single_env_step_by_step(damping_ratio):
         o2, r2, t2, tr2, _ = venv.step(a)
         if need_reset:  # NEXT_STEP autoreset: this vector step is the single env's reset()
             o1, _ = single.reset()
-            assert r2[0] == 0.0 and not t2[0] and not tr2[0]
+            assert r2[0] == 0.0 and not t2[0] and not tr2[0]  # independent: Gymnasium's NextStep autoreset contract
             need_reset = False
         else:
             o1, r1, t1, tr1, _ = single.step(a[0])
@@ -73,6 +76,7 @@ def test_vector_env_bad_actions_and_arguments():
 def test_vector_env_options_and_render():
     venv = gym.make_vec(ENV_ID, num_envs=3, render_mode="rgb_array")
     _, info = venv.reset(seed=0, options={"soil": "dry_sand", "drop_height": 0.25})
+    # independent: the options given and the published dry-sand n = 1.1
     assert np.all(info["drop_height"] == 0.25) and np.all(info["soil_n"] == 1.1)
     frames = venv.render()
     assert len(frames) == 3 and frames[0].shape == (640, 480, 3)
@@ -81,7 +85,7 @@ def test_vector_env_options_and_render():
 def test_vector_env_many_envs_independent_and_finite():
     venv = gym.make_vec(ENV_ID, num_envs=256)
     obs, info = venv.reset(seed=1)
-    assert len(np.unique(info["soil_k2"])) == 256
+    assert len(np.unique(info["soil_k2"])) == 256  # independent: continuous sampling, distinct with probability 1
     for _ in range(300):
         obs, rew, term, trunc, info = venv.step(venv.action_space.sample())
         assert np.all(np.isfinite(obs)) and np.all(np.isfinite(rew))
