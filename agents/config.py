@@ -21,6 +21,8 @@ import yaml
 
 from rover_soil_env.envs.spec import ENV_ID
 
+from .schema import HYPERPARAMETERS, NORMALIZE, POLICY_KWARGS, Rule, check_mapping, check_net_arch, check_value
+
 ZOO_KEYS = {
     "n_envs",
     "n_timesteps",
@@ -60,7 +62,8 @@ class TrainConfig:
     raw: dict[str, Any]
 
 
-def _algo_class(algo: str):
+def algo_class(algo: str) -> Any:
+    """The Stable-Baselines3 class of ``algo`` (``ppo`` or ``sac``)."""
     from stable_baselines3 import PPO, SAC
 
     classes = {"ppo": PPO, "sac": SAC}
@@ -69,7 +72,7 @@ def _algo_class(algo: str):
     return classes[algo]
 
 
-def _eval_literal(text: str, path: Path, key: str) -> Any:
+def parse_literal(text: str, path: Path, key: str) -> Any:
     """Zoo-style string values like ``"dict(net_arch=[64, 64])"`` (no code execution)."""
     try:
         tree = ast.parse(text, mode="eval")
@@ -100,7 +103,7 @@ def _eval_literal(text: str, path: Path, key: str) -> Any:
     return convert(tree.body)
 
 
-def _schedule(value: Any, path: Path, key: str):
+def parse_schedule(value: Any, path: Path, key: str):
     """Zoo's ``lin_3e-4`` linear schedules, or a plain float."""
     if isinstance(value, str) and value.startswith("lin_"):
         try:
@@ -140,8 +143,9 @@ def load_train_config(path: str | Path, algo: str) -> TrainConfig:
     hp = data[ENV_ID]
     if not isinstance(hp, dict):
         raise ConfigError(f"{path}: key {ENV_ID!r} must hold a mapping of hyperparameters")
-    cls = _algo_class(algo)
+    cls = algo_class(algo)
     ctor = set(inspect.signature(cls.__init__).parameters) - {"self", "policy", "env"}
+    rules = HYPERPARAMETERS[algo]
     for key in hp:
         if key in FORBIDDEN_KEYS:
             raise ConfigError(f"{path}: key {key!r} does not belong in a hyperparameter file (use the command line)")
@@ -149,6 +153,16 @@ def load_train_config(path: str | Path, algo: str) -> TrainConfig:
             raise ConfigError(f"{path}: zoo key {key!r} is not supported by `rover-soil train`")
         if key not in ZOO_KEYS and key not in ctor:
             raise ConfigError(f"{path}: key {key!r} is neither a zoo key nor a {cls.__name__} argument")
+        if key not in ZOO_KEYS and key not in rules:
+            raise ConfigError(
+                f"{path}: key {key!r} is a {cls.__name__} argument this project does not support; "
+                f"supported: {sorted(rules)}"
+            )
+        if key in rules:
+            try:
+                check_value(key, hp[key], rules[key])
+            except ValueError as exc:
+                raise ConfigError(f"{path}: {exc}") from None
     for key in ("n_timesteps", "policy"):
         if key not in hp:
             raise ConfigError(f"{path}: missing required key {key!r}")
@@ -166,33 +180,44 @@ def load_train_config(path: str | Path, algo: str) -> TrainConfig:
         raise ConfigError(f"{path}: key 'policy' must be 'MlpPolicy' for this vector observation, got {policy!r}")
     normalize = hp.get("normalize", False)
     if isinstance(normalize, str):
-        normalize = _eval_literal(normalize, path, "normalize")
+        normalize = parse_literal(normalize, path, "normalize")
     if normalize is True:
         normalize = {"norm_obs": True, "norm_reward": True}
     elif normalize is False or normalize is None:
         normalize = None
-    elif not isinstance(normalize, dict) or set(normalize) - {
-        "norm_obs",
-        "norm_reward",
-        "gamma",
-        "clip_obs",
-        "clip_reward",
-    }:
+    elif not isinstance(normalize, dict):
         raise ConfigError(
             f"{path}: key 'normalize' must be true/false or a dict of VecNormalize options, got {normalize!r}"
         )
+    else:
+        try:
+            check_mapping("normalize.", normalize, NORMALIZE)
+        except ValueError as exc:
+            raise ConfigError(f"{path}: {exc}") from None
     policy_kwargs = hp.get("policy_kwargs", {})
     if isinstance(policy_kwargs, str):
-        policy_kwargs = _eval_literal(policy_kwargs, path, "policy_kwargs")
+        policy_kwargs = parse_literal(policy_kwargs, path, "policy_kwargs")
     if not isinstance(policy_kwargs, dict):
         raise ConfigError(f"{path}: key 'policy_kwargs' must be a dict, got {policy_kwargs!r}")
+    try:
+        _check_policy_kwargs(algo, policy_kwargs)
+    except ValueError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
     env_kwargs = hp.get("env_kwargs", {}) or {}
     if not isinstance(env_kwargs, dict):
         raise ConfigError(f"{path}: key 'env_kwargs' must be a mapping, got {env_kwargs!r}")
+    check_env_kwargs(path, "env_kwargs", env_kwargs)
+    if algo == "ppo":
+        rollout = int(hp.get("n_steps", 2048)) * n_envs
+        if rollout < 2 or int(hp.get("batch_size", 64)) > rollout:
+            raise ConfigError(
+                f"{path}: key 'batch_size' must be at most n_steps * n_envs = {rollout} (and n_steps * n_envs >= 2), "
+                f"got {hp.get('batch_size', 64)!r}"
+            )
     algo_kwargs = {k: v for k, v in hp.items() if k not in ZOO_KEYS}
     for key in ("learning_rate", "clip_range"):
         if key in algo_kwargs:
-            algo_kwargs[key] = _schedule(algo_kwargs[key], path, key)
+            algo_kwargs[key] = parse_schedule(algo_kwargs[key], path, key)
     if "train_freq" in algo_kwargs and isinstance(algo_kwargs["train_freq"], list):
         algo_kwargs["train_freq"] = tuple(algo_kwargs["train_freq"])
     return TrainConfig(
@@ -207,6 +232,33 @@ def load_train_config(path: str | Path, algo: str) -> TrainConfig:
         algo_kwargs=algo_kwargs,
         raw=hp,
     )
+
+
+def _check_policy_kwargs(algo: str, policy_kwargs: dict[str, Any]) -> None:
+    rules = POLICY_KWARGS[algo]
+    unknown = sorted(set(policy_kwargs) - set(rules) - {"net_arch", "activation_fn"})
+    if unknown:
+        raise ValueError(
+            f"unknown key(s) {[f'policy_kwargs.{k}' for k in unknown]}; allowed: {sorted({*rules, 'net_arch', 'activation_fn'})}"
+        )
+    for key, value in policy_kwargs.items():
+        if key == "net_arch":
+            check_net_arch(algo, value)
+        elif key == "activation_fn":
+            if not (isinstance(value, type) and value.__module__.startswith("torch.nn")):
+                raise ValueError(f"key 'policy_kwargs.activation_fn' must be nn.<Activation>, got {value!r}")
+        else:
+            check_value(f"policy_kwargs.{key}", value, rules[key])
+
+
+def check_env_kwargs(path: str | Path, key: str, env_kwargs: dict[str, Any]) -> None:
+    """Build the env configuration once so that a bad env argument fails now, naming file and key."""
+    from rover_soil_env.envs.config import EnvConfig, check_config_kwargs
+
+    try:
+        EnvConfig(**check_config_kwargs(dict(env_kwargs)))
+    except (ValueError, TypeError) as exc:
+        raise ConfigError(f"{path}: key {key!r}: {exc}") from None
 
 
 def load_project_config(path: str | Path | None) -> dict[str, Any]:
@@ -228,7 +280,52 @@ def load_project_config(path: str | Path | None) -> dict[str, Any]:
     for key in allowed:
         if key in data and not isinstance(data[key], dict):
             raise ConfigError(f"{path}: key {key!r} must hold a mapping")
+    _check_project(Path(path), data)
     return data
+
+
+#: ``evaluation`` keys of the project config.
+EVALUATION_KEYS = {"scenarios": Rule("int", 1, 1e6), "seed": Rule("int", 0, 2**63 - 1)}
+
+
+def _check_project(path: Path, data: dict[str, Any]) -> None:
+    """Nested keys and values of the project config (file and key named in every error)."""
+    from .controllers import CLASSICAL, make_controller
+
+    evaluation = data.get("evaluation", {})
+    try:
+        check_mapping("evaluation.", {k: v for k, v in evaluation.items() if k != "env_kwargs"}, EVALUATION_KEYS)
+    except ValueError as exc:
+        raise ConfigError(f"{path}: {exc}".replace("allowed: [", "allowed: ['env_kwargs', ")) from None
+    env_kwargs = evaluation.get("env_kwargs", {}) or {}
+    if not isinstance(env_kwargs, dict):
+        raise ConfigError(f"{path}: key 'evaluation.env_kwargs' must be a mapping, got {env_kwargs!r}")
+    check_env_kwargs(path, "evaluation.env_kwargs", env_kwargs)
+    for name, params in data.get("controllers", {}).items():
+        if name not in CLASSICAL or not isinstance(params, dict):
+            raise ConfigError(
+                f"{path}: key 'controllers.{name}' must name a classical controller {sorted(CLASSICAL)} "
+                f"and hold a mapping of its parameters"
+            )
+        try:
+            make_controller(name, {name: params})
+        except ValueError as exc:
+            raise ConfigError(f"{path}: key 'controllers.{name}': {exc}") from None
+    tuning = data.get("tuning", {})
+    unknown = sorted(set(tuning) - {"grid"})
+    if unknown:
+        raise ConfigError(f"{path}: unknown key(s) {[f'tuning.{k}' for k in unknown]}; allowed: ['grid']")
+    for name, axes in (tuning.get("grid") or {}).items():
+        if name not in CLASSICAL or not isinstance(axes, dict):
+            raise ConfigError(f"{path}: key 'tuning.grid.{name}' must name a classical controller with a mapping")
+        for param, values in axes.items():
+            if not isinstance(values, list) or not values:
+                raise ConfigError(f"{path}: key 'tuning.grid.{name}.{param}' must be a non-empty list")
+            for value in values:
+                try:
+                    make_controller(name, {name: {param: value}})
+                except ValueError as exc:
+                    raise ConfigError(f"{path}: key 'tuning.grid.{name}.{param}': {exc}") from None
 
 
 def tuned_controller_params() -> dict[str, dict[str, Any]]:

@@ -18,8 +18,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from rover_soil_env.checks import check_range
 from rover_soil_env.envs.config import EnvConfig
-from rover_soil_env.envs.spec import check_observation_signature, observation_index
+from rover_soil_env.envs.spec import observation_index
 
 STROKE = observation_index("stroke")
 STROKE_RATE = observation_index("stroke_rate")
@@ -90,6 +91,13 @@ class Pump(Controller):
     margin: float = 0.01
     name: str = "pump"
 
+    #: Allowed ranges of the parameters (fractions of the force limit; the margin in m).
+    RANGES: ClassVar[dict[str, tuple[float, float]]] = {"push": (0.0, 1.0), "pull": (0.0, 1.0), "margin": (0.0, 0.5)}
+
+    def __post_init__(self) -> None:
+        for key, (low, high) in self.RANGES.items():
+            object.__setattr__(self, key, check_range(key, getattr(self, key), low, high))
+
     def reset(self, config: EnvConfig) -> None:
         super().reset(config)
         r = config.rover
@@ -147,6 +155,13 @@ class CapacityPump(Pump):
     yield_depth: float = 2e-4
     name: str = "capacity-pump"
 
+    RANGES: ClassVar[dict[str, tuple[float, float]]] = {
+        **Pump.RANGES,
+        "safety": (0.0, 1.0),
+        "hold": (0.0, 10.0),
+        "yield_depth": (0.0, 0.1),
+    }
+
     def reset(self, config: EnvConfig) -> None:
         super().reset(config)
         r = config.rover
@@ -189,85 +204,52 @@ class CapacityPump(Pump):
 
 @dataclass
 class PolicyController(Controller):
-    """A trained Stable-Baselines3 policy (PPO or SAC) with its VecNormalize statistics.
+    """A trained Stable-Baselines3 policy (PPO or SAC) with its frozen normalisation statistics.
 
-    ``run_dir`` holds ``model.zip``, ``config.yml`` with the observation spec the policy was
-    trained with (:func:`rover_soil_env.envs.spec.observation_signature`; a policy for another
-    spec is refused, naming the difference) and, when the run normalised observations,
-    ``vecnormalize.pkl`` (loaded in evaluation mode: statistics frozen, rewards not
-    normalised). Actions are deterministic.
+    ``run_dir`` is a run folder of ``rover-soil train`` or a shipped policy; it is loaded by
+    :func:`agents.loading.load_policy`, which runs no code from its files (``trust_pickle``
+    allows old pickled statistics, with a warning). At ``reset`` the env's observation spec and
+    spaces must equal the policy's (an error names the difference). Actions are deterministic.
     """
 
     algo: str = "ppo"
     run_dir: str | Path = ""
     name: str = ""
-    _model: Any = field(default=None, repr=False)
-    _obs_rms: Any = field(default=None, repr=False)
+    trust_pickle: bool = False
+    policy: Any = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
-        from stable_baselines3 import PPO, SAC
+        from .loading import load_policy
 
-        classes: dict[str, type[PPO] | type[SAC]] = {"ppo": PPO, "sac": SAC}
-        if self.algo not in classes:
-            raise ValueError(f"algo must be one of {sorted(classes)}, got {self.algo!r}")
-        run = Path(self.run_dir)
-        model_path = run / "model.zip"
-        if not model_path.is_file():
-            raise ValueError(f"no trained model at {model_path} (expected a run folder of `rover-soil train`)")
-        self._signature = _stored_observation_spec(run)
-        self._model = classes[self.algo].load(model_path, device="cpu")
-        norm_path = run / "vecnormalize.pkl"
-        self._clip = 10.0
-        self._eps = 1e-8
-        if norm_path.is_file():
-            import pickle
-
-            with norm_path.open("rb") as fh:
-                vn = pickle.load(fh)
-            if getattr(vn, "norm_obs", False):
-                self._obs_rms = vn.obs_rms
-                self._clip = float(vn.clip_obs)
-                self._eps = float(vn.epsilon)
+        if self.algo not in ("ppo", "sac"):
+            raise ValueError(f"algo must be one of ['ppo', 'sac'], got {self.algo!r}")
+        self.policy = load_policy(self.run_dir, self.algo, trust_pickle=self.trust_pickle)
         if not self.name:
-            self.name = f"{self.algo}:{run}"
+            self.name = f"{self.algo}:{self.run_dir}"
 
     def reset(self, config: EnvConfig) -> None:
-        check_observation_signature(self._signature, config.privileged, source=f"policy {self.run_dir}")
+        self.policy.check_env(config)
         super().reset(config)
 
     def act(self, obs: np.ndarray) -> np.ndarray:
-        x = np.asarray(obs, dtype=np.float32)
-        if self._obs_rms is not None:
-            x = np.clip((x - self._obs_rms.mean) / np.sqrt(self._obs_rms.var + self._eps), -self._clip, self._clip)
-        action, _ = self._model.predict(x.astype(np.float32), deterministic=True)
-        return np.asarray(action, dtype=np.float32).reshape(1)
-
-
-def _stored_observation_spec(run: Path) -> Any:
-    """The ``observation_spec`` entry of a run folder's ``config.yml`` (None when absent)."""
-    import yaml
-
-    path = run / "config.yml"
-    if not path.is_file():
-        raise ValueError(f"{path}: missing; a run folder of `rover-soil train` holds its config and observation spec")
-    data = yaml.safe_load(path.read_text()) or {}
-    if not isinstance(data, dict):
-        raise ValueError(f"{path}: expected a mapping")
-    return data.get("observation_spec")
+        return np.asarray(self.policy.predict(obs), dtype=np.float32).reshape(1)
 
 
 CLASSICAL = {"passive": Passive, "passive-undamped": PassiveUndamped, "pump": Pump, "capacity-pump": CapacityPump}
 
 
-def make_controller(spec: str, params: dict[str, dict[str, Any]] | None = None) -> Controller:
+def make_controller(
+    spec: str, params: dict[str, dict[str, Any]] | None = None, trust_pickle: bool = False
+) -> Controller:
     """Controller from a command-line spec: a classical name, or ``ppo:RUN_DIR`` / ``sac:RUN_DIR``.
 
-    ``params`` maps classical names to keyword arguments (the tuned values of the project config).
+    ``params`` maps classical names to keyword arguments (the tuned values of the project config);
+    ``trust_pickle`` lets a trained policy's folder hold pickled files (warns).
     """
     if ":" in spec:
         algo, run_dir = spec.split(":", 1)
         if algo in ("ppo", "sac"):
-            return PolicyController(algo=algo, run_dir=run_dir, name=spec)
+            return PolicyController(algo=algo, run_dir=run_dir, name=spec, trust_pickle=trust_pickle)
         raise ValueError(f"unknown controller {spec!r}: trained policies are 'ppo:RUN_DIR' or 'sac:RUN_DIR'")
     if spec not in CLASSICAL:
         raise ValueError(f"unknown controller {spec!r}; known: {sorted(CLASSICAL)}, 'ppo:RUN_DIR', 'sac:RUN_DIR'")

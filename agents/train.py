@@ -4,16 +4,19 @@
                      [--n-envs K] [--out DIR] [--resume DIR]
     python -m agents.train ...   (same arguments)
 
-A run folder gets ``model.zip``, ``vecnormalize.pkl`` (when the config normalises),
-``config.yml`` (the resolved configuration, command line and timing), ``evaluations.npz``
-and ``best/`` (EvalCallback), ``checkpoints/``, ``tb/`` (TensorBoard) and
-``training_curves.png``.
+A run folder gets ``model.zip``, ``vecnormalize.npz`` (when the config normalises; plain
+arrays, no pickle), ``config.yml`` (the resolved configuration, command line, timing and the
+observation spec), ``checksums.json``, ``status.json``, ``evaluations.npz`` (the whole history,
+continued by ``--resume``) and ``best/``, ``checkpoints/<steps>/`` (each a complete resumable run
+folder), ``tb/`` (TensorBoard) and ``training_curves.png``. SIGINT or SIGTERM saves a resumable
+state (see :mod:`agents.runs`); every file is written atomically.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -25,7 +28,7 @@ import yaml
 from rover_soil_env.envs.config import EnvConfig
 from rover_soil_env.envs.spec import ENV_ID, observation_signature
 
-from .config import ConfigError, TrainConfig, load_train_config
+from .config import ConfigError, TrainConfig, algo_class, load_train_config
 
 ENV_SPEC = f"rover_soil_env:{ENV_ID}"  # importable in subprocess workers
 
@@ -87,22 +90,47 @@ def train(
     progress_bar: bool = True,
     torch_threads: int = 1,
     verbose: int = 0,
+    force: bool = False,
+    save_replay_buffer: bool = False,
+    trust_pickle: bool = False,
 ) -> Path:
-    """Train and return the run folder (see the module docstring)."""
+    """Train and return the run folder (see the module docstring).
+
+    ``resume`` continues a run (its model, or its latest checkpoint when the model is missing);
+    ``out`` must not hold another run unless ``force`` (which removes that run's files).
+    SIGINT or SIGTERM saves a resumable state and returns; an exception marks the run failed.
+    """
     import torch
-    from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from .config import _algo_class
+    from . import runs
+    from .loading import load_model, load_normalization
 
+    for name, value, low in (
+        ("--eval-freq", eval_freq, 1),
+        ("--eval-episodes", eval_episodes, 1),
+        ("--checkpoint-freq", checkpoint_freq, 1),
+        ("--torch-threads", torch_threads, 1),
+    ):
+        if isinstance(value, bool) or not isinstance(value, int) or value < low:
+            raise ConfigError(f"{name} must be an integer >= {low}, got {value!r}")
     torch.set_num_threads(int(torch_threads))
-    cls = _algo_class(algo)
+    cls = algo_class(algo)
+    source: Path | None = None
+    previous: dict[str, Any] = {}
     if resume is not None:
         resume = Path(resume)
-        saved = resume / "config.yml"
-        if not (resume / "model.zip").is_file() or not saved.is_file():
-            raise ConfigError(f"--resume {resume}: not a run folder (needs model.zip and config.yml)")
-        previous = yaml.safe_load(saved.read_text())
+        if not resume.is_dir():
+            raise ConfigError(f"--resume {resume}: no such run folder")
+        status = runs.read_status(resume)
+        source = resume if (resume / "model.zip").is_file() and (resume / "config.yml").is_file() else None
+        if source is None or status.get("state") in ("running", "failed"):
+            source = runs.latest_checkpoint(resume) or source
+        if source is None:
+            raise ConfigError(
+                f"--resume {resume}: neither a model.zip with its config.yml nor a checkpoint to resume from"
+            )
+        previous = yaml.safe_load((source / "config.yml").read_text()) or {}
         if previous.get("algo") != algo:
             raise ConfigError(f"--resume {resume}: the run was trained with {previous.get('algo')!r}, not {algo!r}")
         config = config or previous["config_file"]
@@ -110,28 +138,50 @@ def train(
         raise ConfigError("--config is required (for example configs/ppo.yml)")
     cfg = load_train_config(config, algo)
     if n_envs is not None:
-        if n_envs < 1:
-            raise ConfigError(f"--n-envs must be >= 1, got {n_envs}")
+        if isinstance(n_envs, bool) or not isinstance(n_envs, int) or n_envs < 1:
+            raise ConfigError(f"--n-envs must be an integer >= 1, got {n_envs!r}")
         cfg.n_envs = int(n_envs)
     total = int(timesteps) if timesteps is not None else cfg.n_timesteps
     if total < 1:
         raise ConfigError(f"--timesteps must be >= 1, got {total}")
     run = Path(out) if out is not None else (resume or Path("runs") / f"{algo}-{time.strftime('%Y%m%d-%H%M%S')}")
+    if run.exists() and not run.is_dir():
+        raise ConfigError(f"--out {run}: exists and is not a folder")
+    if resume is None and runs.looks_like_run(run):
+        if not force:
+            raise ConfigError(
+                f"--out {run}: already holds a run or results; pass --resume {run} to continue it or --force to replace it"
+            )
+        runs.clear_run(run)
     run.mkdir(parents=True, exist_ok=True)
 
     venv = make_envs(cfg.n_envs, seed, cfg.env_kwargs)
     eval_env = make_envs(1, seed + 10_000, cfg.env_kwargs, subproc=False)
     if cfg.normalize is not None:
-        if resume is not None and (resume / "vecnormalize.pkl").is_file():
-            venv = VecNormalize.load(str(resume / "vecnormalize.pkl"), venv)
-            venv.training = True
-        else:
-            venv = VecNormalize(venv, **cfg.normalize)
+        venv = VecNormalize(venv, **cfg.normalize)
+        if source is not None:
+            stats = load_normalization(
+                source, len(EnvConfig(**cfg.env_kwargs).observation_fields()), trust_pickle=trust_pickle, required=True
+            )
+            assert stats is not None
+            stats.apply_to(venv)
         eval_env = VecNormalize(
             eval_env, training=False, norm_obs=cfg.normalize.get("norm_obs", True), norm_reward=False
         )
-    if resume is not None:
-        model = cls.load(resume / "model.zip", env=venv, device="cpu", tensorboard_log=str(run / "tb"))
+    if source is not None:
+        env_cfg = EnvConfig(**cfg.env_kwargs)
+        model = load_model(
+            algo, source, env_cfg, trust_pickle=trust_pickle, env=venv, device="cpu", tensorboard_log=str(run / "tb")
+        )
+        for key in ("learning_rate", "clip_range"):  # restore the config's schedules
+            if key in cfg.algo_kwargs:
+                setattr(model, key, cfg.algo_kwargs[key])
+        if hasattr(model, "_setup_lr_schedule"):
+            model._setup_lr_schedule()
+        if save_replay_buffer:
+            runs.load_replay_buffer(source / "replay_buffer.npz", model)
+        if source != run and (source / "evaluations.npz").is_file():
+            shutil.copy2(source / "evaluations.npz", run / "evaluations.npz")
     else:
         model = cls(
             cfg.policy,
@@ -143,52 +193,68 @@ def train(
             policy_kwargs=cfg.policy_kwargs or None,
             **cfg.algo_kwargs,
         )
+    history = list(previous.get("history", []))
+    started = time.perf_counter()
+
+    def config_doc(steps: int, state: str = "running") -> dict[str, Any]:
+        entry = {
+            "timesteps": total,
+            "seed": seed,
+            "wall_time_s": round(time.perf_counter() - started, 1),
+            "resumed": source is not None,
+            "state": state,
+        }
+        return _resolved(
+            cfg,
+            {
+                "seed": seed,
+                "total_timesteps": int(steps),
+                "history": [*history, entry],
+                "eval_freq": eval_freq,
+                "eval_episodes": eval_episodes,
+            },
+        )
+
+    stopper = runs.StopOnSignal()
     callbacks = [
-        EvalCallback(
+        runs.EvalHistory(
             eval_env,
+            run,
             best_model_save_path=str(run / "best"),
-            log_path=str(run),
             eval_freq=max(eval_freq // cfg.n_envs, 1),
             n_eval_episodes=eval_episodes,
             deterministic=True,
             verbose=0,
         ),
-        CheckpointCallback(
-            save_freq=max(checkpoint_freq // cfg.n_envs, 1),
-            save_path=str(run / "checkpoints"),
-            name_prefix=algo,
-            save_vecnormalize=cfg.normalize is not None,
-        ),
+        runs.RunCheckpoint(run, max(checkpoint_freq // cfg.n_envs, 1), config_doc, save_replay_buffer),
+        stopper,
     ]
-    start = time.perf_counter()
-    model.learn(
-        total_timesteps=total,
-        callback=callbacks,
-        progress_bar=progress_bar,
-        reset_num_timesteps=resume is None,
-        tb_log_name=algo,
-    )
-    wall = time.perf_counter() - start
-    model.save(run / "model.zip")
-    if cfg.normalize is not None:
-        venv.save(str(run / "vecnormalize.pkl"))
-    history = []
-    if (run / "config.yml").is_file() and resume is not None:
-        history = yaml.safe_load((run / "config.yml").read_text()).get("history", [])
-    history.append({"timesteps": total, "seed": seed, "wall_time_s": round(wall, 1), "resumed": resume is not None})
-    info = _resolved(
-        cfg,
-        {
-            "seed": seed,
-            "total_timesteps": int(model.num_timesteps),
-            "history": history,
-            "eval_freq": eval_freq,
-            "eval_episodes": eval_episodes,
-        },
-    )
-    (run / "config.yml").write_text(yaml.safe_dump(info, sort_keys=False))
-    venv.close()
-    eval_env.close()
+    runs.write_status(run, "running", resumed_from=str(source) if source else None)
+    try:
+        with runs.stop_on_signals(stopper):
+            model.learn(
+                total_timesteps=total,
+                callback=callbacks,
+                progress_bar=progress_bar,
+                reset_num_timesteps=source is None,
+                tb_log_name=algo,
+            )
+    except KeyboardInterrupt:
+        runs.write_status(run, "failed", error="aborted by a second signal before the state was saved")
+        raise
+    except Exception as exc:
+        if stopper.signal is None:
+            runs.write_status(run, "failed", error=runs.failure_text(exc))
+            raise
+        # a signal also stops subprocess workers: their pipes break; the model itself is intact
+    state = "interrupted" if stopper.signal is not None else "completed"
+    runs.save_state(run, model, config_doc(model.num_timesteps, state), save_replay_buffer)
+    runs.write_status(run, state, timesteps=int(model.num_timesteps))
+    for env in (venv, eval_env):
+        try:
+            env.close()
+        except (EOFError, BrokenPipeError, ConnectionError):
+            pass
     if (run / "evaluations.npz").is_file():
         from .plots import training_curves
 
@@ -204,7 +270,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--n-envs", type=int, help="override n_envs of the config")
     p.add_argument("--out", help="run folder (default runs/<algo>-<time>)")
-    p.add_argument("--resume", help="continue the run in this folder")
+    p.add_argument("--resume", help="continue the run in this folder (its model, else its latest checkpoint)")
+    p.add_argument("--force", action="store_true", help="replace the run already in --out")
+    p.add_argument("--save-replay-buffer", action="store_true", help="SAC: keep the replay buffer for --resume")
+    p.add_argument("--trust-pickle", action="store_true", help="allow pickled files of old runs (runs their code)")
     p.add_argument("--eval-freq", type=int, default=20_000, help="timesteps between evaluations")
     p.add_argument("--eval-episodes", type=int, default=50)
     p.add_argument("--checkpoint-freq", type=int, default=100_000)
@@ -229,8 +298,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             checkpoint_freq=args.checkpoint_freq,
             progress_bar=not args.no_progress,
             torch_threads=args.torch_threads,
+            force=args.force,
+            save_replay_buffer=args.save_replay_buffer,
+            trust_pickle=args.trust_pickle,
         )
-    except ConfigError as exc:
+    except (ConfigError, ValueError) as exc:
         raise SystemExit(f"error: {exc}") from None
     summary: dict[str, str | float] = {"run": str(run)}
     if (run / "evaluations.npz").is_file():

@@ -30,7 +30,7 @@ def register_envs() -> None:
     """Register ``RoverSoilDrop-v0`` with Gymnasium (no-op when already registered)."""
     from gymnasium.envs.registration import register, registry
 
-    from .envs.rover_soil_drop import DEFAULT_MAX_EPISODE_STEPS
+    from .envs.spec import DEFAULT_MAX_EPISODE_STEPS
 
     if ENV_ID not in registry:
         register(

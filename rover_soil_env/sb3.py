@@ -21,7 +21,7 @@ import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices
 
-from .envs.rover_soil_drop import DEFAULT_MAX_EPISODE_STEPS
+from .envs.spec import DEFAULT_MAX_EPISODE_STEPS
 from .envs.vector import RoverSoilDropVectorEnv
 
 

@@ -1,6 +1,7 @@
 """Agents: config loading, controllers, training runs, resume, evaluation, zoo compatibility."""
 
 import csv
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -28,7 +29,7 @@ def _write(tmp_path, text, name="cfg.yml"):
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
 def test_shipped_configs_load(algo):
     cfg = load_train_config(ROOT / "configs" / f"{algo}.yml", algo)
-    assert cfg.n_timesteps > 0 and cfg.policy == "MlpPolicy"
+    assert cfg.n_timesteps > 0 and cfg.policy == "MlpPolicy"  # independent: a valid config
     assert not {"seed", "device", "verbose"} & set(cfg.raw)
     text = (ROOT / "configs" / f"{algo}.yml").read_text()
     assert "!!float" in text and "RoverSoilDrop-v0:" in text
@@ -75,7 +76,7 @@ def test_controller_interface():
         ctl.reset(env.unwrapped.config)
         for _ in range(60):
             a = ctl.act(obs)
-            assert a.shape == (1,) and a.dtype == np.float32 and -1 <= a[0] <= 1
+            assert a.shape == (1,) and a.dtype == np.float32 and -1 <= a[0] <= 1  # independent: the action space
             obs, _, term, trunc, _ = env.step(a)
             if term or trunc:
                 break
@@ -89,7 +90,10 @@ def test_controller_interface():
 
 
 def test_pump_beats_passive_on_training_scenarios():
-    """The classical controllers do something: more pull-outs than the passive rover."""
+    """The classical controllers do something: more pull-outs than the passive rover.
+
+    Regression value (measured here: pump 80.0 %, passive 23.3 % on 30 training scenarios, seed 1000).
+    """
     from agents.tune import score
 
     passive = score("passive", {}, 30, 1000, {})[0]
@@ -137,10 +141,14 @@ def test_train_writes_every_artefact(tmp_path, algo):
         checkpoint_freq=128,
         progress_bar=False,
     )
-    for name in ("model.zip", "vecnormalize.pkl", "config.yml", "evaluations.npz", "training_curves.png"):
+    for name in ("model.zip", "vecnormalize.npz", "config.yml", "evaluations.npz", "training_curves.png"):
         assert (run / name).is_file(), name
+    assert not list(run.rglob("*.pkl"))  # nothing a loader would have to unpickle
+    assert json.loads((run / "status.json").read_text())["state"] == "completed"
+    assert set(json.loads((run / "checksums.json").read_text())) == {"model.zip", "vecnormalize.npz", "config.yml"}
     assert any((run / "checkpoints").iterdir()) and any((run / "tb").iterdir()) and (run / "best").is_dir()
     resolved = yaml.safe_load((run / "config.yml").read_text())
+    # independent: the requested n_timesteps
     assert resolved["algo"] == algo and resolved["seed"] == 1 and resolved["total_timesteps"] >= 256
     ctl = make_controller(f"{algo}:{run}")
     env = gym.make("RoverSoilDrop-v0")
@@ -158,7 +166,7 @@ def test_resume_continues_the_run(tmp_path):
     first = yaml.safe_load((run / "config.yml").read_text())["total_timesteps"]
     train("ppo", None, timesteps=128, resume=run, eval_freq=10_000, progress_bar=False)
     resolved = yaml.safe_load((run / "config.yml").read_text())
-    assert resolved["total_timesteps"] >= first + 128
+    assert resolved["total_timesteps"] >= first + 128  # independent: the requested timesteps
     assert [h["resumed"] for h in resolved["history"]] == [False, True]
 
 
@@ -182,15 +190,15 @@ def test_evaluation_is_deterministic_and_writes_outputs(tmp_path):
         assert (tmp_path / "a" / f).is_file()
     rows = list(csv.DictReader((tmp_path / "a" / "results.csv").open()))
     assert [r["controller"] for r in rows][0] == "passive-undamped"
-    assert float(rows[0]["success_rate_ratio"]) == 1.0
+    assert float(rows[0]["success_rate_ratio"]) == 1.0  # independent: the first controller's ratio to itself
 
 
 def test_shipped_policies_beat_passive_on_held_out_scenarios(tmp_path):
     """The README's headline: the shipped policies succeed where the damped passive rover fails.
 
     Bounds: at least 85 % for each policy and at most 40 % for passive on the first 40 held-out
-    scenarios (seed 2024); measured on this implementation (regression values): PPO 95.0 %,
-    SAC 92.5 %, passive 32.5 %.
+    scenarios (seed 2024); regression values (measured here: PPO 95.0 %, SAC 92.5 %,
+    passive 32.5 %).
     """
     for algo in ("ppo", "sac"):
         assert (POLICY_DIR / algo / "model.zip").is_file(), f"the package must ship a trained {algo.upper()} policy"
@@ -209,6 +217,7 @@ def test_policy_trained_for_another_observation_spec_is_refused(tmp_path):
 
     run = tmp_path / "run"
     shutil.copytree(POLICY_DIR / "ppo", run)
+    (run / "checksums.json").unlink()  # an edited copy is a user's run, not the shipped policy
     cfg = yaml.safe_load((run / "config.yml").read_text())
     ctl = PolicyController(algo="ppo", run_dir=run)
     ctl.reset(EnvConfig())  # the shipped spec matches

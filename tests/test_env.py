@@ -25,6 +25,7 @@ def test_registration_both_ids_and_idempotent():
     a = gym.make(ENV_ID)
     b = gym.make("rover_soil_env:RoverSoilDrop-v0")
     assert isinstance(a.unwrapped, RoverSoilDropEnv) and isinstance(b.unwrapped, RoverSoilDropEnv)
+    # independent: the documented spec (README: truncation after 250 steps = 5 s at 0.02 s)
     assert a.spec.max_episode_steps == 250
     assert a.spec.max_episode_steps * a.unwrapped.config.control_period == pytest.approx(5.0)
     assert "RoverSoilDrop-v0" in a.spec.to_json()
@@ -100,6 +101,7 @@ def test_step_outputs_types_and_info_keys():
         "reward_progress",
         "reward_buried",
     }
+    # independent: reward is the sum of its terms (default approx rel 1e-6; measured: exact)
     assert reward == pytest.approx(sum(v for k, v in info.items() if k.startswith("reward_")))
     assert info["stage"] in ("air", "sinkage", "stuck")
 
@@ -121,13 +123,15 @@ def test_default_ranges_cover_every_preset():
     cfg = env.unwrapped.config
     assert set(MEASURED_PRESETS) == {"cmu_sandbox_sand"}
     cmu = soil_preset("cmu_sandbox_sand", cfg.rover.width)
+    # regression value (measured here: this project's identify fit gives n = 1.371, k1 = -1.20e5 Pa at b = 0.16 m)
     assert cmu.n > cfg.n_range[1] and cmu.k1 < cfg.k1_range[0]
     for name in sorted(set(SOIL_PRESETS) - set(MEASURED_PRESETS)):
         s = soil_preset(name, cfg.rover.width)
+        # independent: the published literature preset values (README table)
         assert cfg.n_range[0] <= s.n <= cfg.n_range[1], name
         assert cfg.k1_range[0] <= s.k1 <= cfg.k1_range[1], name
         assert cfg.k2_range[0] <= s.k2 <= cfg.k2_range[1], name
-    assert cfg.drop_height_range == (0.05, 0.5)
+    assert cfg.drop_height_range == (0.05, 0.5)  # independent: the documented spec (README)
 
 
 def test_bounds_and_finiteness_at_the_extremes():
@@ -149,11 +153,12 @@ def test_bounds_and_finiteness_at_the_extremes():
         for k in range(250):
             a = np.array([1.0 if (k // period) % 2 == 0 else -1.0], dtype=np.float32)
             obs, reward, term, trunc, info = env.step(a)
-            assert env.observation_space.contains(obs)
+            assert env.observation_space.contains(obs)  # independent: the declared spec bounds
             assert np.all(np.isfinite(obs)) and math.isfinite(reward)
             clipped += info["obs_clipped"]
             if term or trunc:
                 break
+    # regression value (measured here: 0 clipped; the continuous components keep >= 43 % of their range as margin)
     assert clipped == 0  # the declared bounds are never reached in these extreme runs
 
 
@@ -214,7 +219,7 @@ def test_actions_clipped_nan_raises():
     *_, info = env.step(np.array([3.0], dtype=np.float32))
     assert info["action_clipped"]
     obs, *_ = env.step(np.array([-0.5], dtype=np.float32))
-    assert obs[6] == pytest.approx(-0.5)
+    assert obs[6] == pytest.approx(-0.5)  # independent: the action given (measured: exact)
     with pytest.raises(ValueError, match="finite"):
         env.step(np.array([np.nan], dtype=np.float32))
     with pytest.raises(ValueError, match="shape"):
@@ -225,6 +230,7 @@ def test_reset_options_fix_the_scenario():
     env = gym.make(ENV_ID, observation_mode="privileged")
     obs, info = env.reset(seed=1, options={"soil": "lete_sand", "drop_height": 0.2})
     lete = soil_preset("lete_sand", 0.16)
+    # independent: the options given and the published LETE sand; float32 round-off (measured: exact)
     assert info["soil_n"] == lete.n and info["soil_k1"] == pytest.approx(lete.k1) and info["drop_height"] == 0.2
     assert obs.shape == (10,)
     assert obs[7] == pytest.approx(lete.n) and obs[8] == pytest.approx(math.log10(lete.k1), rel=1e-6)
@@ -248,6 +254,7 @@ def test_zero_action_undamped_matches_physics_library(soil):
     for k in range(1, 150):
         _, _, term, trunc, info = env.step(np.zeros(1, dtype=np.float32))
         i = int(np.argmin(np.abs(traj.t - k * cfg.control_period)))
+        # regression value: simulate() is this implementation (measured here: <= 1.9e-14 abs, t <= 2.2e-16 s)
         assert info["t"] == pytest.approx(traj.t[i], abs=1e-12)
         for key in ("z_s", "z_us", "v_s", "v_us", "rut_depth"):
             assert info[key] == pytest.approx(getattr(traj, key)[i], rel=1e-9, abs=1e-12), (k, key)
@@ -268,12 +275,13 @@ def test_passive_undamped_can_succeed_and_success_definition():
             cfg = env.unwrapped.config
             r = cfg.rover
             z_cm = (r.m_s * info["z_s"] + r.m_us * info["z_us"]) / r.total_mass
+            # independent: the documented success definition (README); measured here: z_us -41 mm, z_cm -42 mm
             assert landed and info["pulled_out"] and info["stage"] == "air"
             assert info["z_us"] <= -cfg.success_clearance
             assert z_cm <= r.m_s * r.static_compression / r.total_mass
             assert info["reward_success"] == cfg.reward_success
             break
-    assert term
+    assert term  # regression value (measured here: pulled out at step 35, t = 0.70 s)
 
 
 def test_render_rgb_array_changes_with_state():
@@ -284,7 +292,7 @@ def test_render_rgb_array_changes_with_state():
         env.step(np.zeros(1, dtype=np.float32))
     f1 = env.render()
     assert f0.shape == f1.shape == (640, 480, 3) and f0.dtype == np.uint8
-    assert len(np.unique(f0.reshape(-1, 3), axis=0)) > 4
+    assert len(np.unique(f0.reshape(-1, 3), axis=0)) > 4  # regression value (measured here: 182 colours)
     assert not np.array_equal(f0, f1)
 
 
@@ -303,7 +311,7 @@ def test_record_video(tmp_path):
         env.step(np.zeros(1, dtype=np.float32))
     env.close()
     videos = list((tmp_path / "videos").glob("*.mp4"))
-    assert videos and videos[0].stat().st_size > 1000
+    assert videos and videos[0].stat().st_size > 1000  # regression value (measured here: 16,554 bytes)
 
 
 @pytest.mark.slow
@@ -322,6 +330,6 @@ def test_sb3_trains_with_subproc_vec_env_forkserver(tmp_path):
     try:
         model = sb3.PPO("MlpPolicy", venv, n_steps=64, batch_size=64, n_epochs=1, seed=0, device="cpu")
         model.learn(total_timesteps=256)
-        assert model.num_timesteps >= 256
+        assert model.num_timesteps >= 256  # independent: the requested total_timesteps
     finally:
         venv.close()

@@ -13,7 +13,7 @@ import importlib
 from typing import Any
 
 _LAZY = {
-    "DEFAULT_MAX_EPISODE_STEPS": ".rover_soil_drop",
+    "DEFAULT_MAX_EPISODE_STEPS": ".spec",
     "RoverSoilDropEnv": ".rover_soil_drop",
     "RoverSoilDropVectorEnv": ".vector",
     "RoverBatch": ".core",

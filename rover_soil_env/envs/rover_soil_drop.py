@@ -13,8 +13,6 @@ from .config import EnvConfig, check_config_kwargs, check_options, sample_scenar
 from .core import RoverBatch
 from .spec import observation_markdown, reward_markdown
 
-DEFAULT_MAX_EPISODE_STEPS = 250
-
 
 class RoverSoilDropEnv(gym.Env):
     """
@@ -127,9 +125,7 @@ class RoverSoilDropEnv(gym.Env):
             from . import rendering  # noqa: F401  (fails now, not at the first frame, without the render extra)
         self.metadata = dict(self.metadata, render_fps=int(round(1.0 / self.config.control_period)))
         self._batch = RoverBatch(self.config, 1)
-        lo, hi = self.config.obs_bounds()
-        self.observation_space = spaces.Box(lo.astype(np.float32), hi.astype(np.float32), dtype=np.float32)
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+        self.observation_space, self.action_space = env_spaces(self.config)
         self._action = np.zeros(1)
         self._active = np.ones(1, dtype=np.bool_)
         self._has_reset = False
@@ -171,6 +167,13 @@ assert RoverSoilDropEnv.__doc__ is not None
 RoverSoilDropEnv.__doc__ = RoverSoilDropEnv.__doc__.replace(
     "{observation_table}", observation_markdown().replace("\n", "\n    ")
 ).replace("{reward_table}", reward_markdown().replace("\n", "\n    "))
+
+
+def env_spaces(config: EnvConfig) -> tuple[spaces.Box, spaces.Box]:
+    """Observation and action spaces of one env of ``config`` (float32 Boxes; bounds from the spec)."""
+    lo, hi = config.obs_bounds()
+    observation = spaces.Box(lo.astype(np.float32), hi.astype(np.float32), dtype=np.float32)
+    return observation, spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
 
 
 def scalar_action(action: Any) -> float:

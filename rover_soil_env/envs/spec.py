@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 __all__ = [
+    "DEFAULT_MAX_EPISODE_STEPS",
     "ENV_ID",
     "OBSERVATIONS",
     "REWARD_TERMS",
@@ -39,6 +40,8 @@ __all__ = [
 ENV_ID = "RoverSoilDrop-v0"
 #: Version of the observation specification (bumped on any change to :data:`OBSERVATIONS`).
 SPEC_VERSION = 1
+#: Truncation of the registered env: 250 control periods, 5 s at the default 0.02 s.
+DEFAULT_MAX_EPISODE_STEPS = 250
 
 
 @dataclass(frozen=True)

@@ -5,13 +5,13 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from .config import EnvConfig, check_config_kwargs, check_options, sample_scenarios
 from .core import RoverBatch
-from .rover_soil_drop import DEFAULT_MAX_EPISODE_STEPS, RoverSoilDropEnv
+from .rover_soil_drop import RoverSoilDropEnv, env_spaces
+from .spec import DEFAULT_MAX_EPISODE_STEPS
 
 
 class RoverSoilDropVectorEnv(VectorEnv):
@@ -66,9 +66,7 @@ class RoverSoilDropVectorEnv(VectorEnv):
         self.metadata = dict(
             self.metadata, render_fps=int(round(1.0 / self.config.control_period)), autoreset_mode=mode
         )
-        lo, hi = self.config.obs_bounds()
-        self.single_observation_space = spaces.Box(lo.astype(np.float32), hi.astype(np.float32), dtype=np.float32)
-        self.single_action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+        self.single_observation_space, self.single_action_space = env_spaces(self.config)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._batch = RoverBatch(self.config, self.num_envs)

@@ -1,0 +1,550 @@
+"""Loading trained policies without running code from the files, and saving them the same way.
+
+A run folder (``rover-soil train``, the shipped ``agents/policies/<algo>/``, or an RL-Zoo run)
+holds:
+
+* ``model.zip``: the Stable-Baselines3 archive. Its JSON ``data`` entry is read as JSON; every
+  entry that SB3 would unpickle with cloudpickle (``:serialized:``: the policy class, the spaces,
+  the schedules, buffers) is replaced through ``custom_objects`` by an object rebuilt here from
+  the environment spec and the run's ``config.yml``, so ``cloudpickle.loads`` never runs. The
+  weights are read by SB3 with ``torch.load(weights_only=True)``. The stored spaces (kept as
+  readable text next to the pickle) must equal the env's, bounds included.
+* ``vecnormalize.npz``: the observation/return normalisation statistics as plain arrays, read
+  with ``numpy.load(allow_pickle=False)``. A ``vecnormalize.pkl`` (a pickle, as SB3 writes it)
+  is only read with ``trust_pickle=True`` (``--trust-pickle``), which warns.
+* ``config.yml``: read with ``yaml.safe_load``; holds the observation spec the policy was trained
+  with (checked against the env's).
+* ``checksums.json``: SHA-256 of the files above, verified on load when present (the shipped
+  policies always have it; a mismatch is an error).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+import warnings
+import zipfile
+from collections import deque
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rover_soil_env.envs.config import EnvConfig
+from rover_soil_env.envs.rover_soil_drop import env_spaces
+from rover_soil_env.envs.spec import check_observation_signature
+
+__all__ = [
+    "CHECKSUMS",
+    "NORM_FILE",
+    "PICKLE_NORM_FILE",
+    "Normalization",
+    "UnsafeFileError",
+    "atomic_write_bytes",
+    "atomic_write_text",
+    "load_model",
+    "load_normalization",
+    "read_run_config",
+    "save_normalization",
+    "verify_checksums",
+    "write_checksums",
+]
+
+NORM_FILE = "vecnormalize.npz"
+PICKLE_NORM_FILE = "vecnormalize.pkl"
+CHECKSUMS = "checksums.json"
+CHECKSUMMED = ("model.zip", NORM_FILE, "config.yml")
+ALGOS = ("ppo", "sac")
+
+
+class UnsafeFileError(ValueError):
+    """A file would need unpickling (running code from it) or failed its checksum."""
+
+
+# --------------------------------------------------------------------------------------
+# atomic writes and checksums
+# --------------------------------------------------------------------------------------
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` through a temporary file in the same folder and a rename."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def atomic_write_text(path: str | Path, text: str) -> Path:
+    """:func:`atomic_write_bytes` of UTF-8 text."""
+    return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def atomic_save(path: str | Path, save: Callable[[Path], object]) -> Path:
+    """Run ``save(tmp_path)`` (a library's own writer) on a temporary file, then rename it to ``path``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
+    os.close(fd)
+    try:
+        save(Path(tmp))
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def _sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with path.open("rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(chunk)
+    return digest.hexdigest()
+
+
+def write_checksums(run: str | Path, names: Iterable[str] = CHECKSUMMED) -> Path:
+    """Write ``checksums.json``: SHA-256 of each of ``names`` present in ``run``."""
+    run = Path(run)
+    sums = {name: _sha256(run / name) for name in names if (run / name).is_file()}
+    return atomic_write_text(run / CHECKSUMS, json.dumps(sums, indent=2, sort_keys=True) + "\n")
+
+
+def verify_checksums(run: str | Path, required: bool = False) -> bool:
+    """Check ``checksums.json`` of ``run``; returns False when there is none (an error if ``required``).
+
+    Raises:
+        UnsafeFileError: a listed file is missing or its SHA-256 differs.
+    """
+    run = Path(run)
+    path = run / CHECKSUMS
+    if not path.is_file():
+        if required:
+            raise UnsafeFileError(f"{path}: missing; the shipped policies carry SHA-256 checksums")
+        return False
+    try:
+        sums = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise UnsafeFileError(f"{path}: not valid JSON ({exc})") from None
+    if not isinstance(sums, dict):
+        raise UnsafeFileError(f"{path}: expected a mapping of file name to SHA-256")
+    for name, expected in sums.items():
+        file = run / str(name)
+        if not file.is_file():
+            raise UnsafeFileError(f"{file}: listed in {CHECKSUMS} but missing")
+        got = _sha256(file)
+        if got != expected:
+            raise UnsafeFileError(f"{file}: SHA-256 {got} differs from {expected} in {CHECKSUMS}; the file was changed")
+    return True
+
+
+# --------------------------------------------------------------------------------------
+# run config
+# --------------------------------------------------------------------------------------
+
+
+def read_run_config(run: str | Path) -> dict[str, Any]:
+    """The run's ``config.yml`` (``yaml.safe_load``), or ``{}`` for a folder without one (an RL-Zoo run)."""
+    import yaml
+
+    path = Path(run) / "config.yml"
+    if not path.is_file():
+        return {}
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ValueError(f"{path}: not valid YAML: {exc}") from None
+    if data is None:
+        raise ValueError(f"{path}: empty; a run folder's config.yml holds the resolved configuration")
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: expected a mapping at the top level, got {type(data).__name__}")
+    return data
+
+
+# --------------------------------------------------------------------------------------
+# normalisation statistics
+# --------------------------------------------------------------------------------------
+
+
+@dataclass
+class Normalization:
+    """VecNormalize statistics as plain numbers (what inference and resuming need)."""
+
+    norm_obs: bool
+    norm_reward: bool
+    clip_obs: float
+    clip_reward: float
+    gamma: float
+    epsilon: float
+    obs_mean: np.ndarray
+    obs_var: np.ndarray
+    obs_count: float
+    ret_mean: float
+    ret_var: float
+    ret_count: float
+
+    def normalize_obs(self, obs: np.ndarray) -> np.ndarray:
+        """``clip((obs - mean) / sqrt(var + eps), -clip_obs, clip_obs)`` as float32 (identity without norm_obs)."""
+        x = np.asarray(obs, dtype=np.float32)
+        if not self.norm_obs:
+            return x
+        scaled = (x - self.obs_mean) / np.sqrt(self.obs_var + self.epsilon)
+        return np.clip(scaled, -self.clip_obs, self.clip_obs).astype(np.float32)
+
+    @classmethod
+    def from_vecnormalize(cls, vn: Any) -> Normalization:
+        """Statistics of an SB3 ``VecNormalize``."""
+        return cls(
+            norm_obs=bool(vn.norm_obs),
+            norm_reward=bool(vn.norm_reward),
+            clip_obs=float(vn.clip_obs),
+            clip_reward=float(vn.clip_reward),
+            gamma=float(vn.gamma),
+            epsilon=float(vn.epsilon),
+            obs_mean=np.asarray(vn.obs_rms.mean, dtype=np.float64),
+            obs_var=np.asarray(vn.obs_rms.var, dtype=np.float64),
+            obs_count=float(vn.obs_rms.count),
+            ret_mean=float(np.asarray(vn.ret_rms.mean)),
+            ret_var=float(np.asarray(vn.ret_rms.var)),
+            ret_count=float(vn.ret_rms.count),
+        )
+
+    def apply_to(self, vn: Any) -> Any:
+        """Copy these statistics into an SB3 ``VecNormalize`` (for resuming); returns it."""
+        vn.obs_rms.mean = self.obs_mean.copy()
+        vn.obs_rms.var = self.obs_var.copy()
+        vn.obs_rms.count = self.obs_count
+        vn.ret_rms.mean = np.float64(self.ret_mean)
+        vn.ret_rms.var = np.float64(self.ret_var)
+        vn.ret_rms.count = self.ret_count
+        return vn
+
+
+_NORM_SCALARS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma", "epsilon", "obs_count")
+_NORM_RET = ("ret_mean", "ret_var", "ret_count")
+
+
+def save_normalization(path: str | Path, vn: Any) -> Path:
+    """Write the statistics of an SB3 ``VecNormalize`` as ``.npz`` (no pickle), atomically."""
+    stats = Normalization.from_vecnormalize(vn)
+    arrays = {k: np.asarray(getattr(stats, k)) for k in (*_NORM_SCALARS, *_NORM_RET, "obs_mean", "obs_var")}
+    return atomic_save(path, lambda tmp: np.savez(tmp, **arrays))  # type: ignore[arg-type]
+
+
+def load_normalization(
+    run: str | Path, obs_dim: int, *, trust_pickle: bool = False, required: bool = False
+) -> Normalization | None:
+    """The run's normalisation statistics: ``vecnormalize.npz``, or the pickle only with ``trust_pickle``.
+
+    Returns None when the run has neither (it did not normalise). Raises :class:`UnsafeFileError`
+    for a pickle without ``trust_pickle``, ``ValueError`` for a malformed file (named).
+    """
+    run = Path(run)
+    npz, pkl = run / NORM_FILE, run / PICKLE_NORM_FILE
+    if npz.is_file():
+        try:
+            with np.load(npz, allow_pickle=False) as data:
+                values = {k: data[k] for k in data.files}
+        except (ValueError, OSError, zipfile.BadZipFile, EOFError) as exc:
+            raise ValueError(f"{npz}: not a readable statistics file ({exc})") from None
+        missing = sorted({*_NORM_SCALARS, *_NORM_RET, "obs_mean", "obs_var"} - set(values))
+        if missing:
+            raise ValueError(f"{npz}: missing entries {missing}")
+        stats = Normalization(
+            norm_obs=bool(values["norm_obs"]),
+            norm_reward=bool(values["norm_reward"]),
+            clip_obs=float(values["clip_obs"]),
+            clip_reward=float(values["clip_reward"]),
+            gamma=float(values["gamma"]),
+            epsilon=float(values["epsilon"]),
+            obs_mean=np.asarray(values["obs_mean"], dtype=np.float64),
+            obs_var=np.asarray(values["obs_var"], dtype=np.float64),
+            obs_count=float(values["obs_count"]),
+            ret_mean=float(values["ret_mean"]),
+            ret_var=float(values["ret_var"]),
+            ret_count=float(values["ret_count"]),
+        )
+    elif pkl.is_file():
+        if not trust_pickle:
+            raise UnsafeFileError(
+                f"{pkl}: a pickle, and unpickling runs code from the file; convert the run with a trusted "
+                f"copy of this project or pass --trust-pickle (trust_pickle=True) if you trust its source"
+            )
+        warnings.warn(f"unpickling {pkl} (trust_pickle=True): this runs code from the file", stacklevel=2)
+        import pickle
+
+        with pkl.open("rb") as fh:
+            try:
+                vn = pickle.load(fh)
+            except Exception as exc:  # noqa: BLE001 - any failure of a corrupt pickle
+                raise ValueError(f"{pkl}: cannot be unpickled ({type(exc).__name__}: {exc})") from None
+        stats = Normalization.from_vecnormalize(vn)
+    else:
+        if required:
+            raise ValueError(f"{run}: the run normalised observations but has no {NORM_FILE}")
+        return None
+    if stats.obs_mean.shape != (obs_dim,) or stats.obs_var.shape != (obs_dim,):
+        raise ValueError(
+            f"{run}: normalisation statistics of shape {stats.obs_mean.shape}, the env's observation has ({obs_dim},)"
+        )
+    if not (np.all(np.isfinite(stats.obs_mean)) and np.all(np.isfinite(stats.obs_var)) and np.all(stats.obs_var >= 0)):
+        raise ValueError(f"{run}: normalisation statistics are not finite and non-negative")
+    return stats
+
+
+# --------------------------------------------------------------------------------------
+# the SB3 model
+# --------------------------------------------------------------------------------------
+
+
+def _parse_array(text: Any) -> np.ndarray | None:
+    if not isinstance(text, str):
+        return None
+    try:
+        return np.array(text.replace("[", " ").replace("]", " ").split(), dtype=float)
+    except ValueError:
+        return None
+
+
+def _check_space(stored: Any, space: Any, what: str, path: Path) -> None:
+    """Compare the readable copy of a stored Box with the env's (shape, dtype and bounds)."""
+    if not isinstance(stored, dict):
+        raise ValueError(f"{path}: no {what} stored")
+    shape = tuple(stored.get("_shape") or ())
+    if shape != tuple(space.shape) or stored.get("dtype") != str(space.dtype):
+        raise ValueError(
+            f"{path}: the model's {what} is Box{shape} {stored.get('dtype')}, the env's is Box{space.shape} {space.dtype}"
+        )
+    for bound in ("low", "high"):
+        got = _parse_array(stored.get(bound))
+        want = np.asarray(getattr(space, bound), dtype=float).ravel()
+        if got is None or got.shape != want.shape or not np.allclose(got, want, rtol=1e-6, atol=1e-9):
+            raise ValueError(f"{path}: the model's {what} {bound} {stored.get(bound)} differs from the env's {want}")
+
+
+def _custom_objects(algo: str, data: dict[str, Any], cfg: EnvConfig, run_config: dict[str, Any]) -> dict[str, Any]:
+    """Objects that replace every cloudpickled entry of an SB3 archive's ``data``."""
+    from stable_baselines3.common.buffers import ReplayBuffer, RolloutBuffer
+    from stable_baselines3.common.type_aliases import TrainFreq, TrainFrequencyUnit
+    from stable_baselines3.common.utils import FloatSchedule
+
+    from .config import algo_class, parse_literal, parse_schedule
+
+    cls = algo_class(algo)
+    obs_space, act_space = env_spaces(cfg)
+    hyper = run_config.get("hyperparameters", {}) if isinstance(run_config.get("hyperparameters"), dict) else {}
+    where = Path(str(run_config.get("config_file", "config.yml")))
+    stored_lr = data.get("learning_rate")
+    lr = (
+        stored_lr
+        if isinstance(stored_lr, int | float)
+        else parse_schedule(hyper.get("learning_rate", 3e-4), where, "learning_rate")
+    )
+    policy_kwargs = hyper.get("policy_kwargs", {})
+    if isinstance(policy_kwargs, str):
+        policy_kwargs = parse_literal(policy_kwargs, where, "policy_kwargs")
+    window = int(data.get("_stats_window_size", 100))
+    train_freq = hyper.get("train_freq", 1)
+    if isinstance(train_freq, list | tuple):
+        freq = TrainFreq(int(train_freq[0]), TrainFrequencyUnit(str(train_freq[1])))
+    else:
+        freq = TrainFreq(int(train_freq), TrainFrequencyUnit.STEP)
+    clip = hyper.get("clip_range", 0.2)
+    replacements: dict[str, Any] = {
+        "policy_class": cls.policy_aliases["MlpPolicy"],
+        "observation_space": obs_space,
+        "action_space": act_space,
+        # schedules are rebuilt as constants; rover-soil train restores the config's own on resume
+        "learning_rate": lr,
+        "policy_kwargs": policy_kwargs,
+        "lr_schedule": FloatSchedule(lr),
+        "clip_range": FloatSchedule(parse_schedule(clip, where, "clip_range")),
+        "train_freq": freq,
+        "rollout_buffer_class": RolloutBuffer,
+        "replay_buffer_class": ReplayBuffer,
+        "_last_obs": None,
+        "_last_episode_starts": None,
+        "_last_original_obs": None,
+        "ep_info_buffer": deque(maxlen=window),
+        "ep_success_buffer": deque(maxlen=window),
+        "action_noise": None,
+    }
+    serialized = sorted(k for k, v in data.items() if isinstance(v, dict) and ":serialized:" in v)
+    unknown = [k for k in serialized if k not in replacements]
+    if unknown:
+        raise UnsafeFileError(
+            f"model.zip holds pickled entries {unknown} that this loader cannot rebuild without unpickling; "
+            "pass --trust-pickle (trust_pickle=True) only if you trust the file"
+        )
+    return {k: replacements[k] for k in serialized}
+
+
+def load_model(
+    algo: str, run: str | Path, cfg: EnvConfig, *, trust_pickle: bool = False, env: Any = None, **load_kwargs: Any
+) -> Any:
+    """Load ``run/model.zip`` (or an RL-Zoo ``<env>.zip``) as ``algo`` without unpickling anything.
+
+    Args:
+        algo: ``"ppo"`` or ``"sac"``; the archive's policy class must match it.
+        run: The run folder.
+        cfg: The env configuration the policy will act in (spaces and observation spec).
+        trust_pickle: Let SB3 unpickle entries this loader cannot rebuild (warns).
+        env: Passed to ``Algorithm.load`` (for resuming training).
+        **load_kwargs: More arguments of ``Algorithm.load`` (``device``, ``tensorboard_log``...).
+
+    Raises:
+        ValueError: a missing or corrupt archive, another algorithm, other spaces or observation
+            spec (each naming the file and the difference); :class:`UnsafeFileError` for
+            entries that would need unpickling.
+    """
+    from .config import algo_class
+
+    run = Path(run)
+    path = model_path(run)
+    try:
+        with zipfile.ZipFile(path) as archive:
+            data = json.loads(archive.read("data").decode())
+    except (zipfile.BadZipFile, KeyError, json.JSONDecodeError, UnicodeDecodeError, OSError) as exc:
+        raise ValueError(f"{path}: not a Stable-Baselines3 model archive ({type(exc).__name__}: {exc})") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: its data entry is not a mapping")
+    expected_module = algo_class(algo).policy_aliases["MlpPolicy"].__module__
+    stored_module = (
+        (data.get("policy_class") or {}).get("__module__") if isinstance(data.get("policy_class"), dict) else None
+    )
+    if stored_module != expected_module:
+        raise ValueError(f"{path}: a policy of {stored_module!r}, not a {algo.upper()} policy ({expected_module!r})")
+    obs_space, act_space = env_spaces(cfg)
+    _check_space(data.get("observation_space"), obs_space, "observation space", path)
+    _check_space(data.get("action_space"), act_space, "action space", path)
+    run_config = read_run_config(run)
+    if run_config:  # a folder of `rover-soil train` (an RL-Zoo run has no config.yml: spaces only)
+        check_observation_signature(run_config.get("observation_spec"), cfg.privileged, source=str(run))
+    if trust_pickle:
+        warnings.warn(f"loading {path} with trust_pickle=True: pickled entries run code from the file", stacklevel=2)
+        custom: dict[str, Any] = {}
+        try:
+            custom = _custom_objects(algo, data, cfg, run_config)
+        except UnsafeFileError:
+            custom = {}
+    else:
+        custom = _custom_objects(algo, data, cfg, run_config)
+    try:
+        return algo_class(algo).load(path, env=env, custom_objects=custom, **load_kwargs)
+    except (RuntimeError, KeyError, ValueError, zipfile.BadZipFile) as exc:
+        raise ValueError(f"{path}: cannot load the weights ({type(exc).__name__}: {exc})") from None
+
+
+def model_path(run: Path) -> Path:
+    """``run/model.zip``, or the single ``*.zip`` of an RL-Zoo run folder."""
+    path = run / "model.zip"
+    if path.is_file():
+        return path
+    zips = sorted(p for p in run.glob("*.zip") if not p.name.startswith("."))
+    if len(zips) == 1:
+        return zips[0]
+    raise ValueError(f"no trained model at {path} (expected a run folder of `rover-soil train` or an RL-Zoo run)")
+
+
+# --------------------------------------------------------------------------------------
+# a policy one call away
+# --------------------------------------------------------------------------------------
+
+#: The policies shipped in the package, ``agents/policies/<algo>/``.
+POLICY_DIR = Path(__file__).resolve().parent / "policies"
+
+
+@dataclass
+class Policy:
+    """A trained policy ready to act: the SB3 model plus its frozen normalisation.
+
+    ``predict(obs)`` takes raw observations of the env, shape ``(n_obs,)`` or ``(N, n_obs)``,
+    normalises them as in training and returns deterministic actions of shape ``(1,)`` or
+    ``(N, 1)`` (float32, in [-1, 1]).
+    """
+
+    algo: str
+    run_dir: Path
+    model: Any
+    normalization: Normalization | None
+    config: EnvConfig
+    shipped: bool = False
+
+    def predict(self, obs: np.ndarray, deterministic: bool = True) -> np.ndarray:
+        x = np.asarray(obs, dtype=np.float32)
+        if self.normalization is not None:
+            x = self.normalization.normalize_obs(x)
+        action, _ = self.model.predict(x, deterministic=deterministic)
+        return np.asarray(action, dtype=np.float32).reshape(x.shape[:-1] + (1,))
+
+    def check_env(self, config: EnvConfig) -> None:
+        """Raise ``ValueError`` naming the difference if this policy cannot act in an env of ``config``."""
+        check_observation_signature(self.observation_spec, config.privileged, source=f"policy {self.run_dir}")
+        obs_space, act_space = env_spaces(config)
+        if self.model.observation_space != obs_space:
+            raise ValueError(
+                f"policy {self.run_dir}: trained on observation space {self.model.observation_space}, "
+                f"the env has {obs_space} (another rover or observation mode)"
+            )
+        if self.model.action_space != act_space:
+            raise ValueError(f"policy {self.run_dir}: action space {self.model.action_space}, the env has {act_space}")
+
+    @property
+    def observation_spec(self) -> Any:
+        return read_run_config(self.run_dir).get("observation_spec") if self.run_config_present else None
+
+    @property
+    def run_config_present(self) -> bool:
+        return (self.run_dir / "config.yml").is_file()
+
+
+def load_policy(name_or_dir: str | Path, algo: str | None = None, *, trust_pickle: bool = False) -> Policy:
+    """Load a shipped policy (``"ppo"``, ``"sac"``) or a run folder, safely (see the module docstring).
+
+    Args:
+        name_or_dir: ``"ppo"`` or ``"sac"`` for the shipped policies, or a run folder.
+        algo: The algorithm of a run folder (default: its ``config.yml``).
+        trust_pickle: Allow pickled statistics or archive entries (warns).
+
+    Example::
+
+        from agents import load_policy
+        policy = load_policy("sac")
+        action = policy.predict(obs)
+    """
+    named = str(name_or_dir) in ALGOS and not Path(str(name_or_dir)).exists()
+    run = POLICY_DIR / str(name_or_dir) if named else Path(name_or_dir)
+    shipped = named or any(run.resolve() == (POLICY_DIR / a).resolve() for a in ALGOS)
+    if not run.is_dir():
+        raise ValueError(f"no trained model at {run}: not a run folder (nor a shipped policy name: {list(ALGOS)})")
+    verify_checksums(run, required=shipped)
+    run_config = read_run_config(run)
+    algo = algo or (str(name_or_dir) if named else run_config.get("algo"))
+    if algo not in ALGOS:
+        raise ValueError(f"{run}: algorithm {algo!r} unknown; give one of {list(ALGOS)}")
+    if run_config and run_config.get("algo") not in (None, algo):
+        raise ValueError(f"{run}: trained with {run_config.get('algo')!r}, not {algo!r}")
+    env_kwargs = run_config.get("env_kwargs") or {}
+    if not isinstance(env_kwargs, dict):
+        raise ValueError(f"{run / 'config.yml'}: env_kwargs must be a mapping")
+    config = EnvConfig(**env_kwargs)
+    model = load_model(algo, run, config, trust_pickle=trust_pickle, device="cpu")
+    normalize = run_config.get("normalize")
+    wants_norm = bool(normalize.get("norm_obs", True)) if isinstance(normalize, dict) else bool(normalize)
+    dim = int(model.observation_space.shape[0])
+    stats = load_normalization(run, dim, trust_pickle=trust_pickle, required=wants_norm)
+    if stats is not None and not stats.norm_obs:
+        stats = None
+    return Policy(algo, run, model, stats, config, shipped)
