@@ -219,6 +219,7 @@ def run_evaluation(
     project_config: str | Path | None = None,
     showcase: int = 0,
     progress: bool = True,
+    trust_pickle: bool = False,
 ) -> Evaluation:
     """Run every controller on the same scenario set; nothing is written."""
     project = load_project_config(project_config)
@@ -231,7 +232,7 @@ def run_evaluation(
         raise ValueError(f"--showcase must index a scenario in [0, {len(scen) - 1}], got {showcase}")
     result = Evaluation({}, {}, {}, {}, scen, seed, showcase)
     for spec in resolve_specs(controllers):
-        ctl = make_controller(spec, params)
+        ctl = make_controller(spec, params, trust_pickle=trust_pickle)
         env = gym.make(ENV_ID, **{**env_kwargs, **ctl.env_overrides})
         label = controller_label(spec)
         result.descriptions[label] = ctl.describe() if ":" not in spec else label
@@ -254,17 +255,36 @@ def evaluate(
     controllers: Sequence[str] = DEFAULT_CONTROLLERS,
     scenarios: int = 200,
     seed: int = 2024,
-    out: str | Path = "results/eval",
+    out: str | Path | None = None,
     project_config: str | Path | None = None,
     showcase: int = 0,
     progress: bool = True,
+    force: bool = False,
+    trust_pickle: bool = False,
 ) -> dict[str, dict[str, float]]:
-    """Run the evaluation; returns ``{controller: metrics}`` and writes the files into ``out``."""
-    result = run_evaluation(controllers, scenarios, seed, project_config, showcase, progress)
-    out = Path(out)
+    """Run the evaluation; returns ``{controller: metrics}`` and writes the files into ``out``.
+
+    ``out`` defaults to a new ``results/eval-<time>`` folder; an existing results or run folder
+    is refused unless ``force``.
+    """
+    from .runs import looks_like_run
+
+    out = Path(out) if out is not None else default_out()
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out}: exists and is not a folder")
+    if looks_like_run(out) and not force:
+        raise ValueError(f"--out {out}: already holds results or a run; pass --force to overwrite its results")
+    result = run_evaluation(controllers, scenarios, seed, project_config, showcase, progress, trust_pickle)
     out.mkdir(parents=True, exist_ok=True)
     _write(out, result)
     return result.summary
+
+
+def default_out() -> Path:
+    """A new results folder ``results/eval-<YYYYmmdd-HHMMSS>`` under the current directory."""
+    import time
+
+    return Path("results") / f"eval-{time.strftime('%Y%m%d-%H%M%S')}"
 
 
 def _write(out: Path, result: Evaluation) -> None:
@@ -302,7 +322,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--controllers", nargs="+", default=list(DEFAULT_CONTROLLERS))
     p.add_argument("--scenarios", type=int, help="number of scenarios (default: project config, else 200)")
     p.add_argument("--seed", type=int, help="evaluation seed (default: project config, else 2024)")
-    p.add_argument("--out", default="results/eval")
+    p.add_argument("--out", help="results folder (default: a new results/eval-<time>)")
+    p.add_argument("--force", action="store_true", help="overwrite the results already in --out")
+    p.add_argument(
+        "--trust-pickle", action="store_true", help="allow pickled files in policy folders (runs their code)"
+    )
     p.add_argument("--project-config", help="project config (default: configs/project.yml when present)")
     p.add_argument("--showcase", type=int, default=0, help="index of the scenario plotted as time series")
     p.add_argument("--no-progress", action="store_true")
@@ -311,20 +335,24 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    out = Path(args.out) if args.out else default_out()
     try:
         ev_cfg = load_project_config(args.project_config).get("evaluation", {})
         evaluate(
             args.controllers,
             args.scenarios if args.scenarios is not None else int(ev_cfg.get("scenarios", 200)),
             args.seed if args.seed is not None else int(ev_cfg.get("seed", 2024)),
-            args.out,
+            out,
             args.project_config,
             args.showcase,
             progress=not args.no_progress,
+            force=args.force,
+            trust_pickle=args.trust_pickle,
         )
     except (ConfigError, ValueError) as exc:
         raise SystemExit(f"error: {exc}") from None
-    print((Path(args.out) / "results.md").read_text())
+    print((out / "results.md").read_text())
+    print(f"written to {out}")
     return 0
 
 

@@ -510,6 +510,18 @@ class Policy:
         return (self.run_dir / "config.yml").is_file()
 
 
+def _run_state(run: Path) -> str | None:
+    """``state`` of the run's ``status.json`` (written by :mod:`agents.runs`), None without one."""
+    path = run / "status.json"
+    if not path.is_file():
+        return None
+    try:
+        doc = json.loads(path.read_text())
+    except json.JSONDecodeError:
+        return "unknown"
+    return str(doc.get("state")) if isinstance(doc, dict) else "unknown"
+
+
 def load_policy(name_or_dir: str | Path, algo: str | None = None, *, trust_pickle: bool = False) -> Policy:
     """Load a shipped policy (``"ppo"``, ``"sac"``) or a run folder, safely (see the module docstring).
 
@@ -530,6 +542,12 @@ def load_policy(name_or_dir: str | Path, algo: str | None = None, *, trust_pickl
     if not run.is_dir():
         raise ValueError(f"no trained model at {run}: not a run folder (nor a shipped policy name: {list(ALGOS)})")
     verify_checksums(run, required=shipped)
+    status = _run_state(run)
+    if status in ("failed", "running"):
+        raise ValueError(
+            f"{run}: the run {'failed' if status == 'failed' else 'was stopped without saving (status running)'}; "
+            f"see {run / 'status.json'}, resume it with `rover-soil train --resume {run}` or use a checkpoint"
+        )
     run_config = read_run_config(run)
     algo = algo or (str(name_or_dir) if named else run_config.get("algo"))
     if algo not in ALGOS:

@@ -442,7 +442,7 @@ class RoverSimulator:
         self,
         drop_height: float | None = None,
         impact_velocity: float | None = None,
-        start: Literal["rest", "contact"] = "rest",
+        start: Literal["rest", "contact"] | None = None,
     ) -> kn.KernelState:
         """Start state.
 
@@ -456,6 +456,10 @@ class RoverSimulator:
         r = self.rover
         if (drop_height is None) == (impact_velocity is None):
             raise ValueError("give exactly one of drop_height [m] or impact_velocity [m/s]")
+        if start not in (None, "rest", "contact"):
+            raise ValueError(f"start must be 'rest' or 'contact', got {start!r}")
+        if impact_velocity is not None and start == "rest":
+            raise ValueError("start='rest' contradicts impact_velocity (a first contact at that speed); drop it")
         if impact_velocity is not None or start == "contact":
             if impact_velocity is None:
                 assert drop_height is not None
@@ -464,8 +468,6 @@ class RoverSimulator:
             v0 = _check("impact_velocity", impact_velocity, 0.0, low_open=False, unit="m/s")
             bnd = kn.BND_STAGE if v0 == 0.0 else 0  # at rest on the surface: v = 0 is on its boundary
             return kn.KernelState([0.0, 0.0, v0, v0], 0.0, kn.SINKAGE, kn.zone_of(0.0, self.params), 0.0, bnd)
-        if start != "rest":
-            raise ValueError(f"start must be 'rest' or 'contact', got {start!r}")
         assert drop_height is not None
         h = _check("drop_height", drop_height, 0.0, low_open=False, unit="m")
         d = r.static_compression
@@ -526,7 +528,7 @@ def simulate(
     duration: float,
     force: float | Callable[[float, np.ndarray], float] | None = None,
     law: SoilLaw = "series",
-    start: Literal["rest", "contact"] = "rest",
+    start: Literal["rest", "contact"] | None = None,
     control_period: float = 1e-3,
     output_dt: float = 1e-3,
     rtol: float = 1e-10,

@@ -9,6 +9,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from ..checks import ParameterTypeError
 from .config import EnvConfig, check_config_kwargs, check_options, sample_scenarios
 from .core import RoverBatch
 from .spec import observation_markdown, reward_markdown
@@ -137,6 +138,8 @@ class RoverSoilDropEnv(gym.Env):
         n, k1, k2, h = sample_scenarios(self.np_random, 1, self.config, soil, drop_height)
         self._batch.reset(np.zeros(1, dtype=np.int64), n, k1, k2, h)
         self._has_reset = True
+        self._terminated = False
+        self._warned_after_end = False
         info = self._batch.info_one(0)
         info["action_clipped"] = False
         return self._batch.obs[0].astype(np.float32), info
@@ -146,13 +149,33 @@ class RoverSoilDropEnv(gym.Env):
             raise RuntimeError("call reset() before step()")
         a = scalar_action(action)
         clipped = a < -1.0 or a > 1.0
+        if self._terminated:
+            return self._step_after_end(clipped)
         self._action[0] = min(1.0, max(-1.0, a))
         self._batch.step(self._action, self._active)
         terminated = bool(self._batch.terminated()[0])
+        self._terminated = terminated
         info = self._batch.info_one(0)
         info["action_clipped"] = clipped
         reward = float(self._batch.reward_terms[0].sum())
         return self._batch.obs[0].astype(np.float32), reward, terminated, False, info
+
+    def _step_after_end(self, clipped: bool) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """``step`` after termination without ``reset``: as CartPole, one warning, reward 0, still terminated.
+
+        The physics does not advance and the success bonus is never paid twice: the terminal
+        observation and info come back with every reward term 0.
+        """
+        if not self._warned_after_end:
+            gym.logger.warn(
+                "step() called after the episode terminated; call reset(). The terminal observation is "
+                "returned again with reward 0 and terminated=True (the physics does not advance)."
+            )
+            self._warned_after_end = True
+        info = self._batch.info_one(0)
+        info.update({key: 0.0 for key in info if key.startswith("reward_")})
+        info["action_clipped"] = clipped
+        return self._batch.obs[0].astype(np.float32), 0.0, True, False, info
 
     def render(self):
         if self.render_mode is None:
@@ -176,11 +199,26 @@ def env_spaces(config: EnvConfig) -> tuple[spaces.Box, spaces.Box]:
     return observation, spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
 
 
+def real_array(name: str, value: Any) -> np.ndarray:
+    """``value`` as a float64 array if it holds real numbers (ints or floats).
+
+    Bools, strings, complex numbers and objects are refused with :class:`ParameterTypeError`
+    (a ``TypeError`` that ``except ValueError`` also catches), never converted.
+    """
+    try:
+        arr = np.asarray(value)
+    except ValueError as exc:  # ragged nested sequences
+        raise ValueError(f"{name} must be an array of real numbers, got {value!r} ({exc})"[:300]) from None
+    if arr.dtype.kind not in "iuf":
+        raise ParameterTypeError(f"{name} must hold real numbers, got dtype {arr.dtype}: {value!r}"[:300])
+    return arr.astype(float)
+
+
 def scalar_action(action: Any) -> float:
-    """The one number of an action of shape (1,) or a scalar (``ValueError`` otherwise)."""
-    arr = np.asarray(action, dtype=float)
-    if arr.size != 1:
-        raise ValueError(f"action must have shape (1,), got shape {arr.shape}")
+    """The one number of an action of shape (1,) or a scalar (``ValueError``/``TypeError`` otherwise)."""
+    arr = real_array("action", action)
+    if arr.shape not in ((), (1,)):
+        raise ValueError(f"action must have shape (1,) or be a scalar, got shape {arr.shape}")
     a = float(arr.reshape(-1)[0])
     if not math.isfinite(a):
         raise ValueError(f"action must be finite, got {a!r}")

@@ -10,7 +10,7 @@ from gymnasium.vector.utils import batch_space
 
 from .config import EnvConfig, check_config_kwargs, check_options, sample_scenarios
 from .core import RoverBatch
-from .rover_soil_drop import RoverSoilDropEnv, env_spaces
+from .rover_soil_drop import RoverSoilDropEnv, env_spaces, real_array
 from .spec import DEFAULT_MAX_EPISODE_STEPS
 
 
@@ -25,7 +25,8 @@ class RoverSoilDropVectorEnv(VectorEnv):
     observation of a new episode with reward 0 and both flags False; the action passed for that
     env is ignored. ``autoreset_mode="SameStep"`` resets in the step that ends the episode and
     puts the last observation and info in ``info["final_obs"]`` / ``info["final_info"]`` (with
-    ``_final_obs`` masks); the Stable-Baselines3 adapter :mod:`rover_soil_env.sb3` uses it.
+    ``_final_obs`` masks, and ``_key`` masks in ``final_info`` True only for the envs that ended,
+    as Gymnasium's ``SyncVectorEnv``); the Stable-Baselines3 adapter :mod:`rover_soil_env.sb3` uses it.
     One random generator (``self.np_random``) draws every scenario in env order, so with
     ``num_envs=1`` and the same seed the vector env reproduces the single env (with its
     ``TimeLimit`` and a manual ``reset()`` after each episode) step by step.
@@ -89,7 +90,7 @@ class RoverSoilDropVectorEnv(VectorEnv):
         """Validate, clip and apply actions; returns (reward, terminated, truncated, clipped)."""
         if not self._has_reset:
             raise RuntimeError("call reset() before step()")
-        a = np.asarray(actions, dtype=float)
+        a = real_array("actions", actions)
         if a.shape not in ((self.num_envs, 1), (self.num_envs,)):
             raise ValueError(f"actions must have shape ({self.num_envs}, 1), got {a.shape}")
         a = a.reshape(self.num_envs)
@@ -111,12 +112,13 @@ class RoverSoilDropVectorEnv(VectorEnv):
         if self.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP:
             idx = np.nonzero(terminated | truncated)[0]
             final_obs = self._batch.obs[idx].astype(np.float32) if idx.size else None
-            final_info = self._info(clipped) if idx.size else None
+            mask = np.zeros(self.num_envs, dtype=np.bool_)
+            mask[idx] = True
+            # as Gymnasium's SyncVectorEnv: the final info's ``_key`` masks mark the envs that ended
+            final_info = self._info(clipped, mask) if idx.size else None
             self._reset_envs(idx)
             info = self._info(clipped)
             if idx.size:
-                mask = np.zeros(self.num_envs, dtype=np.bool_)
-                mask[idx] = True
                 obs_arr = np.zeros((self.num_envs, self.single_observation_space.shape[0]), dtype=np.float32)
                 obs_arr[idx] = final_obs
                 info["final_obs"], info["_final_obs"] = obs_arr, mask
@@ -148,10 +150,10 @@ class RoverSoilDropVectorEnv(VectorEnv):
             self._batch.reset(idx, n, k1, k2, h)
             self._steps[idx] = 0
 
-    def _info(self, clipped: np.ndarray) -> dict[str, Any]:
+    def _info(self, clipped: np.ndarray, mask: np.ndarray | None = None) -> dict[str, Any]:
         info: dict[str, Any] = self._batch.info_arrays()
         info["action_clipped"] = clipped.copy()
-        mask = np.ones(self.num_envs, dtype=np.bool_)
+        mask = np.ones(self.num_envs, dtype=np.bool_) if mask is None else mask
         for key in list(info):
             info[f"_{key}"] = mask
         return info

@@ -45,6 +45,56 @@ def presets_markdown(width: float = PRESET_WIDTH) -> str:
     return "\n".join(lines)
 
 
+def ranges_markdown() -> str:
+    """The accepted ranges of the inputs that bound the integrator's work and keep values finite."""
+    from ..dynamics import (
+        GRAVITY_RANGE,
+        MAX_SIMULATE_RK_STEPS,
+        MAX_SIMULATE_SAMPLES,
+        MAX_SUSPENSION_RATE,
+        RoverParameters,
+    )
+    from ..envs.config import CONTROL_PERIOD_RANGE, FORCE_LIMIT_MAX, PROGRESS_SCALE_RANGE, REWARD_WEIGHT_MAX
+    from ..kernel.layout import MAX_EVENTS_PER_CALL, MAX_RK_STEPS_PER_CALL
+    from ..soil import MODULUS_MAX
+
+    rover = RoverParameters()
+    rows = [
+        ("gravity", f"[{GRAVITY_RANGE[0]:g}, {GRAVITY_RANGE[1]:g}] m/s^2", "Deimos (0.003) to Jupiter (24.8)"),
+        (
+            "suspension rate sqrt((k_s + bump_stiffness)/mu) + c_s/mu",
+            f"<= {MAX_SUSPENSION_RATE:g} 1/s",
+            f"integrator cost bounded (default rover: {rover.fastest_rate:.0f} 1/s)",
+        ),
+        ("damping_ratio", f"[0, {rover.max_damping_ratio:.0f}] for the default rover", "from the suspension rate"),
+        (
+            "control_period",
+            f"[{CONTROL_PERIOD_RANGE[0]:g}, {CONTROL_PERIOD_RANGE[1]:g}] s",
+            "10 kHz to 1 Hz controllers",
+        ),
+        ("force_limit", f"(0, {FORCE_LIMIT_MAX:g}] N", "1000 x the default 200 N"),
+        ("progress_scale", f"[{PROGRESS_SCALE_RANGE[0]:g}, {PROGRESS_SCALE_RANGE[1]:g}] m", "ruts of mm to dm"),
+        ("reward weights", f"[0, {REWARD_WEIGHT_MAX:g}]", "every reward term finite"),
+        ("soil n", "(0, 2]", "Eq. (1)"),
+        (
+            "soil abs(k1), k2",
+            f"<= {MODULUS_MAX:g} Pa, N/m^3; k1 < 0 needs k2 > 0",
+            "modulus k1 + k2 b > 0 at the width",
+        ),
+        ("drop height", "[0, 5] m", "reset option and drop_height_range"),
+        ("simulate samples", f"duration / output_dt (+ / control_period) <= {MAX_SIMULATE_SAMPLES:,}", "about 0.5 GB"),
+        (
+            "work per kernel call",
+            f"<= {MAX_RK_STEPS_PER_CALL:,} Runge-Kutta steps, {MAX_EVENTS_PER_CALL:,} events",
+            "else SimulationError",
+        ),
+        ("work per simulate call", f"<= {MAX_SIMULATE_RK_STEPS:,} Runge-Kutta steps", "else SimulationError"),
+    ]
+    lines = ["| input | accepted | why |", "|---|---|---|"]
+    lines += [f"| {a} | {b} | {c} |" for a, b, c in rows]
+    return "\n".join(lines)
+
+
 def evaluation_markdown() -> str:
     """The table of ``rover-soil evaluate`` on its defaults (200 scenarios, seed 2024, damping 0.3)."""
     from agents.evaluate import markdown_table, run_evaluation
@@ -61,6 +111,7 @@ TABLES: dict[str, Callable[[], str]] = {
     "observations": observation_markdown,
     "rewards": reward_markdown,
     "passive": passive_table,
+    "ranges": ranges_markdown,
     "evaluation": evaluation_markdown,
 }
 
