@@ -1,28 +1,79 @@
-"""``rover-soil`` command line: ``train``, ``evaluate``, ``tune``, ``benchmark`` and ``identify``."""
+"""``rover-soil`` command line: one entry point for every job of the project.
+
+Each subcommand checks up front that its optional dependencies are installed and, if not, says
+which extra to install, before any work. Output piped into a command that closes early (``|
+head``) ends quietly.
+"""
 
 from __future__ import annotations
 
+import importlib
+import importlib.util
 import sys
 from collections.abc import Sequence
 
-COMMANDS = {
-    "train": ("agents.train", "train PPO or SAC from a config"),
-    "evaluate": ("agents.evaluate", "rank controllers against the passive, undamped reference"),
-    "tune": ("agents.tune", "tune the classical controllers on training scenarios"),
-    "benchmark": ("benchmarks.run", "speed and accuracy benchmarks"),
-    "identify": ("agents.identify", "fit soil parameters to plate-sinkage tests, with uncertainty"),
+from rover_soil_env.extras import quiet_broken_pipe
+
+#: subcommand -> (module, help, extra, modules it needs)
+COMMANDS: dict[str, tuple[str, str, str, tuple[str, ...]]] = {
+    "train": ("agents.train", "train PPO or SAC from a config", "rl", ("stable_baselines3", "torch", "yaml", "tqdm")),
+    "evaluate": (
+        "agents.evaluate",
+        "rank controllers against the passive, undamped reference",
+        "rl",
+        ("stable_baselines3", "torch", "yaml", "tqdm", "matplotlib"),
+    ),
+    "tune": ("agents.tune", "tune the classical controllers on training scenarios", "rl", ("yaml",)),
+    "benchmark": ("benchmarks.run", "speed and accuracy benchmarks", "rl", ("stable_baselines3", "torch", "yaml")),
+    "identify": (
+        "agents.identify",
+        "fit soil parameters to plate-sinkage tests, with uncertainty",
+        "plot",
+        ("matplotlib",),
+    ),
 }
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    if not argv or argv[0] in ("-h", "--help") or argv[0] not in COMMANDS:
-        lines = ["usage: rover-soil {" + ",".join(COMMANDS) + "} [options]", ""]
-        lines += [f"  {name:10s} {help_}" for name, (_, help_) in COMMANDS.items()]
-        print("\n".join(lines))
-        return 0 if argv and argv[0] in ("-h", "--help") else 2
-    import importlib
+def missing_modules(modules: Sequence[str]) -> list[str]:
+    """The modules of ``modules`` that cannot be imported here (checked without importing them)."""
+    return [m for m in modules if importlib.util.find_spec(m) is None]
 
+
+def require_extra(command: str) -> None:
+    """Exit with the install command of the extra that ``command`` needs when a module is missing."""
+    _, _, extra, modules = COMMANDS[command]
+    missing = missing_modules(modules)
+    if missing:
+        raise SystemExit(
+            f'error: `rover-soil {command}` needs: pip install "rover-soil-env[{extra}]" (missing: {", ".join(missing)})'
+        )
+
+
+def _usage() -> str:
+    from rover_soil_env import __version__
+
+    lines = [f"rover-soil {__version__}", "usage: rover-soil {" + ",".join(COMMANDS) + "} [options]", ""]
+    lines += [f"  {name:10s} {help_}   [extra: {extra}]" for name, (_, help_, extra, _) in COMMANDS.items()]
+    lines += ["", "rover-soil COMMAND --help shows the options of COMMAND; rover-soil --version the version."]
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return quiet_broken_pipe(lambda: _main(list(sys.argv[1:] if argv is None else argv)))
+
+
+def _main(argv: list[str]) -> int:
+    if argv and argv[0] in ("-V", "--version"):
+        from rover_soil_env import __version__
+
+        print(f"rover-soil {__version__}")
+        return 0
+    if not argv or argv[0] in ("-h", "--help") or argv[0] not in COMMANDS:
+        print(_usage())
+        if argv and argv[0] not in ("-h", "--help"):
+            print(f"\nerror: unknown command {argv[0]!r}", file=sys.stderr)
+        return 0 if argv and argv[0] in ("-h", "--help") else 2
+    require_extra(argv[0])
     module = importlib.import_module(COMMANDS[argv[0]][0])
     return int(module.main(argv[1:]) or 0)
 

@@ -40,6 +40,25 @@ ZOO_KEYS = {
 SUPPORTED_ZOO_KEYS = {"n_envs", "n_timesteps", "policy", "normalize", "policy_kwargs", "env_kwargs"}
 FORBIDDEN_KEYS = {"seed", "device", "verbose", "tensorboard_log", "env"}
 PACKAGE_DATA = Path(__file__).parent / "data"
+#: The configs shipped with the package (``configs/`` in the source tree links here).
+PACKAGED_CONFIGS = Path(__file__).resolve().parent / "configs"
+
+
+def resolve_config_path(value: str | Path) -> Path:
+    """A config path, or the name of a packaged config (``ppo``, ``sac.yml``, ``project``).
+
+    An existing file wins; otherwise ``agents/configs/<name>[.yml]`` of the installed package.
+    """
+    path = Path(value)
+    if path.is_file():
+        return path
+    name = path.name if path.suffix in (".yml", ".yaml") else f"{path.name}.yml"
+    packaged = PACKAGED_CONFIGS / name
+    if path.parent == Path(".") or str(path.parent) == "configs":
+        if packaged.is_file():
+            return packaged
+    known = sorted(p.stem for p in PACKAGED_CONFIGS.glob("*.yml"))
+    raise ConfigError(f"config file {value} does not exist (packaged configs: {known})")
 
 
 class ConfigError(ValueError):
@@ -133,7 +152,7 @@ def load_train_config(path: str | Path, algo: str) -> TrainConfig:
     Raises:
         ConfigError: naming the file and the offending key.
     """
-    path = Path(path)
+    path = resolve_config_path(path)
     data = load_yaml(path)
     if not isinstance(data, dict) or ENV_ID not in data:
         raise ConfigError(f"{path}: expected a top-level key {ENV_ID!r} (RL Zoo format)")
@@ -262,12 +281,13 @@ def check_env_kwargs(path: str | Path, key: str, env_kwargs: dict[str, Any]) -> 
 
 
 def load_project_config(path: str | Path | None) -> dict[str, Any]:
-    """Project settings; ``None`` reads ``configs/project.yml`` next to the package if present."""
+    """Project settings; ``None`` reads the packaged ``configs/project.yml``."""
     if path is None:
-        candidate = Path(__file__).resolve().parent.parent / "configs" / "project.yml"
+        candidate = PACKAGED_CONFIGS / "project.yml"
         if not candidate.is_file():
             return {}
         path = candidate
+    path = resolve_config_path(path)
     data = load_yaml(path)
     if data is None:
         return {}

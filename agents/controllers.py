@@ -252,7 +252,10 @@ def make_controller(
             return PolicyController(algo=algo, run_dir=run_dir, name=spec, trust_pickle=trust_pickle)
         raise ValueError(f"unknown controller {spec!r}: trained policies are 'ppo:RUN_DIR' or 'sac:RUN_DIR'")
     if spec not in CLASSICAL:
-        raise ValueError(f"unknown controller {spec!r}; known: {sorted(CLASSICAL)}, 'ppo:RUN_DIR', 'sac:RUN_DIR'")
+        raise ValueError(
+            f"unknown controller {spec!r}; known: {sorted(CLASSICAL)}, 'ppo' and 'sac' (shipped), "
+            "'ppo:RUN_DIR', 'sac:RUN_DIR'"
+        )
     kwargs = dict((params or {}).get(spec, {}))
     cls = CLASSICAL[spec]
     try:

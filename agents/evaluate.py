@@ -23,17 +23,16 @@ from __future__ import annotations
 import argparse
 import csv
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 
 import rover_soil_env  # noqa: F401  (registers the env)
 from rover_soil_env.envs.config import EnvConfig, sample_scenarios
-from rover_soil_env.envs.spec import ENV_ID, observation_index
+from rover_soil_env.envs.spec import observation_index
 
 from .config import ConfigError, load_project_config, tuned_controller_params
 from .controllers import Controller, make_controller
@@ -79,45 +78,89 @@ class EpisodeResult:
     trace: dict[str, list] | None = field(default=None, repr=False)
 
 
-def run_episode(
-    env: gym.Env, controller: Controller, scenario: Scenario, seed: int, record: bool = False
-) -> EpisodeResult:
-    """One episode of ``controller`` on ``scenario`` (``record`` keeps the time series)."""
-    obs, info = env.reset(seed=seed, options=scenario.options())
-    controller.reset(env.unwrapped.config)  # type: ignore[attr-defined]
-    impact = math.nan
-    peak_acc = 0.0
-    was_sinking = False
+def run_batch(
+    ctl: Controller,
+    make: Callable[[], Controller],
+    scenarios: Sequence[Scenario],
+    env_kwargs: dict[str, Any],
+    showcase: int | None = None,
+    progress: str | None = None,
+) -> list[EpisodeResult]:
+    """One episode of ``ctl`` on every scenario at once, in one native vector env.
+
+    Every env starts its own scenario (``reset(options={"scenarios": ...})``); a trained policy
+    acts on the whole batch of observations in one call, a classical controller through one
+    copy per scenario (``make()``). An env's episode ends at its first termination or
+    truncation (250 steps); what it does afterwards is not recorded. ``showcase`` keeps the
+    time series of that scenario; ``progress`` is the label of a progress bar.
+    """
+    from rover_soil_env.envs import RoverSoilDropVectorEnv, Scenarios
+    from rover_soil_env.envs.spec import DEFAULT_MAX_EPISODE_STEPS
+
+    from .controllers import PolicyController
+
+    count = len(scenarios)
+    venv = RoverSoilDropVectorEnv(num_envs=count, max_episode_steps=DEFAULT_MAX_EPISODE_STEPS, **env_kwargs)
+    arrays = Scenarios(*(np.array([getattr(s, f) for s in scenarios]) for f in Scenarios._fields))
+    obs, info = venv.reset(seed=0, options={"scenarios": arrays})
+    if isinstance(ctl, PolicyController):
+        ctl.reset(venv.config)
+        copies: list[Controller] = []
+    else:
+        copies = [make() for _ in range(count)]
+        for c in copies:
+            c.reset(venv.config)
+    done = np.zeros(count, dtype=bool)
+    results: list[EpisodeResult | None] = [None] * count
+    impact = np.full(count, np.nan)
+    peak_acc = np.zeros(count)
+    was_sinking = np.zeros(count, dtype=bool)
+    keys = ("t", "z_s", "z_us", "soil_force", "stage", "rut_depth")
     trace: dict[str, list] | None = None
-    if record:
-        trace = {k: [info[k]] for k in ("t", "z_s", "z_us", "soil_force", "stage", "rut_depth")}
+    if showcase is not None:
+        trace = {k: [info[k][showcase]] for k in keys}
         trace["action"] = [0.0]
-    while True:
-        action = controller.act(obs)
-        obs, _, terminated, truncated, info = env.step(action)
-        peak_acc = max(peak_acc, abs(float(obs[BODY_ACCELERATION])))
+    steps: Iterable[int] = range(DEFAULT_MAX_EPISODE_STEPS)
+    if progress:
+        from tqdm.auto import tqdm
+
+        steps = tqdm(steps, desc=progress, unit="step", leave=False)
+    for _ in steps:
+        if copies:
+            actions = np.stack(
+                [c.act(o) if not d else np.zeros(1, dtype=np.float32) for c, o, d in zip(copies, obs, done)]
+            )
+        else:
+            actions = ctl.policy.predict(obs)  # type: ignore[attr-defined]
+        obs, _, terminated, truncated, info = venv.step(actions)
+        live = ~done
+        peak_acc[live] = np.maximum(peak_acc[live], np.abs(obs[live, BODY_ACCELERATION].astype(float)))
         sinking = info["stage"] == "sinkage"
-        if was_sinking and not sinking and math.isnan(impact):
-            impact = info["rut_depth"]
-        was_sinking = was_sinking or sinking
-        if trace is not None:
-            for k in ("t", "z_s", "z_us", "soil_force", "stage", "rut_depth"):
-                trace[k].append(info[k])
-            trace["action"].append(float(np.clip(action[0], -1, 1)))
-        if terminated or truncated:
+        first_end = live & was_sinking & ~sinking & np.isnan(impact)
+        impact[first_end] = info["rut_depth"][first_end]
+        was_sinking |= sinking & live
+        if trace is not None and showcase is not None and live[showcase]:
+            for k in keys:
+                trace[k].append(info[k][showcase])
+            trace["action"].append(float(np.clip(actions[showcase, 0], -1, 1)))
+        ending = live & (terminated | truncated)
+        for i in np.nonzero(ending)[0]:
+            results[i] = EpisodeResult(
+                success=bool(info["pulled_out"][i]),
+                time=float(info["t"][i]),
+                impact_sinkage=float(impact[i] if not np.isnan(impact[i]) else info["rut_depth"][i]),
+                peak_accel=float(peak_acc[i]),
+                energy=float(info["actuator_work"][i]),
+                final_rut=float(info["rut_depth"][i]),
+                buried=bool(info["buried"][i]),
+                trace=trace if i == showcase else None,
+            )
+        done |= ending
+        if done.all():
             break
-    if math.isnan(impact):
-        impact = info["rut_depth"]
-    return EpisodeResult(
-        success=bool(info["pulled_out"]),
-        time=float(info["t"]),
-        impact_sinkage=float(impact),
-        peak_accel=peak_acc,
-        energy=float(info["actuator_work"]),
-        final_rut=float(info["rut_depth"]),
-        buried=bool(info["buried"]),
-        trace=trace,
-    )
+    venv.close()
+    assert all(r is not None for r in results), "every episode ends within the time limit"
+    return [r for r in results if r is not None]
 
 
 def summarise(results: list[EpisodeResult]) -> dict[str, float]:
@@ -231,23 +274,30 @@ def run_evaluation(
     if not 0 <= showcase < len(scen):
         raise ValueError(f"--showcase must index a scenario in [0, {len(scen) - 1}], got {showcase}")
     result = Evaluation({}, {}, {}, {}, scen, seed, showcase)
+    import torch
+
+    torch.set_num_threads(1)  # small MLPs on 200 observations: threads only add overhead
     for spec in resolve_specs(controllers):
         ctl = make_controller(spec, params, trust_pickle=trust_pickle)
-        env = gym.make(ENV_ID, **{**env_kwargs, **ctl.env_overrides})
         label = controller_label(spec)
         result.descriptions[label] = ctl.describe() if ":" not in spec else label
-        iterator: Iterable[int] = range(len(scen))
-        if progress:
-            from tqdm.auto import tqdm
 
-            iterator = tqdm(iterator, desc=label, unit="scenario", leave=False)
-        results = [run_episode(env, ctl, scen[i], seed=i, record=(i == showcase)) for i in iterator]
+        def make(spec: str = spec) -> Controller:
+            return make_controller(spec, params, trust_pickle=trust_pickle)
+
+        results = run_batch(
+            ctl,
+            make,
+            scen,
+            {**env_kwargs, **ctl.env_overrides},
+            showcase,
+            label if progress else None,
+        )
         trace = results[showcase].trace
         assert trace is not None
         result.traces[label] = trace
         result.per_scenario[label] = results
         result.summary[label] = summarise(results)
-        env.close()
     return result
 
 
@@ -318,8 +368,19 @@ def _write(out: Path, result: Evaluation) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="rover-soil evaluate", description=__doc__.split("\n\n")[0])
-    p.add_argument("--controllers", nargs="+", default=list(DEFAULT_CONTROLLERS))
+    p = argparse.ArgumentParser(
+        prog="rover-soil evaluate",
+        description=__doc__.split("\n\n")[0],
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument(
+        "--controllers",
+        nargs="+",
+        default=list(DEFAULT_CONTROLLERS),
+        metavar="NAME",
+        help="classical: passive, passive-undamped, pump, capacity-pump; trained: ppo, sac (shipped), "
+        "ppo:RUN_DIR, sac:RUN_DIR",
+    )
     p.add_argument("--scenarios", type=int, help="number of scenarios (default: project config, else 200)")
     p.add_argument("--seed", type=int, help="evaluation seed (default: project config, else 2024)")
     p.add_argument("--out", help="results folder (default: a new results/eval-<time>)")
@@ -329,12 +390,17 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--project-config", help="project config (default: configs/project.yml when present)")
     p.add_argument("--showcase", type=int, default=0, help="index of the scenario plotted as time series")
-    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
     return p
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    for name in ("scenarios", "seed"):
+        value = getattr(args, name)
+        if value is not None and value < (1 if name == "scenarios" else 0):
+            parser.error(f"--{name} must be >= {1 if name == 'scenarios' else 0}, got {value}")
     out = Path(args.out) if args.out else default_out()
     try:
         ev_cfg = load_project_config(args.project_config).get("evaluation", {})

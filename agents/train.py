@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import shutil
+import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -263,9 +264,13 @@ def train(
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="rover-soil train", description="Train PPO or SAC on RoverSoilDrop-v0.")
+    p = argparse.ArgumentParser(
+        prog="rover-soil train",
+        description="Train PPO or SAC on RoverSoilDrop-v0.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
     p.add_argument("--algo", required=True, choices=["ppo", "sac"])
-    p.add_argument("--config", help="RL Zoo hyperparameter file, e.g. configs/ppo.yml")
+    p.add_argument("--config", help="RL Zoo config: a path or a packaged name (ppo, sac); required unless --resume")
     p.add_argument("--timesteps", type=int, help="total timesteps (default: n_timesteps of the config)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--n-envs", type=int, help="override n_envs of the config")
@@ -284,6 +289,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    from rover_soil_env.kernel.jit import cache_ready
+
+    stage = "resuming" if args.resume else "starting"
+    note = "" if cache_ready() else "; compiling the kernel (first run only, about 10 s)"
+    print(f"rover-soil train: {stage} {args.algo}{note}", file=sys.stderr, flush=True)
     try:
         run = train(
             args.algo,
@@ -304,12 +314,21 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
     except (ConfigError, ValueError) as exc:
         raise SystemExit(f"error: {exc}") from None
-    summary: dict[str, str | float] = {"run": str(run)}
+    status = json.loads((run / "status.json").read_text())
+    resolved = yaml.safe_load((run / "config.yml").read_text())
+    summary: dict[str, Any] = {
+        "run": str(run),
+        "state": status.get("state"),
+        "timesteps": resolved.get("total_timesteps"),
+        "resumed_from": (status.get("resumed_from") if args.resume else None),
+    }
     if (run / "evaluations.npz").is_file():
         ev = np.load(run / "evaluations.npz")
-        summary["last_eval_mean_reward"] = float(ev["results"][-1].mean())
+        summary["evaluations"] = int(len(ev["timesteps"]))
+        summary["last_eval_timesteps"] = int(ev["timesteps"][-1])
+        summary["last_eval_mean_reward"] = round(float(ev["results"][-1].mean()), 3)
         if "successes" in ev and ev["successes"].size:
-            summary["last_eval_success_rate"] = float(ev["successes"][-1].mean())
+            summary["last_eval_success_rate"] = round(float(ev["successes"][-1].mean()), 3)
     print(json.dumps(summary))
     return 0
 

@@ -73,17 +73,25 @@ def tune(
                 print(f"{name} {params}: success {rate:.3f}, median t {t_med:.3f} s")
         ranked.sort(key=lambda r: (r[0], r[1]))
         rate, t_med, params = ranked[0]
-        best[name] = {"params": params, "train_success_rate": -rate, "train_median_time_s": t_med}
+        best[name] = {"params": params, "train_success_rate": round(-rate, 4), "train_median_time_s": round(t_med, 4)}
     return best
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="rover-soil tune", description=__doc__.split("\n\n")[0])
-    p.add_argument("--episodes", type=int, default=200)
-    p.add_argument("--seed", type=int, default=1000)
-    p.add_argument("--project-config")
+    p = argparse.ArgumentParser(
+        prog="rover-soil tune",
+        description=__doc__.split("\n\n")[0],
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument("--episodes", type=int, default=200, help="training scenarios per parameter set (>= 1)")
+    p.add_argument("--seed", type=int, default=1000, help="env seed of the first training scenario (>= 0)")
+    p.add_argument("--project-config", help="project config with the grid (default: the packaged project.yml)")
     p.add_argument("--write", action="store_true", help="store the result in agents/data/controllers.yml")
     args = p.parse_args(argv)
+    if args.episodes < 1:
+        p.error(f"--episodes must be >= 1, got {args.episodes}")
+    if args.seed < 0:
+        p.error(f"--seed must be >= 0, got {args.seed}")
     project = load_project_config(args.project_config)
     tuning = project.get("tuning", {})
     env_kwargs = dict(project.get("evaluation", {}).get("env_kwargs", {}))

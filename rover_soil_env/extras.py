@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import importlib
+import os
+import sys
+from collections.abc import Callable
 from types import ModuleType
 
-__all__ = ["MissingExtraError", "pyplot", "require"]
+__all__ = ["MissingExtraError", "pyplot", "quiet_broken_pipe", "require"]
 
 
 class MissingExtraError(ImportError):
@@ -27,3 +30,15 @@ def pyplot() -> ModuleType:
     matplotlib = require("matplotlib", "plot", "plotting")
     matplotlib.use("Agg")
     return importlib.import_module("matplotlib.pyplot")
+
+
+def quiet_broken_pipe(main: Callable[[], int]) -> int:
+    """Run a command's ``main``; if stdout closes early (``| head``), end quietly as Unix tools do."""
+    try:
+        code = main()
+        sys.stdout.flush()
+        return code
+    except BrokenPipeError:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # no second error when Python flushes at exit
+        return 1

@@ -12,7 +12,7 @@ controllers:
 training_scores:
   pump:
     train_success_rate: 0.85
-    train_median_time_s: 0.6600000000000003
+    train_median_time_s: 0.66
   capacity-pump:
     train_success_rate: 0.865
-    train_median_time_s: 0.6600000000000003
+    train_median_time_s: 0.66

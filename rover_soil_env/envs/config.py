@@ -31,6 +31,7 @@ REWARD_WEIGHT_MAX = 1e6
 FORCE_LIMIT_MAX = 2e5
 
 __all__ = [
+    "check_scenarios",
     "CONFIG_KEYS",
     "EnvConfig",
     "Scenarios",
@@ -222,6 +223,25 @@ def sample_scenarios(
     else:
         h = np.full(k, drop_height)
     return Scenarios(n, k1, k2, h)
+
+
+def check_scenarios(value: Any, count: int, cfg: EnvConfig) -> Scenarios:
+    """Validated per-env scenarios (``n``, ``k1`` [Pa], ``k2`` [N/m^3], ``drop_height`` [m]), each shape (count,)."""
+    if isinstance(value, Scenarios):
+        value = value._asdict()
+    if not isinstance(value, dict) or set(value) != set(Scenarios._fields):
+        raise ValueError(f"options['scenarios'] must hold exactly the arrays {list(Scenarios._fields)}")
+    arrays = {}
+    for key in Scenarios._fields:
+        arr = np.asarray(value[key])
+        if arr.dtype.kind not in "iuf" or arr.shape != (count,):
+            raise ValueError(f"options['scenarios'][{key!r}] must be {count} real numbers, got {arr.dtype} {arr.shape}")
+        arrays[key] = arr.astype(float)
+    for i in range(count):
+        soil = SoilParameters(n=arrays["n"][i], k1=arrays["k1"][i], k2=arrays["k2"][i])
+        soil.check_width(cfg.rover.width)
+        check_range(f"options['scenarios']['drop_height'][{i}]", arrays["drop_height"][i], 0.0, 5.0, unit="m")
+    return Scenarios(arrays["n"], arrays["k1"], arrays["k2"], arrays["drop_height"])
 
 
 #: The env's keyword arguments held by :class:`EnvConfig` (``render_mode`` is the env's own).

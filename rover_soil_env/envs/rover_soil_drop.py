@@ -1,7 +1,5 @@
 """``RoverSoilDrop-v0``: pull a quarter rover's wheel out of the soft soil it fell into."""
 
-from __future__ import annotations
-
 import math
 from typing import Any
 
@@ -10,6 +8,7 @@ import numpy as np
 from gymnasium import spaces
 
 from ..checks import ParameterTypeError
+from ..soil import SoilParameters
 from .config import EnvConfig, check_config_kwargs, check_options, sample_scenarios
 from .core import RoverBatch
 from .spec import observation_markdown, reward_markdown
@@ -176,6 +175,24 @@ class RoverSoilDropEnv(gym.Env):
         info.update({key: 0.0 for key in info if key.startswith("reward_")})
         info["action_clipped"] = clipped
         return self._batch.obs[0].astype(np.float32), 0.0, True, False, info
+
+    @property
+    def dt(self) -> float:
+        """Control period [s]: the time one ``step`` advances."""
+        return self.config.control_period
+
+    @property
+    def soil(self) -> SoilParameters:
+        """Soil of the current episode (Reece form; the shear parameters are the defaults)."""
+        n, k1, k2 = (float(v) for v in self._batch.soil[0])
+        return SoilParameters(n=n, k1=k1, k2=k2)
+
+    @property
+    def state(self) -> np.ndarray:
+        """Read-only ``[z_s, z_us, v_s, v_us]`` [m, m, m/s, m/s] (downward positive) of the rover now."""
+        view = self._batch.y[0].copy()
+        view.flags.writeable = False
+        return view
 
     def render(self):
         if self.render_mode is None:

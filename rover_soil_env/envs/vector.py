@@ -8,7 +8,8 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from .config import EnvConfig, check_config_kwargs, check_options, sample_scenarios
+from ..soil import SoilParameters
+from .config import EnvConfig, check_config_kwargs, check_options, check_scenarios, sample_scenarios
 from .core import RoverBatch
 from .rover_soil_drop import RoverSoilDropEnv, env_spaces, real_array
 from .spec import DEFAULT_MAX_EPISODE_STEPS
@@ -77,9 +78,23 @@ class RoverSoilDropVectorEnv(VectorEnv):
         self._has_reset = False
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Reset every env; ``options`` as the single env's, or ``{"scenarios": Scenarios}``.
+
+        ``options={"scenarios": scenarios}`` gives each env its own first episode: a
+        :class:`~rover_soil_env.envs.config.Scenarios` (or a mapping with ``n``, ``k1``, ``k2``,
+        ``drop_height``) of arrays of shape (num_envs,), validated like the single env's options
+        (the modulus is checked at the wheel width). Later episodes (autoreset) are drawn from
+        the env's ranges.
+        """
         super().reset(seed=seed)
-        self._options = check_options(options, self.config)
-        n, k1, k2, h = sample_scenarios(self.np_random, self.num_envs, self.config, *self._options)
+        if isinstance(options, dict) and "scenarios" in options:
+            if len(options) != 1:
+                raise ValueError("options['scenarios'] cannot be combined with other reset options")
+            self._options: tuple[SoilParameters | None, float | None] = (None, None)
+            n, k1, k2, h = check_scenarios(options["scenarios"], self.num_envs, self.config)
+        else:
+            self._options = check_options(options, self.config)
+            n, k1, k2, h = sample_scenarios(self.np_random, self.num_envs, self.config, *self._options)
         self._batch.reset(self._all, n, k1, k2, h)
         self._steps[:] = 0
         self._prev_done[:] = False

@@ -40,6 +40,14 @@ def kernel_mtime() -> float:
     return max(p.stat().st_mtime for p in KERNEL_DIR.glob("*.py"))
 
 
+def cache_ready() -> bool:
+    """True when numba's cache holds the compiled kernel (so the first step will not compile it)."""
+    if not JIT_ENABLED:
+        return True
+    cache = KERNEL_DIR.parent / "envs" / "__pycache__"
+    return any(cache.glob("core.step_batch-*.nbi")) if cache.is_dir() else False
+
+
 def drop_stale_cache(module_file: str) -> None:
     """Remove numba cache entries of ``module_file`` that are older than the kernel's sources.
 

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ..dynamics import RoverParameters, Trajectory, simulate
-from ..extras import pyplot
+from ..extras import pyplot, quiet_broken_pipe
 from ..soil import SoilParameters, soil_preset
 from ..terramechanics import ClampedMethod, clamped_wheel_force
 
@@ -127,4 +127,4 @@ def main(argv: Sequence[str] | None = None) -> int:
 __all__ = ["make_all", "paper_scenario", "shade_stages", "figure_6", "figure_response", "main"]
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(quiet_broken_pipe(main))

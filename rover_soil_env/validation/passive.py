@@ -12,6 +12,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ..extras import quiet_broken_pipe
+
 DAMPING_RATIOS = (0.0, 0.3, 0.7)
 
 
@@ -57,4 +59,4 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(quiet_broken_pipe(main))

@@ -21,6 +21,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from ..envs.spec import observation_markdown, reward_markdown
+from ..extras import quiet_broken_pipe
 from ..soil import SOIL_PRESETS
 from . import report
 from .passive import passive_table
@@ -174,4 +175,4 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(quiet_broken_pipe(main))

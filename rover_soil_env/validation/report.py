@@ -16,6 +16,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..dynamics import RoverParameters, Trajectory, simulate
+from ..extras import quiet_broken_pipe
 from ..soil import SoilParameters, soil_preset
 from ..terramechanics import clamped_wheel_force, driven_wheel_forces, stress_areas
 from .reference import ReferenceResult, simulate_reference
@@ -135,4 +136,4 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(quiet_broken_pipe(main))
