@@ -36,7 +36,7 @@ import numpy as np
 
 from rover_soil_env.envs.config import EnvConfig
 from rover_soil_env.envs.rover_soil_drop import env_spaces
-from rover_soil_env.envs.spec import check_observation_signature
+from rover_soil_env.envs.spec import check_observation_signature, observation_signature
 
 __all__ = [
     "CHECKSUMS",
@@ -155,13 +155,67 @@ def verify_checksums(run: str | Path, required: bool = False) -> bool:
 # --------------------------------------------------------------------------------------
 
 
+def _zoo_loader() -> Any:
+    """``yaml.SafeLoader`` that also builds the ``OrderedDict`` tag RL-Zoo writes (and nothing else)."""
+    import yaml
+
+    class ZooLoader(yaml.SafeLoader):
+        pass
+
+    def ordered_dict(loader: Any, node: Any) -> dict[str, Any]:
+        pairs = loader.construct_sequence(node.value[0], deep=True) if node.value else []
+        return {str(k): v for k, v in pairs}
+
+    ZooLoader.add_constructor("tag:yaml.org,2002:python/object/apply:collections.OrderedDict", ordered_dict)
+    return ZooLoader
+
+
+def zoo_stats_dir(run: str | Path) -> Path | None:
+    """``run/<env id>/`` of an RL-Zoo run folder (its config.yml, args.yml, vecnormalize.pkl), or None."""
+    from rover_soil_env.envs.spec import ENV_ID
+
+    folder = Path(run) / ENV_ID
+    return folder if (folder / "config.yml").is_file() else None
+
+
+def read_zoo_config(run: str | Path) -> dict[str, Any]:
+    """An RL-Zoo run's hyperparameters and ``env_kwargs`` as a run config (spaces are then the only spec check)."""
+    import yaml
+
+    folder = zoo_stats_dir(run)
+    if folder is None:
+        return {}
+    docs = {}
+    for name in ("config.yml", "args.yml"):
+        path = folder / name
+        if path.is_file():
+            try:
+                docs[name] = yaml.load(path.read_text(), Loader=_zoo_loader()) or {}  # noqa: S506 - safe loader
+            except yaml.YAMLError as exc:
+                raise ValueError(f"{path}: not a readable RL-Zoo file ({exc})") from None
+    hyper = docs.get("config.yml", {})
+    args = docs.get("args.yml", {})
+    normalize = hyper.get("normalize", False)
+    if isinstance(normalize, str):
+        from .config import parse_literal
+
+        normalize = parse_literal(normalize, folder / "config.yml", "normalize")
+    return {
+        "algo": args.get("algo"),
+        "hyperparameters": hyper,
+        "env_kwargs": args.get("env_kwargs") or hyper.get("env_kwargs") or {},
+        "normalize": normalize,
+        "zoo": True,
+    }
+
+
 def read_run_config(run: str | Path) -> dict[str, Any]:
-    """The run's ``config.yml`` (``yaml.safe_load``), or ``{}`` for a folder without one (an RL-Zoo run)."""
+    """The run's ``config.yml`` (``yaml.safe_load``), an RL-Zoo run's config, or ``{}``."""
     import yaml
 
     path = Path(run) / "config.yml"
     if not path.is_file():
-        return {}
+        return read_zoo_config(run)
     try:
         data = yaml.safe_load(path.read_text())
     except yaml.YAMLError as exc:
@@ -430,7 +484,7 @@ def load_model(
     _check_space(data.get("observation_space"), obs_space, "observation space", path)
     _check_space(data.get("action_space"), act_space, "action space", path)
     run_config = read_run_config(run)
-    if run_config:  # a folder of `rover-soil train` (an RL-Zoo run has no config.yml: spaces only)
+    if run_config and not run_config.get("zoo"):  # an RL-Zoo run stores no observation spec: spaces only
         check_observation_signature(run_config.get("observation_spec"), cfg.privileged, source=str(run))
     if trust_pickle:
         warnings.warn(f"loading {path} with trust_pickle=True: pickled entries run code from the file", stacklevel=2)
@@ -503,11 +557,10 @@ class Policy:
 
     @property
     def observation_spec(self) -> Any:
-        return read_run_config(self.run_dir).get("observation_spec") if self.run_config_present else None
-
-    @property
-    def run_config_present(self) -> bool:
-        return (self.run_dir / "config.yml").is_file()
+        """The spec stored with the policy; an RL-Zoo run stores none, so the env's own is assumed."""
+        if (self.run_dir / "config.yml").is_file():
+            return read_run_config(self.run_dir).get("observation_spec")
+        return observation_signature(self.config.privileged)
 
 
 def _run_state(run: Path) -> str | None:
@@ -562,7 +615,7 @@ def load_policy(name_or_dir: str | Path, algo: str | None = None, *, trust_pickl
     normalize = run_config.get("normalize")
     wants_norm = bool(normalize.get("norm_obs", True)) if isinstance(normalize, dict) else bool(normalize)
     dim = int(model.observation_space.shape[0])
-    stats = load_normalization(run, dim, trust_pickle=trust_pickle, required=wants_norm)
+    stats = load_normalization(zoo_stats_dir(run) or run, dim, trust_pickle=trust_pickle, required=wants_norm)
     if stats is not None and not stats.norm_obs:
         stats = None
     return Policy(algo, run, model, stats, config, shipped)

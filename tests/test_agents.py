@@ -275,3 +275,28 @@ def test_rl_zoo_smoke(tmp_path):
     )
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert list((tmp_path / "ppo").glob("RoverSoilDrop-v0_*/RoverSoilDrop-v0.zip"))
+
+
+@pytest.mark.slow
+def test_rl_zoo_enjoy_record_video_and_evaluate_on_zoo_folders(tmp_path):
+    """The shipped zoo layout plays in rl_zoo3.enjoy; record_video runs through rover_soil_env.zoo."""
+    pytest.importorskip("rl_zoo3")
+    zoo = POLICY_DIR / "zoo"
+    enjoy = [sys.executable, "-m", "rl_zoo3.enjoy", "--algo", "ppo", "--env", "RoverSoilDrop-v0"]
+    enjoy += ["--gym-packages", "rover_soil_env", "-f", str(zoo), "-n", "100", "--no-render", "--deterministic"]
+    proc = subprocess.run(enjoy, capture_output=True, text=True, cwd=tmp_path, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    video = [sys.executable, "-m", "rover_soil_env.zoo", "record_video", "--algo", "sac", "--env", "RoverSoilDrop-v0"]
+    video += ["-f", str(zoo), "-n", "50", "-o", str(tmp_path / "video")]
+    proc = subprocess.run(video, capture_output=True, text=True, cwd=tmp_path, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert list((tmp_path / "video").glob("*.mp4"))
+    run = zoo / "ppo" / "RoverSoilDrop-v0_1"
+    with pytest.raises(ValueError, match="--trust-pickle"):
+        make_controller(f"ppo:{run}")
+    with pytest.warns(UserWarning, match="trust_pickle"):
+        summary = evaluate(
+            [f"ppo:{run}"], scenarios=10, seed=2024, out=tmp_path / "ev", progress=False, trust_pickle=True
+        )
+    shipped = evaluate(["ppo"], scenarios=10, seed=2024, out=tmp_path / "ev2", progress=False)
+    assert list(summary.values())[0]["success_rate"] == shipped["ppo (shipped)"]["success_rate"]

@@ -1,0 +1,29 @@
+!!python/object/apply:collections.OrderedDict
+- - - batch_size
+    - 256
+  - - buffer_size
+    - 300000
+  - - ent_coef
+    - auto
+  - - gamma
+    - 0.99
+  - - gradient_steps
+    - 2
+  - - learning_rate
+    - 0.00073
+  - - learning_starts
+    - 5000
+  - - n_envs
+    - 1
+  - - n_timesteps
+    - 250000.0
+  - - normalize
+    - '{''norm_obs'': True, ''norm_reward'': False}'
+  - - policy
+    - MlpPolicy
+  - - policy_kwargs
+    - dict(net_arch=[128, 128])
+  - - tau
+    - 0.02
+  - - train_freq
+    - 4
