@@ -19,9 +19,11 @@ from rover_soil_env.envs.config import resolve_soil
 from rover_soil_env.soil import SoilParameters, from_bekker, load_soil
 from rover_soil_env.terramechanics import clamped_wheel_force, pressure_sinkage
 
-CMU_DIR = Path(
-    os.environ.get("ROVER_SOIL_CMU_PLATES", Path(__file__).resolve().parents[2] / "shared/data/cmu-sandbox-plates")
-)
+# The project's shared data when it is next to the checkout, else the verbatim copy in tests/data
+# (MIT licence, provenance in its README), so that CI on a fresh clone fits the real plates too.
+_SHARED = Path(__file__).resolve().parents[2] / "shared/data/cmu-sandbox-plates"
+_COPY = Path(__file__).resolve().parent / "data/cmu-sandbox-plates"
+CMU_DIR = Path(os.environ.get("ROVER_SOIL_CMU_PLATES", _SHARED if _SHARED.is_dir() else _COPY))
 CMU_FILES = sorted(CMU_DIR.glob("plate_*mm_*.csv"))
 
 DIAMETERS = (0.06, 0.08, 0.10)
