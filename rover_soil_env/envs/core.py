@@ -14,6 +14,7 @@ vector ``ep`` (:data:`EP_FIELDS`, shared by all rovers), the episode values ``ep
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -396,6 +397,10 @@ class RoverBatch:
         The validation keeps every accepted configuration finite; this is the last guard, so
         that a NaN or an infinity never reaches an agent.
         """
+        # fast path: both arrays are bounded (clipped observations, bounded weights), so their sums
+        # overflow only if a value is already non-finite
+        if math.isfinite(float(self.obs.sum())) and math.isfinite(float(self.reward_terms.sum())):
+            return
         finite = np.isfinite(self.obs).all(axis=1) & np.isfinite(self.reward_terms).all(axis=1)
         bad = rows & ~finite
         if np.any(bad):
