@@ -308,13 +308,15 @@ def _write(out: Path, result: Evaluation) -> None:
                 for k, _, _ in METRICS
             ]
             w.writerow([name, *[s[k] for k in keys], *ratios])
+    title = f"RoverSoilDrop-v0 evaluation, {len(scen)} scenarios, seed {seed}"
     success_vs_soil(
         {name: [r.success for r in res] for name, res in per_scenario.items()},
-        np.array([s.n for s in scen]),
-        np.array([s.k2 for s in scen]),
+        scen,
         out / "success_vs_soil.png",
+        title=f"Success rate against soil and drop height: {title}",
     )
-    timeseries(traces, scen[showcase], out / "timeseries.png")
+    pullout = {name: res[showcase].time if res[showcase].success else None for name, res in per_scenario.items()}
+    timeseries(traces, scen[showcase], out / "timeseries.png", pullout, title=f"Scenario {showcase} of the {title}")
 
 
 def build_parser() -> argparse.ArgumentParser:
