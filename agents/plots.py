@@ -30,6 +30,14 @@ LINE_STYLES: tuple[tuple[str, str], ...] = (
 STAGE_COLOURS = {"air": "#6baed6", "sinkage": "#fd8d3c", "stuck": "#74c476"}
 
 
+def _save(fig, out: Path, dpi: int) -> Path:
+    """Save ``fig`` to ``out`` and close it."""
+    plt = pyplot()
+    fig.savefig(out, dpi=dpi)
+    plt.close(fig)
+    return out
+
+
 def pretty_label(label: str) -> str:
     """Legend text of an evaluation or training label: ``"ppo (shipped)"`` -> ``"PPO (shipped)"``.
 
@@ -63,6 +71,11 @@ def wilson_interval(successes: int, trials: int, confidence: float = 0.95) -> tu
 
 
 def training_curves(runs: dict[str, Path], out: Path, title: str | None = None) -> Path:
+    """Write :func:`training_curves_figure` to ``out`` (PNG); returns ``out``."""
+    return _save(training_curves_figure(runs, title), out, dpi=120)
+
+
+def training_curves_figure(runs: dict[str, Path], title: str | None = None):
     """Eval mean reward and success rate against timesteps for each ``label -> evaluations.npz``.
 
     Every evaluation is a marker (a run with one evaluation shows one point); the reward panel
@@ -117,9 +130,7 @@ def training_curves(runs: dict[str, Path], out: Path, title: str | None = None) 
         fontsize=11,
     )
     fig.tight_layout()
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
-    return out
+    return fig
 
 
 #: The quantities of :func:`success_vs_soil`: (attribute, x label, transform).
@@ -160,13 +171,22 @@ def success_vs_soil(
     bins: int = 5,
     title: str | None = None,
 ) -> Path:
+    """Write :func:`success_vs_soil_figure` to ``out`` (PNG); returns ``out``."""
+    return _save(success_vs_soil_figure(successes, scenarios, bins, title), out, dpi=120)
+
+
+def success_vs_soil_figure(
+    successes: Mapping[str, Sequence[bool]],
+    scenarios: Sequence[Any],
+    bins: int = 5,
+    title: str | None = None,
+):
     """Success rate per bin of n, log10 k1, log10 k2 and drop height, one panel each.
 
     Args:
         successes: ``{label: [success per scenario]}``, in the order of ``scenarios``.
         scenarios: Objects with ``n``, ``k1`` [Pa], ``k2`` [N/m^3] and ``drop_height`` [m]
             (:class:`agents.evaluate.Scenario`).
-        out: PNG path.
         bins: Equal-width bins per panel (in the sampled coordinate: log10 for k1, k2).
         title: Figure title (default: the number of scenarios).
 
@@ -239,9 +259,7 @@ def success_vs_soil(
     )
     fig.suptitle(title or f"Success rate against soil and drop height ({len(scenarios)} scenarios)", fontsize=12)
     fig.tight_layout(rect=(0, 0.09, 1, 0.98))
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
-    return out
+    return fig
 
 
 def _stage_runs(t: np.ndarray, stages: Sequence[str]) -> list[tuple[float, float, str]]:
@@ -282,13 +300,22 @@ def timeseries(
     pullout: Mapping[str, float | None] | None = None,
     title: str | None = None,
 ) -> Path:
+    """Write :func:`timeseries_figure` to ``out`` (PNG); returns ``out``."""
+    return _save(timeseries_figure(traces, scenario, pullout, title), out, dpi=110)
+
+
+def timeseries_figure(
+    traces: Mapping[str, Mapping[str, Sequence[Any]]],
+    scenario: Any,
+    pullout: Mapping[str, float | None] | None = None,
+    title: str | None = None,
+):
     """One scenario: contact stages, body and wheel displacement, soil force and action per controller.
 
     Args:
         traces: ``{label: {"t", "z_s", "z_us", "soil_force", "stage", "action"}}`` sampled per
             control period (times [s], positions [m], down positive, force [N], action [-]).
         scenario: Object with ``n``, ``k1`` [Pa], ``k2`` [N/m^3], ``drop_height`` [m].
-        out: PNG path.
         pullout: ``{label: pull-out time [s] or None}``; each time is marked (a star on the
             stage ribbon, a vertical line in the controller's colour and style on the other panels).
         title: First title line (default: "Evaluation time series").
@@ -388,6 +415,4 @@ def timeseries(
         fontsize=10,
     )
     fig.tight_layout()
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return fig

@@ -31,7 +31,8 @@ def test_registration_both_ids_and_idempotent():
     assert "RoverSoilDrop-v0" in a.spec.to_json()
 
 
-def test_gymnasium_env_checker_no_warnings():
+def test_gymnasium_env_checker_no_warnings(monkeypatch):
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")  # the checker also opens render_mode="human" (pygame)
     env = gym.make(ENV_ID, render_mode="rgb_array")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")

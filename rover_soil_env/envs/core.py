@@ -427,6 +427,10 @@ class RoverBatch:
         """Accepted Runge-Kutta steps per rover since its reset, shape (N,)."""
         return self.int_state[:, J_RKS].copy()
 
+    def last_action(self) -> np.ndarray:
+        """Action of the last step per rover (clipped, in [-1, 1]; times ``force_limit`` the force [N]), shape (N,)."""
+        return self.episode[:, EV_LAST].copy()
+
     def success(self) -> np.ndarray:
         """True for rovers whose last step achieved the pull-out, shape (N,)."""
         return self.outputs[:, OUT_SUCCESS] == 1

@@ -1,4 +1,10 @@
-"""RGB frames of the quarter rover on soil (Pillow, no display needed)."""
+"""RGB frames of the quarter rover on soil (Pillow only, no display needed).
+
+:func:`draw_frame` is the frame of ``render_mode="rgb_array"`` (and of ``"rgb_array_list"``
+and ``"human"``, which collect or show it): the rover, its rut, the soil force (red arrow), the
+actuator force (purple arrows on body and wheel, from the last action times ``force_limit``),
+an action gauge, the stage, time, step reward and a banner on success or burial.
+"""
 
 from __future__ import annotations
 
@@ -12,28 +18,63 @@ from .core import RoverBatch
 
 Image = require("PIL.Image", "render", 'render_mode="rgb_array"')
 ImageDraw = require("PIL.ImageDraw", "render", 'render_mode="rgb_array"')
+ImageFont = require("PIL.ImageFont", "render", 'render_mode="rgb_array"')
+
+
+def pygame_module():
+    """``pygame`` for ``render_mode="human"``, or :class:`~rover_soil_env.extras.MissingExtraError` naming the extra."""
+    import os
+
+    os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")  # no banner on stdout
+    return require("pygame", "render", 'render_mode="human"')
+
 
 WIDTH, HEIGHT = 480, 640
 SKY, SOIL, RUT_EDGE = (236, 244, 252), (176, 132, 86), (120, 86, 52)
 WHEEL, BODY, SPRING, FORCE, TEXT = (70, 70, 80), (60, 110, 180), (40, 40, 40), (200, 40, 40), (20, 20, 20)
+ACTUATOR = (130, 40, 160)  # actuator force arrows and the action gauge
+STAGE_RGB = {"air": (107, 174, 214), "sinkage": (253, 141, 60), "stuck": (116, 196, 118)}
+SUCCESS_RGB, BURIED_RGB = (30, 140, 60), (190, 30, 30)
 FREE_LENGTH = 0.30  # drawn distance wheel centre -> body bottom at zero compression [m]
 BODY_SIZE = (0.36, 0.12)  # [m]
+SOIL_PX_PER_N = 0.1  # soil-force arrow length [px per N]
+ACTUATOR_PX = 90.0  # actuator arrow length at |action| = 1 [px]
+_FONTS: dict[int, object] = {}
+
+
+def _font(size: int):
+    """Pillow's built-in scalable font at ``size`` px (cached)."""
+    if size not in _FONTS:
+        _FONTS[size] = ImageFont.load_default(size=size)
+    return _FONTS[size]
+
+
+def _arrow(draw, x: float, y0: float, y1: float, colour: tuple[int, int, int], width: int = 4) -> None:
+    """Vertical arrow from row ``y0`` to row ``y1`` (head at ``y1``) at column ``x``."""
+    if abs(y1 - y0) < 1.0:
+        return
+    head = min(10.0, abs(y1 - y0))
+    sign = 1.0 if y1 > y0 else -1.0
+    draw.line([x, y0, x, y1 - sign * head * 0.5], fill=colour, width=width)
+    draw.polygon([(x - 8, y1 - sign * head), (x + 8, y1 - sign * head), (x, y1)], fill=colour)
 
 
 def draw_frame(rover: RoverParameters, batch: RoverBatch, i: int) -> np.ndarray:
     """Frame of rover ``i`` of ``batch`` as an (HEIGHT, WIDTH, 3) uint8 array.
 
-    Shows the soil surface, the rut left by the wheel, wheel, body, suspension and the soil
-    force (red arrow, 1 px per 10 N) with the stage and time.
+    Shows the soil surface, the rut left by the wheel, wheel, body and suspension; the soil
+    force (red arrow at the rim, :data:`SOIL_PX_PER_N` px per N); the actuator force ``u`` of
+    the last action (purple arrows: on the body and, opposite, on the wheel, :data:`ACTUATOR_PX`
+    px at the force limit; positive extends the suspension); an action gauge in [-1, 1]; time
+    [s], stage, step reward and the soil force [N], rut [mm]; a green "PULLED OUT" banner on the
+    success step and a red "BURIED" one on burial.
     """
     info = batch.info_one(i)
     z_s, z_us = info["z_s"], info["z_us"]
     rut = info["rut_depth"]
-    stage = info["stage"]
     force = info["soil_force"]
-    t = info["t"]
     r = rover.radius
-    scale = HEIGHT / 1.3  # px per m; view from 0.2 m below to 1.1 m above the surface
+    scale = HEIGHT / 1.45  # px per m; view from 0.2 m below to 1.25 m above the surface (text panel on top)
     y_surface = HEIGHT - 0.2 * scale
     cx = WIDTH / 2
 
@@ -69,17 +110,50 @@ def draw_frame(rover: RoverParameters, batch: RoverBatch, i: int) -> np.ndarray:
     draw.line([cx + 25, wy, cx + 25, body_bottom], fill=SPRING, width=4)
     if force > 0:
         tip = py(z_us)
-        length = min(force / 10.0, HEIGHT * 0.4)
-        draw.line([cx + r * scale + 15, tip, cx + r * scale + 15, tip - length], fill=FORCE, width=4)
-        draw.polygon(
-            [
-                (cx + r * scale + 7, tip - length + 10),
-                (cx + r * scale + 23, tip - length + 10),
-                (cx + r * scale + 15, tip - length),
-            ],
-            fill=FORCE,
-        )
-    draw.text((8, 8), f"t = {t:5.2f} s   stage: {stage}", fill=TEXT)
-    draw.text((8, 22), f"soil force {force:7.1f} N   rut {rut * 1000:5.1f} mm", fill=TEXT)
-    draw.text((8, 36), f"wheel depth {z_us * 1000:6.1f} mm", fill=TEXT)
+        length = min(force * SOIL_PX_PER_N, HEIGHT * 0.4)
+        _arrow(draw, cx + r * scale + 15, tip, tip - length, FORCE)
+    # actuator force: +u pushes the body up and the wheel down (suspension extends)
+    action = float(batch.last_action()[i])
+    u = action * rover.force_limit
+    ax = cx - bw / 2 - 22
+    body_mid = body_bottom - bh / 2
+    _arrow(draw, ax, body_mid, body_mid - action * ACTUATOR_PX, ACTUATOR)
+    _arrow(draw, cx - r * scale - 12, wy, wy + action * ACTUATOR_PX * 0.5, ACTUATOR, width=3)
+    draw.text((ax - 6, body_mid + 8), f"u {u:+.0f} N", fill=ACTUATOR, font=_font(13), anchor="ra")
+    if force > 0:
+        draw.text((cx + r * scale + 25, py(z_us) - 20), f"{force:.0f} N", fill=FORCE, font=_font(13))
+    _overlay(draw, info, action, float(batch.reward()[i]))
     return np.asarray(img, dtype=np.uint8)
+
+
+def _overlay(draw, info: dict, action: float, reward: float) -> None:
+    """Text panel, stage badge, action gauge and the success or burial banner."""
+    big, small = _font(16), _font(13)
+    draw.rectangle([0, 0, WIDTH, 74], fill=(250, 250, 250), outline=(200, 200, 200))
+    draw.text((10, 8), f"t = {info['t']:5.2f} s", fill=TEXT, font=big)
+    stage = str(info["stage"])
+    badge = STAGE_RGB.get(stage, (200, 200, 200))
+    draw.rounded_rectangle([112, 6, 222, 28], radius=6, fill=badge)
+    draw.text((167, 17), stage, fill=TEXT, font=big, anchor="mm")
+    draw.text(
+        (10, 32),
+        f"soil force {info['soil_force']:7.1f} N   rut {info['rut_depth'] * 1e3:5.1f} mm",
+        fill=TEXT,
+        font=small,
+    )
+    draw.text((10, 50), f"wheel depth {info['z_us'] * 1e3:6.1f} mm   step reward {reward:+.3f}", fill=TEXT, font=small)
+    # action gauge in [-1, 1]
+    gx0, gx1, gy = 300, 460, 16
+    gc = 0.5 * (gx0 + gx1)
+    draw.text((gx0, gy + 10), "action", fill=ACTUATOR, font=small)
+    draw.text((gx1, gy + 10), f"{action:+.2f}", fill=ACTUATOR, font=small, anchor="ra")
+    draw.rectangle([gx0, gy - 6, gx1, gy + 6], outline=(150, 150, 150), fill=(235, 235, 235))
+    xa = gc + action * 0.5 * (gx1 - gx0)
+    draw.rectangle([min(gc, xa), gy - 6, max(gc, xa), gy + 6], fill=ACTUATOR)
+    draw.line([gc, gy - 9, gc, gy + 9], fill=TEXT, width=1)
+    if info["pulled_out"] or info["buried"]:
+        text, colour = ("PULLED OUT", SUCCESS_RGB) if info["pulled_out"] else ("BURIED", BURIED_RGB)
+        draw.rectangle([0, 82, WIDTH, 118], fill=colour)
+        draw.text(
+            (WIDTH / 2, 100), f"{text} at t = {info['t']:.2f} s", fill=(255, 255, 255), font=_font(20), anchor="mm"
+        )

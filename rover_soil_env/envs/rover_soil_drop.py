@@ -104,7 +104,7 @@ class RoverSoilDropEnv(gym.Env):
     | ``progress_scale`` | float | 0.05 | length scale of the progress potential [m] |
     | ``observation_mode`` | str | ``"default"`` | ``"default"`` (what a rover measures) or ``"privileged"`` (adds n, k1, k2) |
     | ``law`` | str | ``"series"`` | soil loading law of :mod:`rover_soil_env.dynamics` (``"series"``, ``"exact"``, ``"paper"``) |
-    | ``render_mode`` | str or None | None | ``"rgb_array"`` |
+    | ``render_mode`` | str or None | None | ``"rgb_array"`` (one frame per ``render()``; Pillow), ``"rgb_array_list"`` (the frames since the last reset or ``render()``; Pillow), ``"human"`` (a pygame window at ``metadata["render_fps"]``; Pillow and pygame); all in the ``render`` extra, which also has moviepy for ``RecordVideo`` |
 
     The default soil ranges cover every literature preset converted to Reece form at the default
     wheel width (0.16 m; the measured ``cmu_sandbox_sand`` is out of distribution by design): n 0.5 (clayey soil) to 1.1 (dry sand), k1 824 Pa (dry sand) to
@@ -115,7 +115,7 @@ class RoverSoilDropEnv(gym.Env):
     * v0: initial version.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
+    metadata = {"render_modes": ["rgb_array", "human", "rgb_array_list"], "render_fps": 50}
 
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
         self.config = EnvConfig(**check_config_kwargs(kwargs))
@@ -124,6 +124,13 @@ class RoverSoilDropEnv(gym.Env):
         self.render_mode = render_mode
         if render_mode is not None:
             from . import rendering  # noqa: F401  (fails now, not at the first frame, without the render extra)
+        if render_mode == "human":
+            from .rendering import pygame_module
+
+            pygame_module()  # fails now, with the install hint, without pygame
+        self._frames: list[np.ndarray] = []  # "rgb_array_list": frames since the last reset or render()
+        self._window: Any = None  # "human": pygame display surface and clock, made at the first frame
+        self._clock: Any = None
         self.metadata = dict(self.metadata, render_fps=int(round(1.0 / self.config.control_period)))
         self._batch = RoverBatch(self.config, 1)
         self.observation_space, self.action_space = env_spaces(self.config)
@@ -142,6 +149,9 @@ class RoverSoilDropEnv(gym.Env):
         self._warned_after_end = False
         info = self._batch.info_one(0)
         info["action_clipped"] = False
+        if self.render_mode is not None:
+            self._frames = []
+            self._on_frame()
         return self._batch.obs[0].astype(np.float32), info
 
     def step(self, action):
@@ -158,6 +168,8 @@ class RoverSoilDropEnv(gym.Env):
         info = self._batch.info_one(0)
         info["action_clipped"] = clipped
         reward = float(self._batch.reward_terms[0].sum())
+        if self.render_mode is not None:
+            self._on_frame()
         return self._batch.obs[0].astype(np.float32), reward, terminated, False, info
 
     def _step_after_end(self, clipped: bool) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -175,15 +187,66 @@ class RoverSoilDropEnv(gym.Env):
         info = self._batch.info_one(0)
         info.update({key: 0.0 for key in info if key.startswith("reward_")})
         info["action_clipped"] = clipped
+        if self.render_mode is not None:
+            self._on_frame()
         return self._batch.obs[0].astype(np.float32), 0.0, True, False, info
 
     def render(self):
+        """The frame as specified by ``render_mode`` (Gymnasium's convention).
+
+        ``"rgb_array"``: the current frame, an (640, 480, 3) uint8 array. ``"rgb_array_list"``:
+        the list of frames since the last ``reset()`` or ``render()`` (one per reset and step),
+        emptied by this call. ``"human"``: shows the current frame in the pygame window
+        (it is also shown on every reset and step) and returns None.
+        """
         if self.render_mode is None:
             gym.logger.warn('render() called without a render_mode; use render_mode="rgb_array"')
             return None
+        if self.render_mode == "rgb_array_list":
+            frames, self._frames = self._frames, []
+            return frames
+        if self.render_mode == "human":
+            self._show(self._frame())
+            return None
+        return self._frame()
+
+    def close(self) -> None:
+        """Close the pygame window of ``render_mode="human"`` (if one was opened)."""
+        if self._window is not None:
+            from .rendering import pygame_module
+
+            pygame = pygame_module()
+            pygame.display.quit()
+            self._window = self._clock = None
+        super().close()
+
+    def _frame(self) -> np.ndarray:
         from .rendering import draw_frame
 
         return draw_frame(self.config.rover, self._batch, 0)
+
+    def _on_frame(self) -> None:
+        """After a reset or step with a render mode: collect (``rgb_array_list``) or show (``human``) the frame."""
+        if self.render_mode == "rgb_array_list":
+            self._frames.append(self._frame())
+        elif self.render_mode == "human":
+            self._show(self._frame())
+
+    def _show(self, frame: np.ndarray) -> None:
+        """Blit ``frame`` into the pygame window, at most ``metadata["render_fps"]`` frames per second."""
+        from .rendering import pygame_module
+
+        pygame = pygame_module()
+        if self._window is None:
+            pygame.display.init()  # display only: no audio device needed
+            pygame.display.set_caption("RoverSoilDrop-v0")
+            self._window = pygame.display.set_mode((frame.shape[1], frame.shape[0]))
+            self._clock = pygame.time.Clock()
+        surface = pygame.surfarray.make_surface(np.transpose(frame, (1, 0, 2)))
+        self._window.blit(surface, (0, 0))
+        pygame.event.pump()
+        self._clock.tick(self.metadata["render_fps"])
+        pygame.display.flip()
 
 
 assert RoverSoilDropEnv.__doc__ is not None
