@@ -12,7 +12,7 @@ from gymnasium import spaces
 from ..checks import ParameterTypeError
 from .config import EnvConfig, check_config_kwargs, check_options, sample_scenarios
 from .core import RoverBatch
-from .spec import observation_markdown, reward_markdown
+from .spec import ENV_ID, observation_markdown, reward_markdown
 
 
 class RoverSoilDropEnv(gym.Env):
@@ -239,7 +239,7 @@ class RoverSoilDropEnv(gym.Env):
         pygame = pygame_module()
         if self._window is None:
             pygame.display.init()  # display only: no audio device needed
-            pygame.display.set_caption("RoverSoilDrop-v0")
+            pygame.display.set_caption(ENV_ID)
             self._window = pygame.display.set_mode((frame.shape[1], frame.shape[0]))
             self._clock = pygame.time.Clock()
         surface = pygame.surfarray.make_surface(np.transpose(frame, (1, 0, 2)))
