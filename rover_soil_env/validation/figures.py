@@ -171,7 +171,9 @@ def make_all(out: Path) -> list[Path]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--out", type=Path, default=Path("docs/figures"), help="output folder")
+    parser.add_argument(
+        "--out", type=Path, default=Path("results/figures"), help="output folder (the README uses docs/figures)"
+    )
     args = parser.parse_args(argv)
     for path in make_all(args.out):
         print(path)
