@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 import rover_soil_env  # noqa: F401  (registers the env)
-from rover_soil_env.envs.config import EnvConfig, sample_scenarios
+from rover_soil_env.envs.config import EnvConfig, resolve_soil, sample_scenarios
 from rover_soil_env.envs.spec import observation_index
 
 from .config import ConfigError, load_project_config, tuned_controller_params
@@ -56,13 +56,18 @@ class Scenario:
         return {"soil": {"n": self.n, "k1": self.k1, "k2": self.k2}, "drop_height": self.drop_height}
 
 
-def scenario_set(count: int, seed: int, env_kwargs: dict[str, Any] | None = None) -> list[Scenario]:
-    """``count`` scenarios from the evaluation stream ``default_rng([seed, 0x5EED])``."""
+def scenario_set(count: int, seed: int, env_kwargs: dict[str, Any] | None = None, soil: Any = None) -> list[Scenario]:
+    """``count`` scenarios from the evaluation stream ``default_rng([seed, 0x5EED])``.
+
+    ``soil`` (a preset name, a soil file, a SoilParameters...) fixes the soil of every scenario;
+    the drop heights are still drawn.
+    """
     if count < 1:
         raise ValueError(f"--scenarios must be >= 1, got {count}")
     cfg = EnvConfig(**(env_kwargs or {}))
     rng = np.random.default_rng([int(seed), 0x5EED])
-    n, k1, k2, h = sample_scenarios(rng, count, cfg)
+    fixed = resolve_soil(soil, cfg.rover.width) if soil is not None else None
+    n, k1, k2, h = sample_scenarios(rng, count, cfg, soil=fixed)
     return [Scenario(float(a), float(b), float(c), float(d)) for a, b, c, d in zip(n, k1, k2, h)]
 
 
@@ -263,14 +268,19 @@ def run_evaluation(
     showcase: int = 0,
     progress: bool = True,
     trust_pickle: bool = False,
+    env_kwargs: dict[str, Any] | None = None,
+    soil: Any = None,
 ) -> Evaluation:
-    """Run every controller on the same scenario set; nothing is written."""
+    """Run every controller on the same scenario set; nothing is written.
+
+    ``env_kwargs`` are merged over the project config's; ``soil`` fixes every scenario's soil.
+    """
     project = load_project_config(project_config)
     ev_cfg = project.get("evaluation", {})
-    env_kwargs = dict(ev_cfg.get("env_kwargs", {}))
+    env_kwargs = {**ev_cfg.get("env_kwargs", {}), **(env_kwargs or {})}
     params = tuned_controller_params()
     params.update(project.get("controllers", {}))
-    scen = scenario_set(scenarios, seed, env_kwargs)
+    scen = scenario_set(scenarios, seed, env_kwargs, soil)
     if not 0 <= showcase < len(scen):
         raise ValueError(f"--showcase must index a scenario in [0, {len(scen) - 1}], got {showcase}")
     result = Evaluation({}, {}, {}, {}, scen, seed, showcase)
@@ -311,6 +321,7 @@ def evaluate(
     progress: bool = True,
     force: bool = False,
     trust_pickle: bool = False,
+    soil: Any = None,
 ) -> dict[str, dict[str, float]]:
     """Run the evaluation; returns ``{controller: metrics}`` and writes the files into ``out``.
 
@@ -324,7 +335,7 @@ def evaluate(
         raise ValueError(f"--out {out}: exists and is not a folder")
     if looks_like_run(out) and not force:
         raise ValueError(f"--out {out}: already holds results or a run; pass --force to overwrite its results")
-    result = run_evaluation(controllers, scenarios, seed, project_config, showcase, progress, trust_pickle)
+    result = run_evaluation(controllers, scenarios, seed, project_config, showcase, progress, trust_pickle, soil=soil)
     out.mkdir(parents=True, exist_ok=True)
     _write(out, result)
     return result.summary
@@ -393,6 +404,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--project-config", help="project config (default: configs/project.yml when present)")
     p.add_argument("--showcase", type=int, default=0, help="index of the scenario plotted as time series")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.add_argument("--soil", help="fix every scenario's soil: a preset name or a soil file (.yml/.json)")
     return p
 
 
@@ -416,6 +428,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             progress=not args.no_progress,
             force=args.force,
             trust_pickle=args.trust_pickle,
+            soil=args.soil,
         )
     except (ConfigError, ValueError) as exc:
         raise SystemExit(f"error: {exc}") from None

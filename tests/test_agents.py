@@ -300,3 +300,13 @@ def test_rl_zoo_enjoy_record_video_and_evaluate_on_zoo_folders(tmp_path):
         )
     shipped = evaluate(["ppo"], scenarios=10, seed=2024, out=tmp_path / "ev2", progress=False)
     assert list(summary.values())[0]["success_rate"] == shipped["ppo (shipped)"]["success_rate"]
+
+
+def test_evaluation_on_one_soil_and_the_ood_table():
+    from agents.evaluate import run_evaluation
+    from agents.ood import CASES, ood_table
+
+    result = run_evaluation(["passive"], scenarios=3, seed=1, progress=False, soil="cmu_sandbox_sand")
+    assert {s.n for s in result.scenarios} == {1.371} and len({s.drop_height for s in result.scenarios}) == 3
+    table = ood_table(scenarios=2, controllers=["passive"])
+    assert len(table.splitlines()) == 2 + len(CASES) and "preset cmu_sandbox_sand" in table

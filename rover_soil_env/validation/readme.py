@@ -114,7 +114,15 @@ TABLES: dict[str, Callable[[], str]] = {
     "passive": passive_table,
     "ranges": ranges_markdown,
     "evaluation": evaluation_markdown,
+    "ood": lambda: _ood(),
 }
+
+
+def _ood() -> str:
+    from agents.ood import ood_table
+
+    return ood_table()
+
 
 _BLOCK = re.compile(r"(<!-- generated: (?P<name>[\w-]+) -->\n)(?P<body>.*?)(\n<!-- /generated: (?P=name) -->)", re.S)
 
