@@ -28,9 +28,19 @@ from .envs.vector import RoverSoilDropVectorEnv
 class RoverSoilVecEnv(VecEnv):
     """SB3 ``VecEnv`` of ``n_envs`` rovers stepped together (see the module docstring)."""
 
-    def __init__(self, n_envs: int = 1, max_episode_steps: int = DEFAULT_MAX_EPISODE_STEPS, **env_kwargs: Any) -> None:
+    def __init__(
+        self,
+        n_envs: int = 1,
+        max_episode_steps: int = DEFAULT_MAX_EPISODE_STEPS,
+        num_threads: int | None = None,
+        **env_kwargs: Any,
+    ) -> None:
         self.venv = RoverSoilDropVectorEnv(
-            num_envs=n_envs, max_episode_steps=max_episode_steps, autoreset_mode="SameStep", **env_kwargs
+            num_envs=n_envs,
+            max_episode_steps=max_episode_steps,
+            autoreset_mode="SameStep",
+            num_threads=num_threads,
+            **env_kwargs,
         )
         super().__init__(n_envs, self.venv.single_observation_space, self.venv.single_action_space)
         self._actions: np.ndarray | None = None
@@ -83,8 +93,13 @@ class RoverSoilVecEnv(VecEnv):
         return list(self.venv.render() or [])
 
 
-def make_native_vec_env(n_envs: int = 1, seed: int | None = None, monitor: bool = True, **env_kwargs: Any) -> VecEnv:
-    """A seeded :class:`RoverSoilVecEnv`, wrapped in ``VecMonitor`` for episode statistics."""
-    venv: VecEnv = RoverSoilVecEnv(n_envs, **env_kwargs)
+def make_native_vec_env(
+    n_envs: int = 1, seed: int | None = None, monitor: bool = True, num_threads: int | None = None, **env_kwargs: Any
+) -> VecEnv:
+    """A seeded :class:`RoverSoilVecEnv`, wrapped in ``VecMonitor`` for episode statistics.
+
+    ``num_threads``: threads of the compiled batch step (default: every available core).
+    """
+    venv: VecEnv = RoverSoilVecEnv(n_envs, num_threads=num_threads, **env_kwargs)
     venv.seed(seed)
     return VecMonitor(venv) if monitor else venv

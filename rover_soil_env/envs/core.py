@@ -71,7 +71,15 @@ from .spec import (
     REWARD_NAMES,
 )
 
-__all__ = ["ENV_ATOL_POSITION", "ENV_ATOL_VELOCITY", "ENV_RTOL", "RoverBatch", "env_params"]
+__all__ = [
+    "ENV_ATOL_POSITION",
+    "ENV_ATOL_VELOCITY",
+    "ENV_RTOL",
+    "PARALLEL_MIN_ENVS",
+    "RoverBatch",
+    "check_num_threads",
+    "env_params",
+]
 
 kn.drop_stale_cache(__file__)
 
@@ -83,6 +91,11 @@ ENV_RTOL = 1e-7
 #: Absolute tolerances of the env's Runge-Kutta steps [m], [m/s].
 ENV_ATOL_POSITION = 1e-13
 ENV_ATOL_VELOCITY = 1e-11
+#: Smallest batch stepped on several threads; smaller batches (the single env) run the serial
+#: loop, whose call costs no thread start-up. Either loop gives bitwise the same result.
+PARALLEL_MIN_ENVS = 64
+#: Blocks of rovers per thread in the parallel loop.
+PARALLEL_BLOCKS_PER_THREAD = 4
 
 # --- env parameter vector ep (shared by the batch) -------------------------------------------
 EP_FIELDS: tuple[str, ...] = (
@@ -211,6 +224,45 @@ def soil_force_now(y, js, u, prm):
 
 
 @kn.jit
+def step_rover(i, Y, FS, JS, PRM, EV, ep, actions, lo, hi, OBS, REWC, OUT, K, V):
+    """One control period of rover ``i`` (see :func:`step_batch`); ``K``, ``V`` are its scratch arrays."""
+    dt = ep[EP_DT]
+    prm, y, fs, js, ev, rew = PRM[i], Y[i], FS[i], JS[i], EV[i], REWC[i]
+    a = actions[i]
+    u = a * ep[EP_FMAX]
+    v_s0 = y[V_S]
+    w0 = fs[F_ABSWORK]
+    status = kn.advance_state(y, fs, js, fs[F_T] + dt, u, prm, K, V, False)
+    buried = status == kn.BURIED
+    OUT[i, OUT_STATUS] = status
+    acc = (y[V_S] - v_s0) / dt
+    ev[EV_ACC] = acc
+    ev[EV_LAST] = a
+    ev[EV_SOILF] = soil_force_now(y, js, u, prm)
+    mt = prm[M_S] + prm[M_US]
+    zc = (prm[M_S] * y[Z_S] + prm[M_US] * y[Z_US]) / mt
+    success = (
+        not buried
+        and (js[J_FLAGS] & FLAG_LANDED) != 0
+        and js[J_STAGE] == kn.AIR
+        and y[Z_US] <= -ep[EP_CLEAR]
+        and zc <= ep[EP_ZC_STAR]
+    )
+    phi = potential(y, ep, prm)
+    g = prm[GRAV]
+    rew[REW_SUCCESS] = ep[EP_W_SUCCESS] if success else 0.0
+    rew[REW_TIME] = -ep[EP_W_TIME] * dt
+    rew[REW_ENERGY] = -ep[EP_W_ENERGY] * (fs[F_ABSWORK] - w0)
+    rew[REW_ACCEL] = -ep[EP_W_ACCEL] * (acc / g) ** 2 * dt
+    rew[REW_PROGRESS] = ep[EP_W_PROGRESS] * (phi - ev[EV_PHI])
+    rew[REW_BURIED] = -ep[EP_W_BURIED] if buried else 0.0
+    ev[EV_PHI] = phi
+    OUT[i, OUT_SUCCESS] = 1 if success else 0
+    OUT[i, OUT_BURIED] = 1 if buried else 0
+    OUT[i, OUT_CLIPPED] = 1 if observe(y, js, ev, ep, lo, hi, OBS[i]) else 0
+
+
+@kn.jit
 def step_batch(Y, FS, JS, PRM, EV, ep, actions, active, lo, hi, OBS, REWC, OUT):
     """One control period for every active rover: physics, observation, reward, termination.
 
@@ -228,43 +280,25 @@ def step_batch(Y, FS, JS, PRM, EV, ep, actions, active, lo, hi, OBS, REWC, OUT):
     """
     K = np.empty((N_K, N_Y))
     V = np.empty((N_V, 5))
-    dt = ep[EP_DT]
     for i in range(Y.shape[0]):
-        if not active[i]:
-            continue
-        prm, y, fs, js, ev, rew = PRM[i], Y[i], FS[i], JS[i], EV[i], REWC[i]
-        a = actions[i]
-        u = a * ep[EP_FMAX]
-        v_s0 = y[V_S]
-        w0 = fs[F_ABSWORK]
-        status = kn.advance_state(y, fs, js, fs[F_T] + dt, u, prm, K, V, False)
-        buried = status == kn.BURIED
-        OUT[i, OUT_STATUS] = status
-        acc = (y[V_S] - v_s0) / dt
-        ev[EV_ACC] = acc
-        ev[EV_LAST] = a
-        ev[EV_SOILF] = soil_force_now(y, js, u, prm)
-        mt = prm[M_S] + prm[M_US]
-        zc = (prm[M_S] * y[Z_S] + prm[M_US] * y[Z_US]) / mt
-        success = (
-            not buried
-            and (js[J_FLAGS] & FLAG_LANDED) != 0
-            and js[J_STAGE] == kn.AIR
-            and y[Z_US] <= -ep[EP_CLEAR]
-            and zc <= ep[EP_ZC_STAR]
-        )
-        phi = potential(y, ep, prm)
-        g = prm[GRAV]
-        rew[REW_SUCCESS] = ep[EP_W_SUCCESS] if success else 0.0
-        rew[REW_TIME] = -ep[EP_W_TIME] * dt
-        rew[REW_ENERGY] = -ep[EP_W_ENERGY] * (fs[F_ABSWORK] - w0)
-        rew[REW_ACCEL] = -ep[EP_W_ACCEL] * (acc / g) ** 2 * dt
-        rew[REW_PROGRESS] = ep[EP_W_PROGRESS] * (phi - ev[EV_PHI])
-        rew[REW_BURIED] = -ep[EP_W_BURIED] if buried else 0.0
-        ev[EV_PHI] = phi
-        OUT[i, OUT_SUCCESS] = 1 if success else 0
-        OUT[i, OUT_BURIED] = 1 if buried else 0
-        OUT[i, OUT_CLIPPED] = 1 if observe(y, js, ev, ep, lo, hi, OBS[i]) else 0
+        if active[i]:
+            step_rover(i, Y, FS, JS, PRM, EV, ep, actions, lo, hi, OBS, REWC, OUT, K, V)
+
+
+@kn.parallel_jit
+def step_batch_parallel(Y, FS, JS, PRM, EV, ep, actions, active, lo, hi, OBS, REWC, OUT, chunks):
+    """:func:`step_batch` on numba's threads: ``chunks`` contiguous blocks of rovers in a ``prange``.
+
+    Each block owns its scratch arrays and every rover only touches its own rows, so the result
+    is bitwise the same as :func:`step_batch` for any number of threads and blocks.
+    """
+    n = Y.shape[0]
+    for c in kn.prange(chunks):
+        K = np.empty((N_K, N_Y))
+        V = np.empty((N_V, 5))
+        for i in range(c * n // chunks, (c + 1) * n // chunks):
+            if active[i]:
+                step_rover(i, Y, FS, JS, PRM, EV, ep, actions, lo, hi, OBS, REWC, OUT, K, V)
 
 
 @kn.jit
@@ -276,8 +310,31 @@ def observe_rows(Y, JS, PRM, EV, ep, idx, lo, hi, OBS, OUT):
         OUT[i, OUT_CLIPPED] = 1 if observe(Y[i], JS[i], EV[i], ep, lo, hi, OBS[i]) else 0
 
 
+def check_num_threads(num_threads: int | None) -> int:
+    """Threads for the batch step: ``None`` gives every available core (:func:`kn.available_threads`).
+
+    Raises:
+        ValueError: if ``num_threads`` is not an integer in [1, available cores].
+    """
+    limit = kn.available_threads()
+    if num_threads is None:
+        return limit
+    if isinstance(num_threads, bool) or not isinstance(num_threads, int | np.integer):
+        raise ValueError(f"num_threads must be an integer in [1, {limit}] or None, got {num_threads!r}")
+    if not 1 <= int(num_threads) <= limit:
+        raise ValueError(
+            f"num_threads must be in [1, {limit}] (numba's NUMBA_NUM_THREADS, the available cores), got {num_threads}"
+        )
+    return int(num_threads)
+
+
 class RoverBatch:
     """``N`` rovers of one :class:`EnvConfig` as arrays, reset and stepped together.
+
+    ``num_threads`` (default: every available core, :func:`check_num_threads`) is the number
+    of threads of the batch step; batches of at least :data:`PARALLEL_MIN_ENVS` rovers run on
+    them, in blocks. The result does not depend on it: every rover is stepped by the same code
+    on its own rows.
 
     Attributes (arrays with one row per rover; the column layouts are named in
     :mod:`rover_soil_env.kernel.layout` and at the top of this module):
@@ -296,9 +353,10 @@ class RoverBatch:
     the env package.
     """
 
-    def __init__(self, cfg: EnvConfig, num: int) -> None:
+    def __init__(self, cfg: EnvConfig, num: int, num_threads: int | None = None) -> None:
         self.cfg = cfg
         self.num = int(num)
+        self.num_threads = check_num_threads(num_threads)
         self.ep = env_params(cfg)
         self.lo, self.hi = cfg.obs_bounds()
         terms = soil_law(cfg.law).terms
@@ -356,7 +414,7 @@ class RoverBatch:
 
     def step(self, actions: np.ndarray, active: np.ndarray) -> None:
         """Advance the active rovers by one control period with normalised actions in [-1, 1], shape (N,)."""
-        step_batch(
+        args = (
             self.y,
             self.float_state,
             self.int_state,
@@ -371,6 +429,18 @@ class RoverBatch:
             self.reward_terms,
             self.outputs,
         )
+        threads = self.num_threads
+        if threads > 1 and self.num >= PARALLEL_MIN_ENVS and kn.JIT_ENABLED:
+            import numba
+
+            previous = numba.get_num_threads()
+            numba.set_num_threads(threads)
+            try:
+                step_batch_parallel(*args, min(self.num, threads * PARALLEL_BLOCKS_PER_THREAD))
+            finally:
+                numba.set_num_threads(previous)
+        else:
+            step_batch(*args)
         self._check_finite(active)
         status = self.outputs[:, OUT_STATUS]
         bad = (status != kn.OK) & (status != kn.BURIED) & active

@@ -18,7 +18,10 @@ class RoverSoilDropVectorEnv(VectorEnv):
     """``num_envs`` copies of :class:`RoverSoilDropEnv` stepped together (``gym.make_vec``).
 
     Same arguments, spaces, reward and episode end as the single environment (see its
-    docstring), plus ``num_envs`` and ``max_episode_steps`` (truncation, default 250 steps).
+    docstring), plus ``num_envs``, ``max_episode_steps`` (truncation, default 250 steps) and
+    ``num_threads``: the threads of the compiled batch step (default ``None``: every available
+    core, numba's ``NUMBA_NUM_THREADS``; batches below 64 envs always run on one). Rollouts are
+    bitwise identical for any ``num_threads``.
 
     Autoreset: ``metadata["autoreset_mode"] = AutoresetMode.NEXT_STEP`` by default (Gymnasium's
     default, as ``CartPoleVectorEnv``): the step after an episode ends returns the first
@@ -43,6 +46,7 @@ class RoverSoilDropVectorEnv(VectorEnv):
         max_episode_steps: int = DEFAULT_MAX_EPISODE_STEPS,
         render_mode: str | None = None,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        num_threads: int | None = None,
         **kwargs: Any,
     ) -> None:
         if not isinstance(num_envs, int | np.integer) or num_envs < 1:
@@ -71,11 +75,16 @@ class RoverSoilDropVectorEnv(VectorEnv):
         self.single_action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self._batch = RoverBatch(self.config, self.num_envs)
+        self._batch = RoverBatch(self.config, self.num_envs, num_threads=num_threads)
         self._steps = np.zeros(self.num_envs, dtype=np.int64)
         self._prev_done = np.zeros(self.num_envs, dtype=np.bool_)
         self._all = np.arange(self.num_envs, dtype=np.int64)
         self._has_reset = False
+
+    @property
+    def num_threads(self) -> int:
+        """Threads of the compiled batch step."""
+        return self._batch.num_threads
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)

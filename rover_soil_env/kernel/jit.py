@@ -1,8 +1,10 @@
-"""The ``jit`` decorator of the kernel and numba's cache hygiene.
+"""The ``jit`` decorators of the kernel and numba's cache hygiene.
 
 Every compiled function of the package goes through :func:`jit`: ``numba.njit(cache=True,
-nogil=True)`` when numba is importable, else the plain Python function. ``ROVER_SOIL_ENV_JIT=0``
-in the environment runs the kernel as pure Python (for debugging or coverage).
+nogil=True)`` when numba is importable, else the plain Python function. Loops over rovers that
+run on several cores go through :func:`parallel_jit` (``parallel=True``, loops written with
+:data:`prange`). ``ROVER_SOIL_ENV_JIT=0`` in the environment runs the kernel as pure Python (for
+debugging or coverage), with ``prange`` as ``range``.
 """
 
 from __future__ import annotations
@@ -15,9 +17,12 @@ from typing import Any, TypeVar
 F = TypeVar("F", bound=Callable[..., Any])
 
 _numba_njit: Any = None
+#: ``numba.prange`` when the kernel is compiled, else ``range``.
+prange: Any = range
 if os.environ.get("ROVER_SOIL_ENV_JIT", "1") != "0":
     try:
         from numba import njit as _numba_njit
+        from numba import prange  # noqa: F401  (re-exported)
     except ImportError:  # pragma: no cover - numba is a dependency
         _numba_njit = None
 
@@ -33,6 +38,28 @@ def jit(fn: F) -> F:
         return fn
     compiled: F = _numba_njit(cache=True, nogil=True)(fn)
     return compiled
+
+
+def parallel_jit(fn: F) -> F:
+    """``numba.njit(cache=True, nogil=True, parallel=True)`` when available, else ``fn`` itself.
+
+    For loops over independent rovers written with :data:`prange`; each iteration must own its
+    scratch arrays. The number of threads is numba's (``numba.set_num_threads`` before the call).
+    """
+    if _numba_njit is None:
+        return fn
+    compiled: F = _numba_njit(cache=True, nogil=True, parallel=True)(fn)
+    return compiled
+
+
+def available_threads() -> int:
+    """Threads a parallel kernel call may use: ``numba.config.NUMBA_NUM_THREADS`` (the available
+    cores unless the ``NUMBA_NUM_THREADS`` environment variable is set); 1 without numba."""
+    if _numba_njit is None:
+        return 1
+    from numba import config
+
+    return int(config.NUMBA_NUM_THREADS)
 
 
 def kernel_mtime() -> float:
