@@ -59,7 +59,8 @@ def available_threads() -> int:
         return 1
     from numba import config
 
-    return int(config.NUMBA_NUM_THREADS)
+    numba_config: Any = config
+    return int(numba_config.NUMBA_NUM_THREADS)
 
 
 def kernel_mtime() -> float:
