@@ -1,7 +1,7 @@
 """Train PPO or SAC on ``RoverSoilDrop-v0`` from an RL-Zoo-format config.
 
     rover-soil train --algo ppo --config configs/ppo.yml [--timesteps N] [--seed S]
-                     [--n-envs K] [--out DIR] [--resume DIR]
+                     [--n-envs K] [--out DIR] [--resume DIR] [--vec-env native|subproc|dummy]
     python -m agents.train ...   (same arguments)
 
 A run folder gets ``model.zip``, ``vecnormalize.pkl`` (when the config normalises),
@@ -30,13 +30,44 @@ from .config import ConfigError, TrainConfig, load_train_config
 ENV_SPEC = f"rover_soil_env:{ENV_ID}"  # importable in subprocess workers
 
 
-def make_envs(n_envs: int, seed: int, env_kwargs: dict[str, Any], subproc: bool | None = None):
-    """``make_vec_env`` of the env; ``SubprocVecEnv`` (forkserver) when ``n_envs > 1``."""
+#: ``--vec-env`` choices: the native batched adapter (default), or ``make_vec_env`` workers.
+VEC_ENV_KINDS = ("native", "subproc", "dummy")
+#: Envs of the EvalCallback's env with ``--vec-env native``: evaluate_policy spreads the episodes
+#: over them (with per-env episode targets, unbiased) and batches the policy's forward passes;
+#: 50 episodes take about 0.8 s instead of 7.6 s with one env.
+NATIVE_EVAL_ENVS = 10
+
+
+def make_envs(
+    n_envs: int,
+    seed: int,
+    env_kwargs: dict[str, Any],
+    subproc: bool | None = None,
+    vec_env: str = "native",
+    num_threads: int | None = None,
+):
+    """The training ``VecEnv`` of ``n_envs`` envs, of kind ``vec_env`` (:data:`VEC_ENV_KINDS`).
+
+    ``"native"``: :func:`rover_soil_env.sb3.make_native_vec_env` (one process, every rover in
+    one compiled batch step on ``num_threads`` threads, default every core; VecMonitor-wrapped);
+    ``"subproc"``: ``make_vec_env`` with ``SubprocVecEnv`` (forkserver) workers when
+    ``n_envs > 1``; ``"dummy"``: ``make_vec_env`` with ``DummyVecEnv``. ``subproc`` (legacy)
+    overrides the kind: True for ``"subproc"``, False for ``"dummy"``. The env and its episodes
+    are the same for every kind; only the seeding differs (one generator for ``"native"``,
+    per-env seeds ``seed + i`` otherwise).
+    """
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    use_subproc = n_envs > 1 if subproc is None else subproc
-    if use_subproc:
+    if subproc is not None:
+        vec_env = "subproc" if subproc else "dummy"
+    if vec_env not in VEC_ENV_KINDS:
+        raise ConfigError(f"--vec-env must be one of {list(VEC_ENV_KINDS)}, got {vec_env!r}")
+    if vec_env == "native":
+        from rover_soil_env.sb3 import make_native_vec_env
+
+        return make_native_vec_env(n_envs, seed=seed, num_threads=num_threads, **env_kwargs)
+    if vec_env == "subproc" and n_envs > 1:
         return make_vec_env(
             ENV_SPEC,
             n_envs=n_envs,
@@ -87,6 +118,7 @@ def train(
     progress_bar: bool = True,
     torch_threads: int = 1,
     verbose: int = 0,
+    vec_env: str = "native",
 ) -> Path:
     """Train and return the run folder (see the module docstring)."""
     import torch
@@ -119,8 +151,13 @@ def train(
     run = Path(out) if out is not None else (resume or Path("runs") / f"{algo}-{time.strftime('%Y%m%d-%H%M%S')}")
     run.mkdir(parents=True, exist_ok=True)
 
-    venv = make_envs(cfg.n_envs, seed, cfg.env_kwargs)
-    eval_env = make_envs(1, seed + 10_000, cfg.env_kwargs, subproc=False)
+    venv = make_envs(cfg.n_envs, seed, cfg.env_kwargs, vec_env=vec_env)
+    if vec_env == "native":
+        eval_env = make_envs(
+            max(1, min(NATIVE_EVAL_ENVS, eval_episodes)), seed + 10_000, cfg.env_kwargs, vec_env="native"
+        )
+    else:
+        eval_env = make_envs(1, seed + 10_000, cfg.env_kwargs, vec_env="dummy")
     if cfg.normalize is not None:
         if resume is not None and (resume / "vecnormalize.pkl").is_file():
             venv = VecNormalize.load(str(resume / "vecnormalize.pkl"), venv)
@@ -209,6 +246,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--eval-episodes", type=int, default=50)
     p.add_argument("--checkpoint-freq", type=int, default=100_000)
     p.add_argument("--torch-threads", type=int, default=1)
+    p.add_argument(
+        "--vec-env",
+        choices=list(VEC_ENV_KINDS),
+        default="native",
+        help="training VecEnv: native batched adapter (default), make_vec_env with SubprocVecEnv or DummyVecEnv",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
@@ -229,6 +272,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             checkpoint_freq=args.checkpoint_freq,
             progress_bar=not args.no_progress,
             torch_threads=args.torch_threads,
+            vec_env=args.vec_env,
         )
     except ConfigError as exc:
         raise SystemExit(f"error: {exc}") from None

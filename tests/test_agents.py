@@ -162,6 +162,31 @@ def test_resume_continues_the_run(tmp_path):
     assert [h["resumed"] for h in resolved["history"]] == [False, True]
 
 
+@pytest.mark.parametrize("kind", ["native", "dummy", pytest.param("subproc", marks=pytest.mark.slow)])
+def test_train_vec_env_choices(tmp_path, kind):
+    """``--vec-env`` builds the chosen VecEnv kind, wrapped by VecNormalize as the config says."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
+
+    from agents.train import main, make_envs
+    from rover_soil_env.sb3 import RoverSoilVecEnv
+
+    venv = make_envs(2, 0, {}, vec_env=kind)
+    inner = venv.venv if isinstance(venv, VecMonitor) else venv
+    assert isinstance(inner, {"native": RoverSoilVecEnv, "dummy": DummyVecEnv, "subproc": SubprocVecEnv}[kind])
+    assert venv.reset().shape == (2, 7)
+    venv.close()
+    cfg = _write(
+        tmp_path,
+        "RoverSoilDrop-v0:\n  n_envs: 2\n  n_timesteps: 32\n  policy: MlpPolicy\n  normalize: true\n"
+        '  n_steps: 16\n  batch_size: 16\n  n_epochs: 1\n  policy_kwargs: "dict(net_arch=[8])"\n',
+    )
+    args = ["--algo", "ppo", "--config", str(cfg), "--out", str(tmp_path / "run"), "--vec-env", kind]
+    assert main([*args, "--eval-freq", "32", "--eval-episodes", "2", "--checkpoint-freq", "1000", "--no-progress"]) == 0
+    assert (tmp_path / "run" / "model.zip").is_file() and (tmp_path / "run" / "vecnormalize.pkl").is_file()
+    with pytest.raises(ConfigError, match="vec-env"):
+        make_envs(2, 0, {}, vec_env="ray")
+
+
 def test_train_cli_reports_config_errors(tmp_path):
     bad = _write(tmp_path, "RoverSoilDrop-v0:\n  n_timesteps: 10\n  policy: MlpPolicy\n  verbose: 1\n")
     proc = subprocess.run(

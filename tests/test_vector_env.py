@@ -102,3 +102,45 @@ def test_random_actions_on_4096_default_scenarios_never_fail():
     for k in range(150):
         batch.step(actions[k], active)  # raises RuntimeError on an integrator failure
     assert np.all(np.isfinite(batch.y))
+
+
+def _rollout_hash(num_envs: int, steps: int, seed: int, **kwargs) -> str:
+    """SHA-256 of observations, rewards, flags and kernel info over a seeded random-action rollout."""
+    import hashlib
+
+    venv = gym.make_vec(ENV_ID, num_envs=num_envs, **kwargs)
+    obs, _ = venv.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    digest = hashlib.sha256(obs.tobytes())
+    for _ in range(steps):
+        a = rng.uniform(-1, 1, size=(num_envs, 1)).astype(np.float32)
+        obs, rew, term, trunc, info = venv.step(a)
+        for x in (obs, rew, term, trunc, info["z_us"], info["rut_depth"], info["actuator_work"], info["t"]):
+            digest.update(np.ascontiguousarray(x).tobytes())
+    return digest.hexdigest()
+
+
+# regression value (measured here: the serial kernel of commit 5cff87a, before the multi-core step)
+ROLLOUT_512x250_SEED_123 = "f61f523645b07c997eed603b8488637acf4911f9695b6b8a8c694794aca8512c"
+
+
+def test_rollouts_bitwise_identical_for_any_thread_count():
+    """512 envs x 250 random-action steps: the same bits with 1 and with every thread, and as before."""
+    from rover_soil_env.kernel import available_threads
+
+    counts = sorted({1, 2, available_threads()} & set(range(1, available_threads() + 1)))
+    hashes = {t: _rollout_hash(512, 250, 123, num_threads=t) for t in counts}
+    assert hashes[1] == ROLLOUT_512x250_SEED_123  # independent: the pre-change code's value
+    assert set(hashes.values()) == {ROLLOUT_512x250_SEED_123}, hashes
+    assert _rollout_hash(512, 250, 123) == ROLLOUT_512x250_SEED_123  # default num_threads
+
+
+def test_num_threads_argument():
+    from rover_soil_env.kernel import available_threads
+
+    venv = gym.make_vec(ENV_ID, num_envs=4)
+    assert venv.unwrapped.num_threads == available_threads()
+    assert gym.make_vec(ENV_ID, num_envs=4, num_threads=1).unwrapped.num_threads == 1
+    for bad in (0, available_threads() + 1, 1.5, True):
+        with pytest.raises(ValueError, match="num_threads"):
+            RoverSoilDropVectorEnv(num_envs=4, num_threads=bad)
