@@ -1,20 +1,27 @@
 """Speed and accuracy benchmarks, measured side by side in one process and one run.
 
-    python -m benchmarks.run [--quick] [--out benchmarks/results.md]
+    python -m benchmarks.run [--quick] [--out benchmarks/results.md] [--training-run ppo=DIR sac=DIR]
     rover-soil benchmark ...
 
-Prints Markdown tables and writes them to ``--out`` (the README includes that file):
+Prints Markdown tables and writes them to ``--out`` (the README includes that file); a progress
+line per section goes to stderr (the suite runs for minutes):
 
 1. single env steps/s of RoverSoilDrop-v0 (random actions, autoreset) next to Pendulum-v1 and
    CartPole-v1, with ratios;
-2. the native vector env at num_envs 1, 64, 1024, 4096 next to CartPoleVectorEnv;
+2. the native vector env at num_envs 1, 64, 1024, 4096 with one thread and with every thread
+   (full episodes of random actions), next to CartPoleVectorEnv;
 3. accuracy at the default step settings: peak sinkage and stage-change (pull-out) times
    against solve_ivp (DOP853, rtol 1e-10, events) on 50 seeded scenarios, and time per
    simulated second;
-4. SB3 PPO training throughput (fps) on RoverSoilDrop-v0 (make_vec_env and the native
-   VecEnv adapter) next to Pendulum-v1 with the same PPO settings;
+4. SB3 PPO training throughput (fps) on RoverSoilDrop-v0 for each ``rover-soil train
+   --vec-env`` choice (native adapter, DummyVecEnv, SubprocVecEnv) next to Pendulum-v1 with
+   the same PPO settings;
 5. cost of the physics per step as n and the drop height vary (events and Runge-Kutta steps
-   per control period).
+   per control period);
+6. time to 90 % (and 93 %) eval success of PPO and SAC, read from training runs of
+   ``rover-soil train`` given with ``--training-run algo=DIR`` (the EvalCallback curve in the
+   run's TensorBoard log, timed from ``DIR.start`` when the launcher wrote the command's start
+   time there, else from the first log event), with the command that made each run.
 
 Every rate is the median of several repeats after a warm-up; timings share the machine with
 whatever else runs, so read the ratios, not the bare numbers.
@@ -26,6 +33,7 @@ import argparse
 import os
 import platform
 import statistics
+import sys
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -85,18 +93,36 @@ def table_single(repeats: int, steps: int) -> str:
     return "\n".join(lines)
 
 
+def progress(message: str) -> None:
+    """One progress line on stderr (the tables go to stdout)."""
+    print(f"[benchmark {time.strftime('%H:%M:%S')}] {message}", file=sys.stderr, flush=True)
+
+
 def table_vector(repeats: int, sizes: Sequence[int]) -> str:
     from gymnasium.envs.classic_control.cartpole import CartPoleVectorEnv
 
+    threads = kernel.available_threads()
     lines = [
-        "| num_envs | RoverSoilDrop-v0 env-steps/s | CartPoleVectorEnv env-steps/s | ratio |",
-        "|---|---|---|---|",
+        f"Random actions, at least one full episode (250 steps, 5 s: fall, impact, stuck) per repeat; "
+        f"RoverSoilDrop-v0 with `num_threads=1` and `num_threads={threads}` (every core).",
+        "",
+        f"| num_envs | 1 thread env-steps/s | {threads} threads env-steps/s | scaling | "
+        f"CartPoleVectorEnv env-steps/s | ratio, 1 thread | ratio, {threads} threads |",
+        "|---|---|---|---|---|---|---|",
     ]
     for n in sizes:
-        steps = max(250, 200_000 // n)  # at least one full episode (5 s): fall, impact and stuck
-        ours = _median_rate(lambda n=n, s=steps: vector_env_rate(lambda: gym.make_vec(ENV_ID, num_envs=n), s), repeats)
+        steps = max(250, 200_000 // n)
+        one = _median_rate(
+            lambda n=n, s=steps: vector_env_rate(lambda: gym.make_vec(ENV_ID, num_envs=n, num_threads=1), s), repeats
+        )
+        every = _median_rate(
+            lambda n=n, s=steps: vector_env_rate(lambda: gym.make_vec(ENV_ID, num_envs=n, num_threads=threads), s),
+            repeats,
+        )
         cart = _median_rate(lambda n=n, s=steps: vector_env_rate(lambda: CartPoleVectorEnv(num_envs=n), s), repeats)
-        lines.append(f"| {n} | {ours:,.0f} | {cart:,.0f} | {ours / cart:.2f} |")
+        lines.append(
+            f"| {n} | {one:,.0f} | {every:,.0f} | {every / one:.2f} | {cart:,.0f} | {one / cart:.2f} | {every / cart:.2f} |"
+        )
     return "\n".join(lines)
 
 
@@ -157,24 +183,34 @@ def ppo_fps(make_env: Callable[[], object], timesteps: int, seed: int = 0) -> fl
 
 def table_ppo(timesteps: int, n_envs: int = 16, repeats: int = 1) -> str:
     from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import SubprocVecEnv
 
-    from rover_soil_env.sb3 import make_native_vec_env
+    from agents.train import make_envs
 
+    subproc = {"vec_env_cls": SubprocVecEnv, "vec_env_kwargs": {"start_method": "forkserver"}}
     cases = {
         f"Pendulum-v1, make_vec_env (DummyVecEnv, {n_envs} envs)": lambda: make_vec_env(
             "Pendulum-v1", n_envs=n_envs, seed=0
         ),
-        f"RoverSoilDrop-v0, make_vec_env (DummyVecEnv, {n_envs} envs)": lambda: make_vec_env(
-            ENV_ID, n_envs=n_envs, seed=0
+        f"Pendulum-v1, make_vec_env (SubprocVecEnv, {n_envs} envs)": lambda: make_vec_env(
+            "Pendulum-v1", n_envs=n_envs, seed=0, **subproc
         ),
-        f"RoverSoilDrop-v0, native VecEnv adapter ({n_envs} envs)": lambda: make_native_vec_env(n_envs, seed=0),
+        f"RoverSoilDrop-v0, `--vec-env native` (adapter, {n_envs} envs)": lambda: make_envs(
+            n_envs, 0, {}, vec_env="native"
+        ),
+        f"RoverSoilDrop-v0, `--vec-env dummy` (DummyVecEnv, {n_envs} envs)": lambda: make_envs(
+            n_envs, 0, {}, vec_env="dummy"
+        ),
+        f"RoverSoilDrop-v0, `--vec-env subproc` (SubprocVecEnv, {n_envs} envs)": lambda: make_envs(
+            n_envs, 0, {}, vec_env="subproc"
+        ),
     }
     fps = {name: statistics.median(ppo_fps(make, timesteps) for _ in range(repeats)) for name, make in cases.items()}
     ref = next(iter(fps.values()))
     lines = [
         "PPO (MlpPolicy 64x64, n_steps 128, batch 512, 4 epochs, CPU, 1 torch thread), same settings for every env.",
         "",
-        "| case | fps | / Pendulum-v1 |",
+        "| case | fps | / Pendulum-v1 (DummyVecEnv) |",
         "|---|---|---|",
     ]
     for name, f in fps.items():
@@ -213,23 +249,83 @@ def table_scaling(num_envs: int = 256, steps: int = 150) -> str:
     return "\n".join(lines)
 
 
-def run(quick: bool = False) -> str:
+def eval_curve(run: Path) -> tuple[float, list[tuple[float, int, float]]]:
+    """``(start, [(wall time [s since the epoch], timesteps, eval success rate)])`` of a training run.
+
+    The curve is the EvalCallback's ``eval/success_rate`` in the run's TensorBoard log; ``start``
+    is the command's start read from ``<run>.start`` (written by the launcher) when present,
+    else the first event of the log.
+    """
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    points: list[tuple[float, int, float]] = []
+    first = float("inf")
+    for path in sorted(run.glob("tb/*/events*")):
+        acc = EventAccumulator(str(path))
+        acc.Reload()
+        first = min(first, acc.FirstEventTimestamp())
+        if "eval/success_rate" in acc.Tags()["scalars"]:
+            points += [(e.wall_time, int(e.step), float(e.value)) for e in acc.Scalars("eval/success_rate")]
+    marker = run.parent / f"{run.name}.start"
+    start = float(marker.read_text().split()[0]) if marker.is_file() else first
+    return start, sorted(points)
+
+
+def table_training(runs: dict[str, Path], levels: Sequence[float] = (0.90, 0.93)) -> str:
+    """Time to ``levels`` eval success for each ``algo -> run folder``, with the run's command."""
+    head = " | ".join(f"time to {100 * lv:.0f} % [s] (steps)" for lv in levels)
+    lines = [
+        "Read from `rover-soil train` runs: wall time from the command's start to the first evaluation "
+        "(EvalCallback, deterministic policy) at or above the level.",
+        "",
+        f"| algo | {head} | final eval success | run wall time [s] | command |",
+        "|---|" + "---|" * len(levels) + "---|---|---|",
+    ]
+    for algo, run in runs.items():
+        start, points = eval_curve(run)
+        cells = []
+        for lv in levels:
+            hit = next(((t - start, step) for t, step, v in points if v >= lv - 1e-9), None)
+            cells.append(f"{hit[0]:.0f} ({hit[1]:,})" if hit else "not reached")
+        final = f"{100 * points[-1][2]:.0f} %" if points else "-"
+        log = run.parent / f"{run.name}.log"
+        command, wall = "-", "-"
+        if log.is_file():
+            for line in log.read_text().splitlines():
+                if line.startswith("CMD: "):
+                    command = f"`{line[5:]}`"
+                if line.startswith("END: ") and "WALL: " in line:
+                    wall = line.split("WALL: ")[1].split()[0]
+        lines.append(f"| {algo} | {' | '.join(cells)} | {final} | {wall} | {command} |")
+    return "\n".join(lines)
+
+
+def run(quick: bool = False, training_runs: dict[str, Path] | None = None) -> str:
     repeats = 3 if quick else 5
+    sections: list[tuple[str, Callable[[], str]]] = [
+        ("1. Single environment", lambda: table_single(repeats, 5_000 if quick else 20_000)),
+        ("2. Native vector environment", lambda: table_vector(repeats, (1, 64, 1024, 4096))),
+        ("3. Accuracy at the default step settings", lambda: table_accuracy(10 if quick else 50)),
+        (
+            "4. SB3 PPO training throughput",
+            lambda: table_ppo(4096 if quick else 16_384, repeats=1 if quick else 3),
+        ),
+        ("5. Physics cost across soils and drop heights", table_scaling),
+    ]
+    if training_runs:
+        sections.append(("6. Time to success in training", lambda: table_training(training_runs)))
     parts = [
         f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python "
         f"{platform.python_version()}, numpy {np.__version__}, gymnasium {gym.__version__}; "
-        f"kernel compiled with numba: {kernel.JIT_ENABLED}.",
-        "\n### 1. Single environment\n",
-        table_single(repeats, 5_000 if quick else 20_000),
-        "\n### 2. Native vector environment\n",
-        table_vector(repeats, (1, 64, 1024, 4096)),
-        "\n### 3. Accuracy at the default step settings\n",
-        table_accuracy(10 if quick else 50),
-        "\n### 4. SB3 PPO training throughput\n",
-        table_ppo(4096 if quick else 16_384, repeats=1 if quick else 3),
-        "\n### 5. Physics cost across soils and drop heights\n",
-        table_scaling(),
+        f"kernel compiled with numba: {kernel.JIT_ENABLED}; run {time.strftime('%Y-%m-%d')}, "
+        f"load average at the start {os.getloadavg()[0]:.2f}.",
     ]
+    for k, (title, make) in enumerate(sections, 1):
+        progress(f"section {k}/{len(sections)}: {title} ...")
+        start = time.perf_counter()
+        parts += [f"\n### {title}\n", make()]
+        progress(f"section {k}/{len(sections)} done in {time.perf_counter() - start:.0f} s")
+    parts.append(f"\nLoad average at the end: {os.getloadavg()[0]:.2f}.")
     return "\n".join(parts) + "\n"
 
 
@@ -237,8 +333,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="rover-soil benchmark", description="Speed and accuracy benchmarks.")
     p.add_argument("--quick", action="store_true", help="fewer repeats and scenarios")
     p.add_argument("--out", default="benchmarks/results.md")
+    p.add_argument(
+        "--training-run",
+        action="append",
+        default=[],
+        metavar="ALGO=DIR",
+        help="a `rover-soil train` run folder to read the time to 90 %% success from (repeatable)",
+    )
     args = p.parse_args(argv)
-    text = run(args.quick)
+    runs: dict[str, Path] = {}
+    for item in args.training_run:
+        algo, sep, folder = item.partition("=")
+        if not sep or not Path(folder).is_dir():
+            p.error(f"--training-run expects ALGO=DIR with an existing DIR, got {item!r}")
+        runs[algo] = Path(folder)
+    text = run(args.quick, runs)
     print(text)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(text)
