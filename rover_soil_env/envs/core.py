@@ -94,8 +94,10 @@ ENV_ATOL_VELOCITY = 1e-11
 #: Smallest batch stepped on several threads; smaller batches (the single env) run the serial
 #: loop, whose call costs no thread start-up. Either loop gives bitwise the same result.
 PARALLEL_MIN_ENVS = 64
-#: Blocks of rovers per thread in the parallel loop.
-PARALLEL_BLOCKS_PER_THREAD = 4
+#: Blocks of rovers per thread in the parallel loop, and blocks a thread takes at a time
+#: (dynamic scheduling: a thread that was descheduled or drew costly rovers takes fewer blocks).
+PARALLEL_BLOCKS_PER_THREAD = 8
+PARALLEL_SCHEDULE = 1
 
 # --- env parameter vector ep (shared by the batch) -------------------------------------------
 EP_FIELDS: tuple[str, ...] = (
@@ -153,6 +155,11 @@ OUT_SUCCESS = OUTPUT_FIELDS.index("success")
 OUT_BURIED = OUTPUT_FIELDS.index("buried")
 OUT_CLIPPED = OUTPUT_FIELDS.index("obs_clipped")
 OUT_STATUS = OUTPUT_FIELDS.index("status")
+
+
+#: ``STAGE_NAMES`` as an object array, indexed by the stage codes of a batch.
+STAGE_NAME_ARRAY = np.array(kn.STAGE_NAMES, dtype=object)
+STAGE_NAME_ARRAY.flags.writeable = False
 
 
 def env_params(cfg: EnvConfig) -> np.ndarray:
@@ -289,8 +296,9 @@ def step_batch(Y, FS, JS, PRM, EV, ep, actions, active, lo, hi, OBS, REWC, OUT):
 def step_batch_parallel(Y, FS, JS, PRM, EV, ep, actions, active, lo, hi, OBS, REWC, OUT, chunks):
     """:func:`step_batch` on numba's threads: ``chunks`` contiguous blocks of rovers in a ``prange``.
 
-    Each block owns its scratch arrays and every rover only touches its own rows, so the result
-    is bitwise the same as :func:`step_batch` for any number of threads and blocks.
+    The caller sets numba's schedule (``numba.set_parallel_chunksize``). Each block owns its
+    scratch arrays and every rover only touches its own rows, so the result is bitwise the same
+    as :func:`step_batch` for any number of threads, blocks and schedule.
     """
     n = Y.shape[0]
     for c in kn.prange(chunks):
@@ -435,9 +443,11 @@ class RoverBatch:
 
             previous = numba.get_num_threads()
             numba.set_num_threads(threads)
+            chunk = numba.set_parallel_chunksize(PARALLEL_SCHEDULE)
             try:
                 step_batch_parallel(*args, min(self.num, threads * PARALLEL_BLOCKS_PER_THREAD))
             finally:
+                numba.set_parallel_chunksize(chunk)
                 numba.set_num_threads(previous)
         else:
             step_batch(*args)
@@ -466,6 +476,8 @@ class RoverBatch:
         The validation keeps every accepted configuration finite; this is the last guard, so
         that a NaN or an infinity never reaches an agent.
         """
+        if np.isfinite(self.obs).all() and np.isfinite(self.reward_terms).all():
+            return  # the common case, without the per-row reductions
         finite = np.isfinite(self.obs).all(axis=1) & np.isfinite(self.reward_terms).all(axis=1)
         bad = rows & ~finite
         if np.any(bad):
@@ -528,7 +540,7 @@ class RoverBatch:
             "v_s": y[:, V_S].copy(),
             "v_us": y[:, V_US].copy(),
             "soil_force": self.episode[:, EV_SOILF].copy(),
-            "stage": np.array(kn.STAGE_NAMES, dtype=object)[js[:, J_STAGE]],
+            "stage": STAGE_NAME_ARRAY[js[:, J_STAGE]],
             "rut_depth": fs[:, F_ZMAX].copy(),
             "pulled_out": self.outputs[:, OUT_SUCCESS] == 1,
             "is_success": self.outputs[:, OUT_SUCCESS] == 1,
