@@ -91,9 +91,11 @@ ENV_RTOL = 1e-7
 #: Absolute tolerances of the env's Runge-Kutta steps [m], [m/s].
 ENV_ATOL_POSITION = 1e-13
 ENV_ATOL_VELOCITY = 1e-11
-#: Smallest batch stepped on several threads; smaller batches (the single env) run the serial
-#: loop, whose call costs no thread start-up. Either loop gives bitwise the same result.
-PARALLEL_MIN_ENVS = 64
+#: Smallest batch stepped on several threads; smaller batches (the single env, SB3 training
+#: with tens of envs) run the serial loop, whose call costs no thread start-up or barrier.
+#: Measured on 2 cores: 1.7-1.9x at 256 and 1024 envs, but at 64 envs the threads do not pay
+#: (1.0-1.3x quiet, 0.2x when the other core is busy). Either loop gives bitwise the same result.
+PARALLEL_MIN_ENVS = 256
 #: Blocks of rovers per thread in the parallel loop, and blocks a thread takes at a time
 #: (dynamic scheduling: a thread that was descheduled or drew costly rovers takes fewer blocks).
 PARALLEL_BLOCKS_PER_THREAD = 8

@@ -20,7 +20,7 @@ class RoverSoilDropVectorEnv(VectorEnv):
     Same arguments, spaces, reward and episode end as the single environment (see its
     docstring), plus ``num_envs``, ``max_episode_steps`` (truncation, default 250 steps) and
     ``num_threads``: the threads of the compiled batch step (default ``None``: every available
-    core, numba's ``NUMBA_NUM_THREADS``; batches below 64 envs always run on one). Rollouts are
+    core, numba's ``NUMBA_NUM_THREADS``; batches below 256 envs always run on one). Rollouts are
     bitwise identical for any ``num_threads``.
 
     Autoreset: ``metadata["autoreset_mode"] = AutoresetMode.NEXT_STEP`` by default (Gymnasium's
