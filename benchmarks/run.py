@@ -42,6 +42,7 @@ import gymnasium as gym
 import numpy as np
 
 import rover_soil_env  # noqa: F401
+from benchmarks.main_job import main_job_table
 from rover_soil_env import kernel
 from rover_soil_env.dynamics import simulate
 from rover_soil_env.envs import ENV_ID, EnvConfig, RoverBatch, sample_scenarios
@@ -311,6 +312,7 @@ def run(quick: bool = False, training_runs: dict[str, Path] | None = None) -> st
             lambda: table_ppo(4096 if quick else 16_384, repeats=1 if quick else 3),
         ),
         ("5. Physics cost across soils and drop heights", table_scaling),
+        ("7. The main job: rover-soil evaluate on defaults", lambda: main_job_table(1 if quick else 3)),
     ]
     if training_runs:
         sections.append(("6. Time to success in training", lambda: table_training(training_runs)))
@@ -332,7 +334,9 @@ def run(quick: bool = False, training_runs: dict[str, Path] | None = None) -> st
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="rover-soil benchmark", description="Speed and accuracy benchmarks.")
     p.add_argument("--quick", action="store_true", help="fewer repeats and scenarios")
-    p.add_argument("--out", default="benchmarks/results.md")
+    p.add_argument(
+        "--out", default="results/benchmark.md", help="Markdown file (the README's copy is benchmarks/results.md)"
+    )
     p.add_argument(
         "--training-run",
         action="append",
