@@ -49,6 +49,7 @@ __all__ = [
     "load_model",
     "load_normalization",
     "read_run_config",
+    "read_status",
     "save_normalization",
     "verify_checksums",
     "write_checksums",
@@ -563,16 +564,16 @@ class Policy:
         return observation_signature(self.config.privileged)
 
 
-def _run_state(run: Path) -> str | None:
-    """``state`` of the run's ``status.json`` (written by :mod:`agents.runs`), None without one."""
-    path = run / "status.json"
+def read_status(run: str | Path) -> dict[str, Any]:
+    """The run's ``status.json`` (written by :mod:`agents.runs`), ``{}`` without one (older or RL-Zoo runs)."""
+    path = Path(run) / "status.json"
     if not path.is_file():
-        return None
+        return {}
     try:
         doc = json.loads(path.read_text())
     except json.JSONDecodeError:
-        return "unknown"
-    return str(doc.get("state")) if isinstance(doc, dict) else "unknown"
+        return {"state": "unknown"}
+    return doc if isinstance(doc, dict) else {"state": "unknown"}
 
 
 def load_policy(name_or_dir: str | Path, algo: str | None = None, *, trust_pickle: bool = False) -> Policy:
@@ -595,7 +596,7 @@ def load_policy(name_or_dir: str | Path, algo: str | None = None, *, trust_pickl
     if not run.is_dir():
         raise ValueError(f"no trained model at {run}: not a run folder (nor a shipped policy name: {list(ALGOS)})")
     verify_checksums(run, required=shipped)
-    status = _run_state(run)
+    status = read_status(run).get("state")
     if status in ("failed", "running"):
         raise ValueError(
             f"{run}: the run {'failed' if status == 'failed' else 'was stopped without saving (status running)'}; "

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from .loading import atomic_save, atomic_write_text, save_normalization, write_checksums
+from .loading import atomic_save, atomic_write_text, read_status, save_normalization, write_checksums
 
 __all__ = [
     "RUN_FILES",
@@ -68,18 +68,6 @@ def write_status(run: Path, state: str, **extra: Any) -> None:
     """Record the run's state (``running``, ``completed``, ``interrupted``, ``failed``)."""
     doc = {"state": state, "time": time.strftime("%Y-%m-%dT%H:%M:%S%z"), **extra}
     atomic_write_text(run / STATUS, json.dumps(doc, indent=2) + "\n")
-
-
-def read_status(run: Path) -> dict[str, Any]:
-    """The run's status, ``{}`` when the folder has none (older runs, RL-Zoo runs)."""
-    path = Path(run) / STATUS
-    if not path.is_file():
-        return {}
-    try:
-        doc = json.loads(path.read_text())
-    except json.JSONDecodeError:
-        return {"state": "unknown"}
-    return doc if isinstance(doc, dict) else {"state": "unknown"}
 
 
 def looks_like_run(path: Path) -> bool:
