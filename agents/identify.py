@@ -94,6 +94,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         for t in tests:
             if t.diameter_source.startswith("file name"):
                 print(f"{t.name}: plate diameter {t.diameter:g} m from the file name")
+        print(
+            f"fitting {', '.join(args.model)} to {len(tests)} tests, {args.bootstrap} bootstrap resamples and "
+            "leave-one-diameter-out cross-validation (about 20 s on two cores)",
+            file=sys.stderr,
+            flush=True,
+        )
         result = identify(
             tests,
             args.model,
@@ -104,6 +110,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             seed=args.seed,
             wheel=tuple(args.predict_wheel) if args.predict_wheel else None,
         )
+        print(f"writing the fit, report and plots to {args.out}", file=sys.stderr, flush=True)
         written = write_outputs(
             result,
             args.out,
