@@ -2,7 +2,7 @@
 
 * base install (``pip install .``): the physics runs and ``rover-soil evaluate`` names the extra it needs;
 * ``[rl]`` alone: ``rover-soil evaluate`` on 20 scenarios and a short ``rover-soil train``;
-* ``[zoo,render]``: every Python snippet of the README's Quickstart (the env, the physics,
+* ``[zoo]`` alone: every Python snippet of the README's Quickstart (the env, the physics,
   ``load_policy``, ``RecordVideo`` for one episode), zoo ``enjoy`` of the shipped policies for 100
   steps and ``record_video`` through ``rover_soil_env.zoo``.
 
@@ -72,8 +72,8 @@ def test_rl_extra_alone_evaluates_and_trains(tmp_path):
     assert (tmp_path / "run" / "model.zip").is_file()
 
 
-def test_zoo_and_render_walk_the_readme(tmp_path):
-    env_dir = _venv(tmp_path, "zoo,render")
+def test_zoo_extra_alone_walks_the_readme(tmp_path):
+    env_dir = _venv(tmp_path, "zoo")
     py = str(env_dir / "bin" / "python")
     for k, code in enumerate(_readme_snippets()):
         proc = _run(env_dir, [py, "-c", code], tmp_path)
