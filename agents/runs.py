@@ -27,6 +27,7 @@ from types import FrameType
 from typing import Any
 
 import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 
 from .loading import atomic_save, atomic_write_text, read_status, save_normalization, write_checksums
 
@@ -152,22 +153,14 @@ def save_state(run: Path, model: Any, config_doc: dict[str, Any], replay_buffer:
 # --------------------------------------------------------------------------------------
 
 
-def _callbacks() -> tuple[type, type]:
-    from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
-
-    return BaseCallback, EvalCallback
-
-
-BaseCallback, EvalCallback = _callbacks()
-
-
-class EvalHistory(EvalCallback):  # type: ignore[misc, valid-type]
+class EvalHistory(EvalCallback):
     """``EvalCallback`` that continues an existing ``evaluations.npz`` and writes it atomically."""
 
     def __init__(self, eval_env: Any, run: Path, **kwargs: Any) -> None:
         self.run = run
         super().__init__(eval_env, log_path=str(run / ".evaluations"), **kwargs)
-        self.log_path = str(run / ".evaluations.npz")
+        self.staged = run / ".evaluations.npz"  # np.savez writes here; renamed when complete
+        self.log_path = str(self.staged)
         previous = run / "evaluations.npz"
         if previous.is_file():
             with np.load(previous, allow_pickle=False) as ev:
@@ -179,13 +172,12 @@ class EvalHistory(EvalCallback):  # type: ignore[misc, valid-type]
 
     def _on_step(self) -> bool:
         keep_going = bool(super()._on_step())
-        tmp = Path(self.log_path)
-        if tmp.is_file():
-            tmp.replace(self.run / "evaluations.npz")
+        if self.staged.is_file():
+            self.staged.replace(self.run / "evaluations.npz")
         return keep_going
 
 
-class RunCheckpoint(BaseCallback):  # type: ignore[misc, valid-type]
+class RunCheckpoint(BaseCallback):
     """Every ``save_freq`` calls, a complete resumable run folder ``checkpoints/<steps>/``."""
 
     def __init__(self, run: Path, save_freq: int, config_doc: Any, replay_buffer: bool = False) -> None:
@@ -202,7 +194,7 @@ class RunCheckpoint(BaseCallback):  # type: ignore[misc, valid-type]
         return True
 
 
-class StopOnSignal(BaseCallback):  # type: ignore[misc, valid-type]
+class StopOnSignal(BaseCallback):
     """Ends ``learn()`` at the next step once :func:`stop_on_signals` has caught a signal."""
 
     def __init__(self) -> None:

@@ -70,7 +70,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import least_squares
 
-from .soil import BekkerSoil, SoilParameters, from_bekker
+from .soil import BekkerSoil, SoilParameters
 
 __all__ = [
     "MODELS",
@@ -557,18 +557,7 @@ class ModelFit:
             )
             soil.check_width(width)
             return soil
-        bekker = self.to_bekker(width, plate_diameter, **fields)
-        return from_bekker(
-            n=bekker.n,
-            k_c=bekker.k_c,
-            k_phi=bekker.k_phi,
-            width=width,
-            c=bekker.c,
-            phi_deg=bekker.phi_deg,
-            K=bekker.K,
-            name=bekker.name,
-            **extra,
-        )
+        return self.to_bekker(width, plate_diameter, **fields).to_reece(width, **extra)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready summary."""
