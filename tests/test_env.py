@@ -4,6 +4,7 @@ import copy
 import math
 import pickle
 import warnings
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -99,6 +100,7 @@ def test_step_outputs_types_and_info_keys():
         "reward_time",
         "reward_energy",
         "reward_accel",
+        "reward_rut",
         "reward_progress",
         "reward_buried",
     }
@@ -180,6 +182,9 @@ def test_bounds_and_finiteness_at_the_extremes():
         ({"law": "fem"}, "law"),
         ({"gravity": "venus"}, "gravity"),
         ({"reward_time": -1.0}, "reward_time"),
+        ({"reward_rut": float("inf")}, "reward_rut"),
+        ({"shaping_gamma": 1.01}, "shaping_gamma"),
+        ({"shaping_gamma": -0.1}, "shaping_gamma"),
         ({"success_clearance": float("nan")}, "success_clearance"),
         ({"rover": {"m_s": -3.0}}, "m_s"),
         ({"rover": {"mass": 3.0}}, "rover"),
@@ -283,6 +288,54 @@ def test_passive_undamped_can_succeed_and_success_definition():
             assert info["reward_success"] == cfg.reward_success
             break
     assert term  # regression value (measured here: pulled out at step 35, t = 0.70 s)
+
+
+def _potential(info: dict, cfg) -> float:
+    """The documented progress potential Phi of the state in ``info`` (README reward table)."""
+    r = cfg.rover
+    z_cm = (r.m_s * info["z_s"] + r.m_us * info["z_us"]) / r.total_mass
+    z_cm_standing = r.m_s * r.static_compression / r.total_mass
+    excess = max(0.0, info["z_us"] + cfg.success_clearance) + max(0.0, z_cm - z_cm_standing)
+    return -excess / cfg.progress_scale
+
+
+@pytest.mark.parametrize(
+    ("soil", "damping", "gamma", "ending"),
+    [("lete_sand", 0.0, 0.99, "success"), ("dry_sand", 0.3, 0.9, "truncated"), ("mars_dlr_simulant", 0.0, 1.0, "any")],
+)
+def test_progress_shaping_is_exactly_potential_based(soil, damping, gamma, ending):
+    """sum_t gamma^t F_t = gamma^T Phi(s_T) - Phi(s_0), with Phi = 0 at termination (Ng et al. 1999)."""
+    env = gym.make(ENV_ID, damping_ratio=damping, shaping_gamma=gamma, reward_progress=2.0)
+    cfg = env.unwrapped.config
+    _, info = env.reset(seed=0, options={"soil": soil, "drop_height": 0.5})
+    phi0 = _potential(info, cfg)
+    shaped, rut, discount = 0.0, 0.0, 1.0
+    rng = np.random.default_rng(1)
+    for _ in range(250):
+        action = np.zeros(1, dtype=np.float32) if ending == "success" else rng.uniform(-1, 1, 1).astype(np.float32)
+        _, _, term, trunc, info = env.step(action)
+        shaped += discount * info["reward_progress"] / 2.0
+        rut += info["reward_rut"]
+        discount *= gamma
+        if term or trunc:
+            break
+    assert ending == "any" or (term if ending == "success" else trunc and not term)
+    phi_end = 0.0 if term else _potential(info, cfg)
+    assert shaped == pytest.approx(discount * phi_end - phi0, abs=1e-9)
+    assert phi0 == 0.0  # the rover starts above the surface
+    # the rut term sums to -w * final rut depth
+    assert rut == pytest.approx(-cfg.reward_rut * info["rut_depth"], rel=1e-12)
+
+
+def test_shaping_gamma_matches_the_shipped_training_configs():
+    """The default shaping discount is the discount of every packaged training config."""
+    import yaml
+
+    from rover_soil_env.envs.config import EnvConfig
+
+    for name in ("ppo.yml", "sac.yml"):
+        doc = yaml.safe_load((Path(rover_soil_env.__file__).parents[1] / "agents" / "configs" / name).read_text())
+        assert doc["RoverSoilDrop-v0"]["gamma"] == EnvConfig().shaping_gamma, name
 
 
 def test_render_rgb_array_changes_with_state():

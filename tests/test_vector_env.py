@@ -108,8 +108,8 @@ def test_random_actions_on_4096_default_scenarios_never_fail():
     assert np.all(np.isfinite(batch.y))
 
 
-def _rollout_hash(num_envs: int, steps: int, seed: int, **kwargs) -> str:
-    """SHA-256 of observations, rewards, flags and kernel info over a seeded random-action rollout."""
+def _rollout_hash(num_envs: int, steps: int, seed: int, rewards: bool = True, **kwargs) -> str:
+    """SHA-256 of observations, rewards (unless not ``rewards``), flags and kernel info over a seeded random-action rollout."""
     import hashlib
 
     venv = gym.make_vec(ENV_ID, num_envs=num_envs, **kwargs)
@@ -120,12 +120,17 @@ def _rollout_hash(num_envs: int, steps: int, seed: int, **kwargs) -> str:
         a = rng.uniform(-1, 1, size=(num_envs, 1)).astype(np.float32)
         obs, rew, term, trunc, info = venv.step(a)
         for x in (obs, rew, term, trunc, info["z_us"], info["rut_depth"], info["actuator_work"], info["t"]):
+            if x is rew and not rewards:
+                continue
             digest.update(np.ascontiguousarray(x).tobytes())
     return digest.hexdigest()
 
 
-# regression value (measured here: the serial kernel of commit 5cff87a, before the multi-core step)
-ROLLOUT_512x250_SEED_123 = "f61f523645b07c997eed603b8488637acf4911f9695b6b8a8c694794aca8512c"
+# regression value (measured here: the serial kernel of commit 5cff87a, before the multi-core step,
+# was f61f5236...; the reward revision of issue 12 changed only the rewards: the same rollout
+# without them hashes to PHYSICS_512x250_SEED_123 before (d74b36d) and after the revision)
+ROLLOUT_512x250_SEED_123 = "251b67b758d608cff3d7c5adc98e112d208645b65d7b067829f94bace3ef81f6"
+PHYSICS_512x250_SEED_123 = "81e5abaf6d05ecab6c10849f0107577219429bbdd37635b07405ef94b49b7f00"
 
 
 def test_rollouts_bitwise_identical_for_any_thread_count():
@@ -137,6 +142,7 @@ def test_rollouts_bitwise_identical_for_any_thread_count():
     assert hashes[1] == ROLLOUT_512x250_SEED_123  # independent: the pre-change code's value
     assert set(hashes.values()) == {ROLLOUT_512x250_SEED_123}, hashes
     assert _rollout_hash(512, 250, 123) == ROLLOUT_512x250_SEED_123  # default num_threads
+    assert _rollout_hash(512, 250, 123, rewards=False, num_threads=1) == PHYSICS_512x250_SEED_123
 
 
 def test_num_threads_argument():

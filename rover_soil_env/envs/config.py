@@ -75,10 +75,12 @@ class EnvConfig:
     reward_success: float = 10.0
     reward_time: float = 1.0
     reward_energy: float = 0.01
-    reward_accel: float = 0.01
+    reward_accel: float = 0.02
+    reward_rut: float = 1.0
     reward_progress: float = 1.0
     reward_buried: float = 10.0
     progress_scale: float = 0.05
+    shaping_gamma: float = 0.99
     observation_mode: str = "default"
     law: str = "series"
 
@@ -125,6 +127,7 @@ class EnvConfig:
             object.__setattr__(self, term.weight_arg, v)
         ps = check_range("progress_scale", self.progress_scale, *PROGRESS_SCALE_RANGE, unit="m")
         object.__setattr__(self, "progress_scale", ps)
+        object.__setattr__(self, "shaping_gamma", check_range("shaping_gamma", self.shaping_gamma, 0.0, 1.0))
         if self.observation_mode not in ("default", "privileged"):
             raise ValueError(f"observation_mode must be 'default' or 'privileged', got {self.observation_mode!r}")
         if self.law not in law_names():

@@ -67,6 +67,7 @@ from .spec import (
     REW_BURIED,
     REW_ENERGY,
     REW_PROGRESS,
+    REW_RUT,
     REW_SUCCESS,
     REW_TIME,
     REWARD_NAMES,
@@ -111,9 +112,11 @@ EP_FIELDS: tuple[str, ...] = (
     "reward_time",
     "reward_energy",
     "reward_accel",
+    "reward_rut",
     "reward_progress",
     "reward_buried",
     "progress_scale",  # [m]
+    "shaping_gamma",  # discount of the potential-based progress term [-]
     "privileged",  # 1.0 if the soil is observed
     "static_compression",  # [m]
     "cm_standing",  # [m], centre-of-mass height standing on the surface (down +)
@@ -125,9 +128,11 @@ EP_W_SUCCESS = EP_FIELDS.index("reward_success")
 EP_W_TIME = EP_FIELDS.index("reward_time")
 EP_W_ENERGY = EP_FIELDS.index("reward_energy")
 EP_W_ACCEL = EP_FIELDS.index("reward_accel")
+EP_W_RUT = EP_FIELDS.index("reward_rut")
 EP_W_PROGRESS = EP_FIELDS.index("reward_progress")
 EP_W_BURIED = EP_FIELDS.index("reward_buried")
 EP_PROG_SCALE = EP_FIELDS.index("progress_scale")
+EP_GAMMA = EP_FIELDS.index("shaping_gamma")
 EP_PRIV = EP_FIELDS.index("privileged")
 EP_DSTATIC = EP_FIELDS.index("static_compression")
 EP_ZC_STAR = EP_FIELDS.index("cm_standing")
@@ -176,9 +181,11 @@ def env_params(cfg: EnvConfig) -> np.ndarray:
     ep[EP_W_TIME] = cfg.reward_time
     ep[EP_W_ENERGY] = cfg.reward_energy
     ep[EP_W_ACCEL] = cfg.reward_accel
+    ep[EP_W_RUT] = cfg.reward_rut
     ep[EP_W_PROGRESS] = cfg.reward_progress
     ep[EP_W_BURIED] = cfg.reward_buried
     ep[EP_PROG_SCALE] = cfg.progress_scale
+    ep[EP_GAMMA] = cfg.shaping_gamma
     ep[EP_PRIV] = 1.0 if cfg.privileged else 0.0
     ep[EP_DSTATIC] = r.static_compression
     ep[EP_ZC_STAR] = r.m_s * r.static_compression / r.total_mass
@@ -242,6 +249,7 @@ def step_rover(i, Y, FS, JS, PRM, EV, ep, actions, lo, hi, OBS, REWC, OUT, K, V)
     u = a * ep[EP_FMAX]
     v_s0 = y[V_S]
     w0 = fs[F_ABSWORK]
+    rut0 = max(0.0, fs[F_ZMAX])
     status = kn.advance_state(y, fs, js, fs[F_T] + dt, u, prm, K, V, False)
     buried = status == kn.BURIED
     OUT[i, OUT_STATUS] = status
@@ -258,13 +266,16 @@ def step_rover(i, Y, FS, JS, PRM, EV, ep, actions, lo, hi, OBS, REWC, OUT, K, V)
         and y[Z_US] <= -ep[EP_CLEAR]
         and zc <= ep[EP_ZC_STAR]
     )
-    phi = potential(y, ep, prm)
+    # Phi = 0 at termination makes the shaping exactly potential-based (Ng et al. 1999):
+    # the discounted return changes by -Phi(s_0) only, so the optimal policy does not change.
+    phi = 0.0 if success or buried else potential(y, ep, prm)
     g = prm[GRAV]
     rew[REW_SUCCESS] = ep[EP_W_SUCCESS] if success else 0.0
     rew[REW_TIME] = -ep[EP_W_TIME] * dt
     rew[REW_ENERGY] = -ep[EP_W_ENERGY] * (fs[F_ABSWORK] - w0)
     rew[REW_ACCEL] = -ep[EP_W_ACCEL] * (acc / g) ** 2 * dt
-    rew[REW_PROGRESS] = ep[EP_W_PROGRESS] * (phi - ev[EV_PHI])
+    rew[REW_RUT] = -ep[EP_W_RUT] * (max(0.0, fs[F_ZMAX]) - rut0)
+    rew[REW_PROGRESS] = ep[EP_W_PROGRESS] * (ep[EP_GAMMA] * phi - ev[EV_PHI])
     rew[REW_BURIED] = -ep[EP_W_BURIED] if buried else 0.0
     ev[EV_PHI] = phi
     OUT[i, OUT_SUCCESS] = 1 if success else 0

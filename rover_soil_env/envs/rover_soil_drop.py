@@ -53,8 +53,26 @@ class RoverSoilDropEnv(gym.Env):
 
     {reward_table}
 
-    The ``progress`` term is potential-based shaping (it does not change the optimal policy).
     Each term is returned in ``info`` as ``reward_<term>``.
+
+    **Ranking.** The weights encode an engineer's priorities, in this order: (1) get out (the
+    ``success`` bonus of 10 exceeds the costs of any successful episode; a buried wheel, where
+    the rover is lost, costs another 10); then, among successful escapes, (2) time to pull-out,
+    (3) actuator energy, (4) peak body loads and (5) the depth of the rut left behind. Measured
+    on the shipped evaluation set (200 scenarios, seed 2024, successful episodes of PPO, SAC and
+    pump), the terms average: time -0.65, energy -0.20 to -0.30 (20-30 J), acceleration -0.07,
+    rut -0.03 (30 mm). So 0.1 s of pull-out time is worth 10 J of actuator energy, and 1 J
+    is worth 10 mm of rut (``reward_rut`` is per metre of deepening: the episode's sum is
+    ``-reward_rut * final rut depth``). The acceleration term integrates ``(a/g)^2`` (a
+    Markov proxy for the peak, which a controller cannot observe).
+
+    **Shaping.** ``progress`` is potential-based shaping in the exact sense of Ng, Harada and
+    Russell (1999): ``F = gamma Phi(s') - Phi(s)``, with ``Phi(s') = 0`` when ``s'`` is terminal
+    (success or buried) and ``gamma = shaping_gamma`` (0.99, the discount of the shipped PPO and
+    SAC configs; set it to your agent's discount). The discounted return then differs from the
+    unshaped one by the constant ``-Phi(s_0) = 0`` (the rover starts above the surface), so the
+    optimal policy is unchanged. Undiscounted sums (the evaluation's returns) keep a residual
+    ``(gamma - 1) sum Phi``: on successful episodes it averages +0.2.
 
     ## Starting State
 
@@ -97,10 +115,12 @@ class RoverSoilDropEnv(gym.Env):
     | ``reward_success`` | float | 10.0 | success bonus |
     | ``reward_time`` | float | 1.0 | time cost [1/s] |
     | ``reward_energy`` | float | 0.01 | actuator-energy cost [1/J] |
-    | ``reward_accel`` | float | 0.01 | body-acceleration cost [1/s per (a/g)^2] |
+    | ``reward_accel`` | float | 0.02 | body-acceleration cost [1/s per (a/g)^2] |
+    | ``reward_rut`` | float | 1.0 | rut-deepening cost [1/m] |
     | ``reward_progress`` | float | 1.0 | weight of the potential-based progress term |
     | ``reward_buried`` | float | 10.0 | penalty when the wheel is buried |
     | ``progress_scale`` | float | 0.05 | length scale of the progress potential [m] |
+    | ``shaping_gamma`` | float | 0.99 | discount gamma of the progress shaping, in [0, 1] |
     | ``observation_mode`` | str | ``"default"`` | ``"default"`` (what a rover measures) or ``"privileged"`` (adds n, k1, k2) |
     | ``law`` | str | ``"series"`` | soil loading law of :mod:`rover_soil_env.dynamics` (``"series"``, ``"exact"``, ``"paper"``) |
     | ``render_mode`` | str or None | None | ``"rgb_array"`` (one frame per ``render()``; Pillow), ``"rgb_array_list"`` (the frames since the last reset or ``render()``; Pillow), ``"human"`` (a pygame window at ``metadata["render_fps"]``; Pillow and pygame); all in the ``render`` extra, which also has moviepy for ``RecordVideo`` |
@@ -111,7 +131,8 @@ class RoverSoilDropEnv(gym.Env):
 
     ## Version History
 
-    * v0: initial version.
+    * v0: initial version. Reward revised in 0.x (see CHANGELOG): exact potential-based
+      shaping (``shaping_gamma``), a ``rut`` term, ``reward_accel`` 0.02.
     """
 
     metadata = {"render_modes": ["rgb_array", "human", "rgb_array_list"], "render_fps": 50}

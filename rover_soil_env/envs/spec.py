@@ -124,13 +124,15 @@ REWARD_TERMS: tuple[RewardTerm, ...] = (
     RewardTerm("success", "reward_success", 10.0, "-", "+w on the step that achieves the pull-out"),
     RewardTerm("time", "reward_time", 1.0, "1/s", "-w dt"),
     RewardTerm("energy", "reward_energy", 0.01, "1/J", "-w int abs(u d') dt over the step (actuator work)"),
-    RewardTerm("accel", "reward_accel", 0.01, "1/s", "-w (a_body / g)^2 dt"),
+    RewardTerm("accel", "reward_accel", 0.02, "1/s", "-w (a_body / g)^2 dt"),
+    RewardTerm("rut", "reward_rut", 1.0, "1/m", "-w (deepening of the rut over the step)"),
     RewardTerm(
         "progress",
         "reward_progress",
         1.0,
         "-",
-        "w (Phi(s') - Phi(s)), Phi = -(max(0, z_us + clearance) + max(0, z_cm - z_cm_standing)) / progress_scale",
+        "w (gamma Phi(s') - Phi(s)), Phi = -(max(0, z_us + clearance) + max(0, z_cm - z_cm_standing)) / "
+        "progress_scale, Phi(s') = 0 when s' is terminal",
     ),
     RewardTerm("buried", "reward_buried", 10.0, "-", "-w if the wheel sinks deeper than its radius"),
 )
@@ -139,6 +141,7 @@ REW_SUCCESS = REWARD_NAMES.index("success")
 REW_TIME = REWARD_NAMES.index("time")
 REW_ENERGY = REWARD_NAMES.index("energy")
 REW_ACCEL = REWARD_NAMES.index("accel")
+REW_RUT = REWARD_NAMES.index("rut")
 REW_PROGRESS = REWARD_NAMES.index("progress")
 REW_BURIED = REWARD_NAMES.index("buried")
 N_REWARD_TERMS = len(REWARD_TERMS)
