@@ -23,6 +23,12 @@ COMMANDS: dict[str, tuple[str, str, str, tuple[str, ...]]] = {
         "rl",
         ("stable_baselines3", "torch", "yaml", "tqdm", "matplotlib"),
     ),
+    "oracle": (
+        "agents.feasibility",
+        "plan the oracle (knows the soil) on an evaluation set: feasibility labels",
+        "rl",
+        ("yaml", "tqdm"),
+    ),
     "tune": ("agents.tune", "tune the classical controllers on training scenarios", "rl", ("yaml",)),
     "benchmark": ("benchmarks.run", "speed and accuracy benchmarks", "rl", ("stable_baselines3", "torch", "yaml")),
     "identify": (

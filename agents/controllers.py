@@ -175,7 +175,8 @@ class CapacityPump(Pump):
         d = float(obs[STROKE]) + r.static_compression
         return r.m_us * r.gravity + r.k_s * d + r.c_s * float(obs[STROKE_RATE])
 
-    def act(self, obs: np.ndarray) -> np.ndarray:
+    def _update_capacity(self, obs: np.ndarray) -> None:
+        """Update ``_f_hat``, the estimate of the reaction the rut bottom carries [N]."""
         depth = float(obs[WHEEL_DEPTH])
         if obs[CONTACT] > 0.5:
             reaction = self._passive_reaction(obs) + float(obs[LAST_ACTION]) * self.config.force_limit
@@ -186,6 +187,9 @@ class CapacityPump(Pump):
                 self._stuck_seen = True
                 self._f_hat = max(self._f_hat, reaction)
         self._last_depth = depth
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        self._update_capacity(obs)
         action = super().act(obs)
         if self._launched or obs[CONTACT] < 0.5:
             return action

@@ -1,21 +1,38 @@
-"""Rank controllers against the paper's passive, undamped suspension on fixed scenarios.
+"""Rank controllers against the paper's passive, undamped suspension and against the oracle.
 
-    rover-soil evaluate [--controllers passive-undamped passive pump capacity-pump ppo sac
-                         ppo:RUN_DIR sac:RUN_DIR] [--scenarios 200] [--seed 2024] [--out DIR]
+    rover-soil evaluate [--controllers passive-undamped passive pump capacity-pump ppo sac oracle
+                         ppo:RUN_DIR sac:RUN_DIR] [--suspension damped undamped]
+                        [--scenarios 200] [--seed 2024] [--out DIR]
 
 Every controller runs the same scenario set: soils and drop heights drawn once from the
 evaluation stream ``numpy.random.default_rng([seed, 0x5EED])`` (a two-word seed, which no
 training env uses: those are seeded with single integers), passed to ``reset(options=...)``.
 Trained policies act deterministically with their VecNormalize statistics frozen. ``ppo``
-and ``sac`` alone mean the policies shipped in the package.
+and ``sac`` alone mean the policies shipped in the package for the suspension evaluated.
 
-Metrics per controller (each also as a ratio to ``passive-undamped``):
-success rate; time to pull-out, median and 90th percentile over successes [s]; impact
-sinkage, the rut depth when the first sinkage stage ends [m] (before a controller can do much;
-it shows the damping); peak body acceleration, the largest control-period mean [m/s^2];
-actuator energy, ``int |u d'| dt`` [J]; final rut depth [m]. Means over scenarios except the
-time percentiles. Written as ``results.md``, ``results.csv``, ``success_vs_soil.png`` and
-``timeseries.png`` in ``--out``.
+Two suspension settings (``--suspension``, default both): ``damped``, damping ratio 0.3 with
+the 200 N actuator, and ``undamped``, damping ratio 0 with the actuator; each table also has
+the paper's reference, the passive undamped rover (no actuator), and the ``oracle``
+(:mod:`agents.oracle`: an upper bound that knows the soil and plans the episode; its shipped
+per-scenario results, :mod:`agents.feasibility`, are replayed when the scenario set is the
+default one, and planned anew otherwise).
+
+Metrics per controller:
+
+* success on all scenarios, and on the oracle-feasible ones (those where the oracle succeeds);
+* the normalised score ``(R - R_passive) / (R_oracle - R_passive)`` per scenario
+  (:mod:`agents.scores`; R the episode return, R_passive that of zero force on the same
+  rover), aggregated as mean and interquartile mean with 95 % bootstrap intervals;
+* time to pull-out, actuator energy ``int |u d'| dt`` [J], peak body acceleration (the largest
+  control-period mean) [m/s^2] and final rut depth [m], as medians over the scenarios that
+  every actuated controller of the table and the oracle solve (zero-force rows over those of
+  them they solve too), so that failures do not leak into the figures;
+* against the oracle: on the scenarios both solve, the ratio of median energies and the
+  difference of median times.
+
+Written to ``--out``: ``results.md``, ``results.csv`` (one row per suspension and controller,
+also the older means over all scenarios), ``per_scenario.csv`` (one row per suspension,
+scenario and controller), ``success_vs_soil.png`` and ``timeseries.png`` per suspension.
 """
 
 from __future__ import annotations
@@ -31,16 +48,32 @@ from typing import Any
 import numpy as np
 
 import rover_soil_env  # noqa: F401  (registers the env)
-from rover_soil_env.envs.config import EnvConfig, resolve_soil, sample_scenarios
+from rover_soil_env.envs.config import EnvConfig, Scenarios, resolve_soil, sample_scenarios
 from rover_soil_env.envs.spec import observation_index
 
 from .config import ConfigError, load_project_config, tuned_controller_params
 from .controllers import Controller, make_controller
+from .feasibility import (
+    SHIPPED_LABELS,
+    SUSPENSION_TITLES,
+    SUSPENSIONS,
+    Labels,
+    check_suspension,
+    load_labels,
+    oracle_labels,
+    save_labels,
+)
+from .scores import normalized_scores, score_summary
 
 BODY_ACCELERATION = observation_index("body_acceleration")
 POLICY_DIR = Path(__file__).parent / "policies"
-DEFAULT_CONTROLLERS = ("passive-undamped", "passive", "pump", "capacity-pump", "ppo", "sac")
+DEFAULT_CONTROLLERS = ("passive-undamped", "passive", "pump", "capacity-pump", "ppo", "sac", "oracle")
 REFERENCE = "passive-undamped"
+ORACLE = "oracle"
+#: Controllers that apply no force: left out of the common solved set.
+ZERO_FORCE = ("passive", "passive-undamped")
+#: Shipped policy folder of each algorithm per suspension.
+SHIPPED_POLICIES = {"damped": {"ppo": "ppo", "sac": "sac"}, "undamped": {"ppo": "ppo-undamped", "sac": "sac-undamped"}}
 
 
 @dataclass
@@ -71,6 +104,11 @@ def scenario_set(count: int, seed: int, env_kwargs: dict[str, Any] | None = None
     return [Scenario(float(a), float(b), float(c), float(d)) for a, b, c, d in zip(n, k1, k2, h)]
 
 
+def scenario_arrays(scenarios: Sequence[Scenario]) -> Scenarios:
+    """The scenarios as the arrays of :class:`rover_soil_env.envs.Scenarios`."""
+    return Scenarios(*(np.array([getattr(s, f) for s in scenarios], dtype=float) for f in Scenarios._fields))
+
+
 @dataclass
 class EpisodeResult:
     success: bool
@@ -80,7 +118,30 @@ class EpisodeResult:
     energy: float
     final_rut: float
     buried: bool
+    ret: float = 0.0
     trace: dict[str, list] | None = field(default=None, repr=False)
+
+
+class PlanReplay(Controller):
+    """Replays fixed action plans open loop, one per scenario (the oracle's plans)."""
+
+    name = ORACLE
+
+    def __init__(self, labels: Labels, description: str) -> None:
+        self.labels = labels
+        self.description = description
+
+    def actions(self, step: int) -> np.ndarray:
+        """Actions of every scenario at control period ``step``, shape (S, 1)."""
+        plans = self.labels.actions
+        col = plans[:, step] if step < plans.shape[1] else np.zeros(plans.shape[0], dtype=np.float32)
+        return col.reshape(-1, 1).astype(np.float32)
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        raise TypeError("the oracle replays a plan per scenario: run it through run_batch")
+
+    def describe(self) -> str:
+        return self.description
 
 
 def run_batch(
@@ -94,23 +155,23 @@ def run_batch(
     """One episode of ``ctl`` on every scenario at once, in one native vector env.
 
     Every env starts its own scenario (``reset(options={"scenarios": ...})``); a trained policy
-    acts on the whole batch of observations in one call, a classical controller through one
-    copy per scenario (``make()``). An env's episode ends at its first termination or
-    truncation (250 steps); what it does afterwards is not recorded. ``showcase`` keeps the
-    time series of that scenario; ``progress`` is the label of a progress bar.
+    acts on the whole batch of observations in one call, a plan replay on its plans, a
+    classical controller through one copy per scenario (``make()``). An env's episode ends at
+    its first termination or truncation (250 steps); what it does afterwards is not recorded.
+    ``showcase`` keeps the time series of that scenario; ``progress`` is the label of a
+    progress bar.
     """
-    from rover_soil_env.envs import RoverSoilDropVectorEnv, Scenarios
+    from rover_soil_env.envs import RoverSoilDropVectorEnv
     from rover_soil_env.envs.spec import DEFAULT_MAX_EPISODE_STEPS
 
     from .controllers import PolicyController
 
     count = len(scenarios)
     venv = RoverSoilDropVectorEnv(num_envs=count, max_episode_steps=DEFAULT_MAX_EPISODE_STEPS, **env_kwargs)
-    arrays = Scenarios(*(np.array([getattr(s, f) for s in scenarios]) for f in Scenarios._fields))
-    obs, info = venv.reset(seed=0, options={"scenarios": arrays})
-    if isinstance(ctl, PolicyController):
+    obs, info = venv.reset(seed=0, options={"scenarios": scenario_arrays(scenarios)})
+    copies: list[Controller] = []
+    if isinstance(ctl, PolicyController | PlanReplay):
         ctl.reset(venv.config)
-        copies: list[Controller] = []
     else:
         copies = [make() for _ in range(count)]
         for c in copies:
@@ -119,6 +180,7 @@ def run_batch(
     results: list[EpisodeResult | None] = [None] * count
     impact = np.full(count, np.nan)
     peak_acc = np.zeros(count)
+    ret = np.zeros(count)
     was_sinking = np.zeros(count, dtype=bool)
     keys = ("t", "z_s", "z_us", "soil_force", "stage", "rut_depth")
     trace: dict[str, list] | None = None
@@ -130,15 +192,18 @@ def run_batch(
         from tqdm.auto import tqdm
 
         steps = tqdm(steps, desc=progress, unit="step", leave=False)
-    for _ in steps:
-        if copies:
+    for t in steps:
+        if isinstance(ctl, PlanReplay):
+            actions = ctl.actions(t)
+        elif copies:
             actions = np.stack(
                 [c.act(o) if not d else np.zeros(1, dtype=np.float32) for c, o, d in zip(copies, obs, done)]
             )
         else:
             actions = ctl.policy.predict(obs)  # type: ignore[attr-defined]
-        obs, _, terminated, truncated, info = venv.step(actions)
+        obs, rew, terminated, truncated, info = venv.step(actions)
         live = ~done
+        ret[live] += rew[live]
         peak_acc[live] = np.maximum(peak_acc[live], np.abs(obs[live, BODY_ACCELERATION].astype(float)))
         sinking = info["stage"] == "sinkage"
         first_end = live & was_sinking & ~sinking & np.isnan(impact)
@@ -158,6 +223,7 @@ def run_batch(
                 energy=float(info["actuator_work"][i]),
                 final_rut=float(info["rut_depth"][i]),
                 buried=bool(info["buried"][i]),
+                ret=float(ret[i]),
                 trace=trace if i == showcase else None,
             )
         done |= ending
@@ -169,6 +235,7 @@ def run_batch(
 
 
 def summarise(results: list[EpisodeResult]) -> dict[str, float]:
+    """Means over all scenarios (times over successes): the figures of the older table."""
     times = np.array([r.time for r in results if r.success])
     return {
         "success_rate": float(np.mean([r.success for r in results])),
@@ -179,40 +246,23 @@ def summarise(results: list[EpisodeResult]) -> dict[str, float]:
         "energy_J": float(np.mean([r.energy for r in results])),
         "final_rut_m": float(np.mean([r.final_rut for r in results])),
         "buried": float(np.sum([r.buried for r in results])),
+        "return_mean": float(np.mean([r.ret for r in results])),
     }
 
 
-METRICS = (
-    ("success_rate", "success", "{:.1%}"),
-    ("time_median_s", "t pull-out median [s]", "{:.2f}"),
-    ("time_p90_s", "t pull-out p90 [s]", "{:.2f}"),
-    ("impact_sinkage_m", "impact sinkage [mm]", "mm"),
-    ("peak_accel_mps2", "peak body accel [m/s^2]", "{:.1f}"),
-    ("energy_J", "actuator energy [J]", "{:.1f}"),
-    ("final_rut_m", "final rut [mm]", "mm"),
+#: Medians over the common solved set: (key, EpisodeResult field).
+COMMON_METRICS = (
+    ("time_common_s", "time"),
+    ("energy_common_J", "energy"),
+    ("peak_accel_common_mps2", "peak_accel"),
+    ("final_rut_common_m", "final_rut"),
 )
 
 
-def _fmt(value: float, fmt: str) -> str:
+def _fmt(value: float | None, fmt: str) -> str:
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return "-"
     return f"{1e3 * value:.1f}" if fmt == "mm" else fmt.format(value)
-
-
-def _ratio(value: float, ref: float) -> str:
-    if ref is None or math.isnan(ref) or math.isnan(value) or ref == 0:
-        return "-"
-    return f"{value / ref:.2f}"
-
-
-def markdown_table(summary: dict[str, dict[str, float]], descriptions: dict[str, str]) -> str:
-    ref = summary.get(REFERENCE, {})
-    head = "| controller | " + " | ".join(f"{label} (x ref)" for _, label, _ in METRICS) + " |"
-    lines = [head, "|" + "---|" * (len(METRICS) + 1)]
-    for name, s in summary.items():
-        cells = [f"{_fmt(s[k], f)} ({_ratio(s[k], ref.get(k, math.nan))})" for k, _, f in METRICS]
-        lines.append(f"| {descriptions.get(name, name)} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
 
 
 def controller_label(spec: str) -> str:
@@ -220,15 +270,16 @@ def controller_label(spec: str) -> str:
     if ":" not in spec:
         return spec
     algo, run_dir = spec.split(":", 1)
-    shipped = Path(run_dir).resolve() == (POLICY_DIR / algo).resolve()
+    shipped = Path(run_dir).resolve().parent == POLICY_DIR.resolve()
     return f"{algo} ({'shipped' if shipped else Path(run_dir).name})"
 
 
-def resolve_specs(specs: Sequence[str]) -> list[str]:
+def resolve_specs(specs: Sequence[str], suspension: str = "damped") -> list[str]:
+    """``ppo``/``sac`` become the shipped policy of ``suspension``; other specs stay as they are."""
     out = []
     for spec in specs:
         if spec in ("ppo", "sac"):
-            path = POLICY_DIR / spec
+            path = POLICY_DIR / SHIPPED_POLICIES[suspension][spec]
             if not (path / "model.zip").is_file():
                 raise ConfigError(f"no shipped {spec.upper()} policy in {path}; train one or pass {spec}:RUN_DIR")
             out.append(f"{spec}:{path}")
@@ -239,16 +290,23 @@ def resolve_specs(specs: Sequence[str]) -> list[str]:
 
 @dataclass
 class Evaluation:
-    """What :func:`run_evaluation` measured.
+    """What :func:`run_evaluation` measured on one suspension setting.
 
     Attributes:
-        summary: ``{label: metrics}`` (see :data:`METRICS`), in controller order.
+        summary: ``{label: metrics}``, in controller order (see :func:`summarise`, the score
+            and common-set keys, and ``success_feasible``).
         descriptions: ``{label: description}`` (the controller and its parameters).
         per_scenario: ``{label: [EpisodeResult per scenario]}``.
         traces: ``{label: time series of the showcase scenario}``.
         scenarios: The scenario set.
         seed: Evaluation seed.
         showcase: Index of the scenario kept as time series.
+        suspension: The setting (:data:`agents.feasibility.SUSPENSIONS`).
+        env_kwargs: Env arguments of the setting (controllers may override some).
+        passive_returns: Return of zero force per scenario on this setting's rover.
+        oracle: The oracle's labels used for the scores (None when not available).
+        scores: ``{label: normalised score per scenario}`` (NaN: no headroom; empty without oracle).
+        common: Scenarios every actuated controller and the oracle solve, shape (S,).
     """
 
     summary: dict[str, dict[str, float]]
@@ -258,10 +316,41 @@ class Evaluation:
     scenarios: list[Scenario]
     seed: int
     showcase: int
+    suspension: str = "damped"
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    passive_returns: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    oracle: Labels | None = None
+    scores: dict[str, np.ndarray] = field(default_factory=dict)
+    common: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+
+
+def find_oracle(
+    scenarios: Sequence[Scenario],
+    env_kwargs: dict[str, Any],
+    labels_name: str,
+    plan: bool,
+    progress: bool,
+    labels_dir: Path = SHIPPED_LABELS,
+    save: bool = False,
+) -> Labels | None:
+    """The labels ``labels_dir/<labels_name>`` when they are for exactly this set, else new plans.
+
+    New plans are made only if ``plan`` (else None), and written back to ``labels_dir`` if ``save``.
+    """
+    arrays = scenario_arrays(scenarios)
+    stored = load_labels(labels_dir, labels_name)
+    if stored is not None and stored.matches(arrays, env_kwargs):
+        return stored
+    if not plan:
+        return None
+    labels = oracle_labels(arrays, env_kwargs, progress=progress, meta={"labels": labels_name})
+    if save:
+        save_labels(labels, labels_dir, labels_name)
+    return labels
 
 
 def run_evaluation(
-    controllers: Sequence[str] = DEFAULT_CONTROLLERS,
+    controllers: Sequence[str] | None = None,
     scenarios: int = 200,
     seed: int = 2024,
     project_config: str | Path | None = None,
@@ -270,49 +359,203 @@ def run_evaluation(
     trust_pickle: bool = False,
     env_kwargs: dict[str, Any] | None = None,
     soil: Any = None,
+    suspension: str = "damped",
+    labels_name: str | None = None,
+    labels_dir: Path = SHIPPED_LABELS,
+    save_labels: bool = False,
 ) -> Evaluation:
-    """Run every controller on the same scenario set; nothing is written.
+    """Run every controller on the same scenario set of one suspension setting.
 
-    ``env_kwargs`` are merged over the project config's; ``soil`` fixes every scenario's soil.
+    ``env_kwargs`` are merged over the project config's, and the suspension's over both;
+    ``soil`` fixes every scenario's soil. ``controllers`` defaults to
+    :data:`DEFAULT_CONTROLLERS` (without ``passive`` for ``undamped``, where it is the reference).
+    The oracle's labels are ``labels_dir/<labels_name>`` (default: the shipped labels of the
+    suspension) when they are for this set; otherwise they are planned (and, with
+    ``save_labels``, written there). Nothing else is written.
     """
+    check_suspension(suspension)
+    if controllers is None:
+        controllers = [c for c in DEFAULT_CONTROLLERS if not (suspension == "undamped" and c == "passive")]
     project = load_project_config(project_config)
     ev_cfg = project.get("evaluation", {})
-    env_kwargs = {**ev_cfg.get("env_kwargs", {}), **(env_kwargs or {})}
+    env_kwargs = {**ev_cfg.get("env_kwargs", {}), **(env_kwargs or {}), **SUSPENSIONS[suspension]}
     params = tuned_controller_params()
     params.update(project.get("controllers", {}))
     scen = scenario_set(scenarios, seed, env_kwargs, soil)
     if not 0 <= showcase < len(scen):
         raise ValueError(f"--showcase must index a scenario in [0, {len(scen) - 1}], got {showcase}")
-    result = Evaluation({}, {}, {}, {}, scen, seed, showcase)
+    result = Evaluation({}, {}, {}, {}, scen, seed, showcase, suspension, env_kwargs)
     import torch
 
     torch.set_num_threads(1)  # small MLPs on 200 observations: threads only add overhead
-    for spec in resolve_specs(controllers):
-        ctl = make_controller(spec, params, trust_pickle=trust_pickle)
+    from .oracle import rollout
+
+    cfg = EnvConfig(**env_kwargs)
+    arrays = scenario_arrays(scen)
+    zero = np.zeros((len(scen), 1))
+    result.passive_returns = rollout(cfg, arrays, zero).ret
+    result.oracle = find_oracle(
+        scen, env_kwargs, labels_name or suspension, ORACLE in controllers, progress, labels_dir, save_labels
+    )
+    for spec in resolve_specs(controllers, suspension):
+        ctl: Controller
+        if spec == ORACLE:
+            assert result.oracle is not None
+            meta = result.oracle.meta
+            where = "shipped plans" if meta.get("command") else "planned now"
+            ctl = PlanReplay(result.oracle, f"oracle (knows the soil; {where})")
+        else:
+            ctl = make_controller(spec, params, trust_pickle=trust_pickle)
         label = controller_label(spec)
         result.descriptions[label] = ctl.describe() if ":" not in spec else label
 
         def make(spec: str = spec) -> Controller:
             return make_controller(spec, params, trust_pickle=trust_pickle)
 
-        results = run_batch(
-            ctl,
-            make,
-            scen,
-            {**env_kwargs, **ctl.env_overrides},
-            showcase,
-            label if progress else None,
-        )
+        results = run_batch(ctl, make, scen, {**env_kwargs, **ctl.env_overrides}, showcase, label if progress else None)
+        if spec == ORACLE:
+            check_replay(result.oracle, results)  # type: ignore[arg-type]
         trace = results[showcase].trace
         assert trace is not None
         result.traces[label] = trace
         result.per_scenario[label] = results
         result.summary[label] = summarise(results)
+    _score(result)
     return result
 
 
+def check_replay(labels: Labels, results: Sequence[EpisodeResult]) -> None:
+    """The replayed plans must give the labelled episodes (else the labels are stale)."""
+    for i, (lab, res) in enumerate(zip(labels.results, results)):
+        if bool(lab["success"]) != res.success or not math.isclose(lab["ret"], res.ret, rel_tol=1e-9, abs_tol=1e-9):
+            raise ValueError(
+                f"oracle labels are stale: scenario {i} replays to success={res.success}, return {res.ret:.6f}, "
+                f"labelled success={lab['success']}, return {lab['ret']:.6f}; regenerate them "
+                "(rover-soil oracle --help, agents/feasibility.py)"
+            )
+
+
+def _score(result: Evaluation) -> None:
+    """Feasible-only success, normalised scores and the common-set medians of every row."""
+    success = {k: np.array([r.success for r in v]) for k, v in result.per_scenario.items()}
+    feasible = result.oracle.success if result.oracle is not None else None
+    actuated = [k for k in success if k not in ZERO_FORCE]
+    common = np.ones(len(result.scenarios), dtype=bool)
+    for k in actuated:
+        common &= success[k]
+    if feasible is not None:
+        common &= feasible
+    result.common = common
+    for label, res in result.per_scenario.items():
+        s = result.summary[label]
+        s["success_feasible"] = (
+            float(success[label][feasible].mean()) if feasible is not None and feasible.any() else math.nan
+        )
+        rows = common & success[label]
+        s["common_count"] = float(rows.sum())
+        for key, attr in COMMON_METRICS:
+            values = np.array([getattr(r, attr) for r in res])[rows]
+            s[key] = float(np.median(values)) if values.size else math.nan
+        if result.oracle is not None:
+            sc = normalized_scores(np.array([r.ret for r in res]), result.passive_returns, result.oracle.returns)
+            result.scores[label] = sc
+            s.update(score_summary(sc))
+        if result.oracle is not None and ORACLE in result.per_scenario:
+            both = success[label] & success[ORACLE]
+            mine = np.array([r.energy for r in res])[both]
+            ref = np.array([r.energy for r in result.per_scenario[ORACLE]])[both]
+            t_mine = np.array([r.time for r in res])[both]
+            t_ref = np.array([r.time for r in result.per_scenario[ORACLE]])[both]
+            s["both_with_oracle"] = float(both.sum())
+            med_ref = float(np.median(ref)) if both.any() else math.nan
+            s["energy_vs_oracle"] = float(np.median(mine)) / med_ref if both.any() and med_ref > 0 else math.nan
+            s["time_vs_oracle_s"] = float(np.median(t_mine) - np.median(t_ref)) if both.any() else math.nan
+
+
+def _ci(s: dict[str, float], key: str) -> str:
+    if math.isnan(s.get(key, math.nan)):
+        return "-"
+    return f"{s[key]:.2f} [{s[key + '_lo']:.2f}, {s[key + '_hi']:.2f}]"
+
+
+def markdown_table(result: Evaluation) -> str:
+    """The main table of one suspension setting (Markdown)."""
+    n_feasible = int(result.oracle.success.sum()) if result.oracle is not None else None
+    n_common = int(result.common.sum())
+    feas = f"success on oracle-feasible ({n_feasible})" if n_feasible is not None else "success on oracle-feasible"
+    head = [
+        "controller",
+        "success",
+        feas,
+        "score mean [95 % CI]",
+        "score IQM [95 % CI]",
+        f"t pull-out [s] ({n_common} common)",
+        "energy [J]",
+        "peak accel [m/s^2]",
+        "final rut [mm]",
+    ]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for name, s in result.summary.items():
+        star = " *" if name in ZERO_FORCE and s["common_count"] < n_common else ""
+        cells = [
+            result.descriptions.get(name, name),
+            f"{s['success_rate']:.1%}",
+            _fmt(s["success_feasible"], "{:.1%}"),
+            _ci(s, "score_mean"),
+            _ci(s, "score_iqm"),
+            _fmt(s["time_common_s"], "{:.2f}") + star,
+            _fmt(s["energy_common_J"], "{:.1f}"),
+            _fmt(s["peak_accel_common_mps2"], "{:.1f}"),
+            _fmt(s["final_rut_common_m"], "mm"),
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def oracle_table(result: Evaluation) -> str:
+    """Each controller against the oracle on the scenarios both solve (Markdown)."""
+    lines = [
+        "| controller | solved by both | median energy / oracle's | median time - oracle's [s] |",
+        "|---|---|---|---|",
+    ]
+    for name, s in result.summary.items():
+        if name == ORACLE or "both_with_oracle" not in s:
+            continue
+        lines.append(
+            f"| {name} | {int(s['both_with_oracle'])} | {_fmt(s['energy_vs_oracle'], '{:.2f}')} | "
+            f"{_fmt(s['time_vs_oracle_s'], '{:+.3f}')} |"
+        )
+    return "\n".join(lines)
+
+
+def report_markdown(results: Sequence[Evaluation]) -> str:
+    """``results.md``: per suspension, the main table, notes and the oracle comparison."""
+    parts = []
+    for ev in results:
+        n = len(ev.scenarios)
+        parts.append(f"### {SUSPENSION_TITLES[ev.suspension]} ({ev.suspension})\n")
+        parts.append(f"{n} scenarios, seed {ev.seed}.\n")
+        parts.append(markdown_table(ev))
+        notes = [
+            "Score: (R - R_passive) / (R_oracle - R_passive) per scenario, R_passive = zero force on this rover; "
+            "mean and interquartile mean over scenarios with 95 % percentile bootstrap intervals.",
+            f"Time, energy, peak acceleration and final rut: medians over the {int(ev.common.sum())} scenarios that "
+            "every actuated controller and the oracle solve (* a zero-force row: over those of them it solves).",
+        ]
+        if ev.oracle is not None:
+            notes.append(
+                f"Oracle: {ev.summary.get(ORACLE, {}).get('success_rate', float('nan')):.1%} success; "
+                f"{int(ev.oracle.success.sum())}/{n} scenarios feasible."
+            )
+        parts.append("\n" + "\n".join(f"- {x}" for x in notes) + "\n")
+        if ORACLE in ev.summary:
+            parts.append("Against the oracle, on the scenarios both solve:\n")
+            parts.append(oracle_table(ev) + "\n")
+    return "\n".join(parts)
+
+
 def evaluate(
-    controllers: Sequence[str] = DEFAULT_CONTROLLERS,
+    controllers: Sequence[str] | None = None,
     scenarios: int = 200,
     seed: int = 2024,
     out: str | Path | None = None,
@@ -322,23 +565,31 @@ def evaluate(
     force: bool = False,
     trust_pickle: bool = False,
     soil: Any = None,
-) -> dict[str, dict[str, float]]:
-    """Run the evaluation; returns ``{controller: metrics}`` and writes the files into ``out``.
+    suspensions: Sequence[str] = tuple(SUSPENSIONS),
+) -> dict[str, dict[str, dict[str, float]]]:
+    """Run the evaluation; returns ``{suspension: {controller: metrics}}`` and writes the files into ``out``.
 
     ``out`` defaults to a new ``results/eval-<time>`` folder; an existing results or run folder
     is refused unless ``force``.
     """
     from .runs import looks_like_run
 
+    for name in suspensions:
+        check_suspension(name)
     out = Path(out) if out is not None else default_out()
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {out}: exists and is not a folder")
     if looks_like_run(out) and not force:
         raise ValueError(f"--out {out}: already holds results or a run; pass --force to overwrite its results")
-    result = run_evaluation(controllers, scenarios, seed, project_config, showcase, progress, trust_pickle, soil=soil)
+    results = [
+        run_evaluation(
+            controllers, scenarios, seed, project_config, showcase, progress, trust_pickle, soil=soil, suspension=name
+        )
+        for name in suspensions
+    ]
     out.mkdir(parents=True, exist_ok=True)
-    _write(out, result)
-    return result.summary
+    _write(out, results)
+    return {ev.suspension: ev.summary for ev in results}
 
 
 def default_out() -> Path:
@@ -348,36 +599,120 @@ def default_out() -> Path:
     return Path("results") / f"eval-{time.strftime('%Y%m%d-%H%M%S')}"
 
 
-def _write(out: Path, result: Evaluation) -> None:
+#: Columns of results.csv after ``suspension`` and ``controller``.
+SUMMARY_COLUMNS = (
+    "success_rate",
+    "success_feasible",
+    "score_mean",
+    "score_mean_lo",
+    "score_mean_hi",
+    "score_iqm",
+    "score_iqm_lo",
+    "score_iqm_hi",
+    "scored",
+    "common_count",
+    *[k for k, _ in COMMON_METRICS],
+    "both_with_oracle",
+    "energy_vs_oracle",
+    "time_vs_oracle_s",
+    "time_median_s",
+    "time_p90_s",
+    "impact_sinkage_m",
+    "peak_accel_mps2",
+    "energy_J",
+    "final_rut_m",
+    "buried",
+    "return_mean",
+)
+#: Columns of per_scenario.csv.
+PER_SCENARIO_COLUMNS = (
+    "suspension",
+    "scenario",
+    "controller",
+    "n",
+    "k1_Pa",
+    "k2_N_per_m3",
+    "drop_height_m",
+    "success",
+    "oracle_feasible",
+    "return",
+    "passive_return",
+    "score",
+    "time_s",
+    "energy_J",
+    "peak_accel_mps2",
+    "impact_sinkage_m",
+    "final_rut_m",
+    "buried",
+    "in_common_set",
+)
+
+
+def per_scenario_rows(ev: Evaluation) -> list[dict[str, Any]]:
+    """One row per scenario and controller (the columns of :data:`PER_SCENARIO_COLUMNS`)."""
+    rows = []
+    feasible = ev.oracle.success if ev.oracle is not None else None
+    for label, res in ev.per_scenario.items():
+        scores = ev.scores.get(label)
+        for i, (sc, r) in enumerate(zip(ev.scenarios, res)):
+            rows.append(
+                {
+                    "suspension": ev.suspension,
+                    "scenario": i,
+                    "controller": label,
+                    "n": sc.n,
+                    "k1_Pa": sc.k1,
+                    "k2_N_per_m3": sc.k2,
+                    "drop_height_m": sc.drop_height,
+                    "success": int(r.success),
+                    "oracle_feasible": "" if feasible is None else int(feasible[i]),
+                    "return": r.ret,
+                    "passive_return": float(ev.passive_returns[i]),
+                    "score": "" if scores is None or not np.isfinite(scores[i]) else float(scores[i]),
+                    "time_s": r.time,
+                    "energy_J": r.energy,
+                    "peak_accel_mps2": r.peak_accel,
+                    "impact_sinkage_m": r.impact_sinkage,
+                    "final_rut_m": r.final_rut,
+                    "buried": int(r.buried),
+                    "in_common_set": int(ev.common[i]),
+                }
+            )
+    return rows
+
+
+def _write(out: Path, results: Sequence[Evaluation]) -> None:
     from .plots import success_vs_soil, timeseries
 
-    summary, per_scenario, scen, seed = result.summary, result.per_scenario, result.scenarios, result.seed
-    descriptions, traces, showcase = result.descriptions, result.traces, result.showcase
-
-    table = markdown_table(summary, descriptions)
-    (out / "results.md").write_text(
-        f"Evaluation on {len(scen)} scenarios (seed {seed}); ratios to {REFERENCE} in parentheses.\n\n{table}\n"
-    )
+    (out / "results.md").write_text(report_markdown(results))
     with (out / "results.csv").open("w", newline="") as fh:
         w = csv.writer(fh)
-        keys = [k for k, _, _ in METRICS] + ["buried"]
-        ref = summary.get(REFERENCE, {})
-        w.writerow(["controller", *keys, *[f"{k}_ratio" for k, _, _ in METRICS]])
-        for name, s in summary.items():
-            ratios = [
-                s[k] / ref[k] if ref and ref.get(k) not in (0, None) and not math.isnan(ref[k]) else ""
-                for k, _, _ in METRICS
-            ]
-            w.writerow([name, *[s[k] for k in keys], *ratios])
-    title = f"RoverSoilDrop-v0 evaluation, {len(scen)} scenarios, seed {seed}"
-    success_vs_soil(
-        {name: [r.success for r in res] for name, res in per_scenario.items()},
-        scen,
-        out / "success_vs_soil.png",
-        title=f"Success rate against soil and drop height: {title}",
-    )
-    pullout = {name: res[showcase].time if res[showcase].success else None for name, res in per_scenario.items()}
-    timeseries(traces, scen[showcase], out / "timeseries.png", pullout, title=f"Scenario {showcase} of the {title}")
+        w.writerow(["suspension", "controller", *SUMMARY_COLUMNS])
+        for ev in results:
+            for name, s in ev.summary.items():
+                w.writerow([ev.suspension, name, *[s.get(k, "") for k in SUMMARY_COLUMNS]])
+    with (out / "per_scenario.csv").open("w", newline="") as fh:
+        dw = csv.DictWriter(fh, fieldnames=list(PER_SCENARIO_COLUMNS))
+        dw.writeheader()
+        for ev in results:
+            dw.writerows(per_scenario_rows(ev))
+    for ev in results:
+        scen, seed, showcase = ev.scenarios, ev.seed, ev.showcase
+        title = f"RoverSoilDrop-v0 evaluation ({ev.suspension}), {len(scen)} scenarios, seed {seed}"
+        success_vs_soil(
+            {name: [r.success for r in res] for name, res in ev.per_scenario.items()},
+            scen,
+            out / f"success_vs_soil_{ev.suspension}.png",
+            title=f"Success rate against soil and drop height: {title}",
+        )
+        pullout = {name: res[showcase].time if res[showcase].success else None for name, res in ev.per_scenario.items()}
+        timeseries(
+            ev.traces,
+            scen[showcase],
+            out / f"timeseries_{ev.suspension}.png",
+            pullout,
+            title=f"Scenario {showcase} of the {title}",
+        )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -389,10 +724,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--controllers",
         nargs="+",
-        default=list(DEFAULT_CONTROLLERS),
         metavar="NAME",
         help="classical: passive, passive-undamped, pump, capacity-pump; trained: ppo, sac (shipped), "
-        "ppo:RUN_DIR, sac:RUN_DIR",
+        "ppo:RUN_DIR, sac:RUN_DIR; oracle (default: all of "
+        + ", ".join(DEFAULT_CONTROLLERS)
+        + "; passive is the reference in the undamped setting)",
+    )
+    p.add_argument(
+        "--suspension",
+        nargs="+",
+        choices=list(SUSPENSIONS),
+        default=list(SUSPENSIONS),
+        help="damped: damping 0.3 with the actuator; undamped: damping 0 with the actuator",
     )
     p.add_argument("--scenarios", type=int, help="number of scenarios (default: project config, else 200)")
     p.add_argument("--seed", type=int, help="evaluation seed (default: project config, else 2024)")
@@ -429,6 +772,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             force=args.force,
             trust_pickle=args.trust_pickle,
             soil=args.soil,
+            suspensions=list(dict.fromkeys(args.suspension)),
         )
     except (ConfigError, ValueError) as exc:
         raise SystemExit(f"error: {exc}") from None

@@ -6,9 +6,12 @@ Each case changes one thing against the default evaluation (damping 0.3, Mars, t
 soil and drop ranges) and runs every default controller on ``--scenarios`` scenarios of the
 evaluation stream. The table gives the success rate per case and controller.
 
-Reading it: a case that the passive undamped rover and every controller fail may be a physics
-limit or a controller limit; telling them apart needs an upper bound that knows the soil (the
-planned oracle controller), which is not part of this table yet.
+Reading it: every case has an ``oracle`` column, an upper bound that knows the soil and
+plans the episode (:mod:`agents.oracle`). A case that the oracle fails too is a physics limit
+of this rover (as far as the oracle's search can tell); one that the oracle solves and the
+controllers fail is a controller limit. The oracle's plans for every case ship as labels
+(``agents/data/oracle/ood-*.json``); ``--plan-oracle`` plans missing or stale ones and writes
+them there (about 20 minutes on 2 cores for the whole table).
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from typing import Any
 from rover_soil_env.soil import SOIL_PRESETS
 
 from .evaluate import DEFAULT_CONTROLLERS, run_evaluation
+from .feasibility import SHIPPED_LABELS
 
 #: name -> (env kwargs, fixed soil or None, what changes)
 CASES: dict[str, tuple[dict[str, Any], str | None, str]] = {
@@ -33,12 +37,40 @@ CASES: dict[str, tuple[dict[str, Any], str | None, str]] = {
 }
 
 
-def ood_table(scenarios: int = 100, seed: int = 2024, controllers: Sequence[str] = DEFAULT_CONTROLLERS) -> str:
-    """Markdown table: one row per case, the success rate of each controller."""
+def case_slug(case: str) -> str:
+    """File-name form of a case: ``ood-preset-dry_sand``, ``ood-n-0.3``, ..."""
+    keep = "".join(c if c.isalnum() or c in "._-" else "-" for c in case.replace(" = ", "-").replace("^", ""))
+    return "ood-" + "-".join(part for part in keep.split("-") if part)
+
+
+def ood_table(
+    scenarios: int = 100,
+    seed: int = 2024,
+    controllers: Sequence[str] = DEFAULT_CONTROLLERS,
+    plan_oracle: bool = False,
+    progress: bool = False,
+) -> str:
+    """Markdown table: one row per case, the success rate of each controller and of the oracle.
+
+    The oracle's shipped labels are replayed; with ``plan_oracle``, missing or stale labels are
+    planned and written to the package's label folder (without it they are planned, not kept).
+    """
     header: list[str] | None = None
     lines: list[str] = []
     for case, (env_kwargs, soil, what) in CASES.items():
-        result = run_evaluation(controllers, scenarios, seed, progress=False, env_kwargs=env_kwargs, soil=soil)
+        if progress:
+            print(f"ood: {case}", flush=True)
+        result = run_evaluation(
+            controllers,
+            scenarios,
+            seed,
+            progress=False,
+            env_kwargs=env_kwargs,
+            soil=soil,
+            labels_name=case_slug(case),
+            labels_dir=SHIPPED_LABELS,
+            save_labels=plan_oracle,
+        )
         if header is None:
             header = list(result.summary)
             lines = [
@@ -56,10 +88,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     p.add_argument("--scenarios", type=int, default=100, help="scenarios per case (>= 1)")
     p.add_argument("--seed", type=int, default=2024, help="evaluation seed")
+    p.add_argument(
+        "--plan-oracle", action="store_true", help="plan missing or stale oracle labels and ship them (slow)"
+    )
     args = p.parse_args(argv)
     if args.scenarios < 1:
         p.error(f"--scenarios must be >= 1, got {args.scenarios}")
-    print(ood_table(args.scenarios, args.seed))
+    print(ood_table(args.scenarios, args.seed, plan_oracle=args.plan_oracle, progress=args.plan_oracle))
     return 0
 
 

@@ -1,7 +1,14 @@
-"""Copy trained runs into the package (agents/policies/<algo>/) and plot their training curves.
+"""Copy trained runs into the package (``agents/policies/<name>/``) and plot their training curves.
 
-python scripts/ship_policies.py runs/ppo-main runs/sac-main
-python scripts/ship_policies.py --plot-only     # redraw the figure from the shipped evaluations.npz
+    python scripts/ship_policies.py ppo=runs/ppo-main sac=runs/sac-main \
+        ppo-undamped=runs/ppo-undamped sac-undamped=runs/sac-undamped
+    python scripts/ship_policies.py --plot-only     # redraw the figure from the shipped histories
+
+``ppo`` and ``sac`` are the policies of the damped evaluation setting (damping 0.3),
+``ppo-undamped`` and ``sac-undamped`` those of the undamped one (damping 0 with the actuator).
+The final model of each run is shipped (``best/`` holds a model without the normalisation
+statistics of its time). Files are copied as the run wrote them (``model.zip``,
+``vecnormalize.npz``, ``config.yml``, ``evaluations.npz``) and the checksums are rewritten.
 """
 
 from __future__ import annotations
@@ -10,39 +17,47 @@ import shutil
 import sys
 from pathlib import Path
 
-import yaml
-
+from agents.loading import write_checksums
 from agents.plots import training_curves
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
+POLICIES = ROOT / "agents" / "policies"
 FIGURE = ROOT / "docs" / "figures" / "training_curves.png"
+NAMES = ("ppo", "sac", "ppo-undamped", "sac-undamped")
+FILES = ("model.zip", "vecnormalize.npz", "config.yml")
 
 
 def plot_shipped() -> None:
-    """Redraw ``docs/figures/training_curves.png`` from ``agents/policies/<algo>/evaluations.npz`` (nothing copied)."""
-    curves = {algo.upper(): ROOT / "agents" / "policies" / algo / "evaluations.npz" for algo in ("ppo", "sac")}
+    """Redraw ``docs/figures/training_curves.png`` from ``agents/policies/<name>/evaluations.npz``."""
+    curves = {name.upper(): POLICIES / name / "evaluations.npz" for name in NAMES}
     print(training_curves({k: v for k, v in curves.items() if v.is_file()}, FIGURE))
 
 
-def main(runs: list[str]) -> None:
-    if runs == ["--plot-only"]:
+def ship(name: str, run: Path) -> Path:
+    if name not in NAMES:
+        raise SystemExit(f"error: policy name must be one of {list(NAMES)}, got {name!r}")
+    source = run
+    dest = POLICIES / name
+    dest.mkdir(parents=True, exist_ok=True)
+    for f in FILES:
+        if (source / f).is_file():
+            shutil.copy2(source / f, dest / f)
+    shutil.copy2(run / "evaluations.npz", dest / "evaluations.npz")
+    write_checksums(dest)
+    print(f"{name}: {dest} from {source} ({sum(f.stat().st_size for f in dest.iterdir()) / 1e3:.0f} kB)")
+    return dest
+
+
+def main(args: list[str]) -> None:
+    if args == ["--plot-only"]:
         plot_shipped()
         return
-    curves = {}
-    for run in map(Path, runs):
-        cfg = yaml.safe_load((run / "config.yml").read_text())
-        algo = cfg["algo"]
-        dest = ROOT / "agents" / "policies" / algo
-        dest.mkdir(parents=True, exist_ok=True)
-        for name in ("model.zip", "vecnormalize.pkl", "config.yml"):
-            if (run / name).is_file():
-                shutil.copy2(run / name, dest / name)
-        shutil.copy2(run / "evaluations.npz", dest / "evaluations.npz")
-        curves[algo.upper()] = run / "evaluations.npz"
-        print(f"{algo}: {dest} ({sum(f.stat().st_size for f in dest.iterdir()) / 1e3:.0f} kB)")
-    training_curves(curves, FIGURE)
+    for pair in args:
+        name, _, run = pair.partition("=")
+        if not run:
+            raise SystemExit(f"error: give NAME=RUN_DIR pairs, got {pair!r}")
+        ship(name, Path(run))
+    plot_shipped()
 
 
 if __name__ == "__main__":

@@ -210,12 +210,18 @@ def test_evaluation_is_deterministic_and_writes_outputs(tmp_path):
     names = ["passive-undamped", "passive", "pump", "capacity-pump"]
     a = evaluate(names, scenarios=5, seed=7, out=tmp_path / "a", progress=False)
     b = evaluate(names, scenarios=5, seed=7, out=tmp_path / "b", progress=False)
-    assert a == b
-    for f in ("results.md", "results.csv", "success_vs_soil.png", "timeseries.png"):
+    assert (tmp_path / "a" / "results.csv").read_text() == (tmp_path / "b" / "results.csv").read_text()
+    assert list(a) == ["damped", "undamped"]  # both suspension settings by default
+    for f in ("results.md", "results.csv", "per_scenario.csv"):
         assert (tmp_path / "a" / f).is_file()
+    for setting in ("damped", "undamped"):
+        for f in ("success_vs_soil", "timeseries"):
+            assert (tmp_path / "a" / f"{f}_{setting}.png").is_file()
     rows = list(csv.DictReader((tmp_path / "a" / "results.csv").open()))
-    assert [r["controller"] for r in rows][0] == "passive-undamped"
-    assert float(rows[0]["success_rate_ratio"]) == 1.0  # independent: the first controller's ratio to itself
+    assert [(r["suspension"], r["controller"]) for r in rows][:2] == [("damped", "passive-undamped"), ("damped", "passive")]
+    # independent: passive-undamped is the same rover and controller in both settings
+    ref = [r for r in rows if r["controller"] == "passive-undamped"]
+    assert ref[0]["success_rate"] == ref[1]["success_rate"] and ref[0]["return_mean"] == ref[1]["return_mean"]
 
 
 def test_shipped_policies_beat_passive_on_held_out_scenarios(tmp_path):
@@ -227,7 +233,7 @@ def test_shipped_policies_beat_passive_on_held_out_scenarios(tmp_path):
     """
     for algo in ("ppo", "sac"):
         assert (POLICY_DIR / algo / "model.zip").is_file(), f"the package must ship a trained {algo.upper()} policy"
-    summary = evaluate(["passive", "ppo", "sac"], scenarios=40, seed=2024, out=tmp_path, progress=False)
+    summary = evaluate(["passive", "ppo", "sac"], scenarios=40, seed=2024, out=tmp_path, progress=False)["damped"]
     rates = {name: s["success_rate"] for name, s in summary.items()}
     assert rates["passive"] <= 0.40
     assert rates["ppo (shipped)"] >= 0.85
@@ -321,10 +327,16 @@ def test_rl_zoo_enjoy_record_video_and_evaluate_on_zoo_folders(tmp_path):
         make_controller(f"ppo:{run}")
     with pytest.warns(UserWarning, match="trust_pickle"):
         summary = evaluate(
-            [f"ppo:{run}"], scenarios=10, seed=2024, out=tmp_path / "ev", progress=False, trust_pickle=True
-        )
-    shipped = evaluate(["ppo"], scenarios=10, seed=2024, out=tmp_path / "ev2", progress=False)
-    assert list(summary.values())[0]["success_rate"] == shipped["ppo (shipped)"]["success_rate"]
+            [f"ppo:{run}"],
+            scenarios=10,
+            seed=2024,
+            out=tmp_path / "ev",
+            progress=False,
+            trust_pickle=True,
+            suspensions=["damped"],
+        )["damped"]
+    shipped = evaluate(["ppo"], scenarios=10, seed=2024, out=tmp_path / "ev2", progress=False, suspensions=["damped"])
+    assert list(summary.values())[0]["success_rate"] == shipped["damped"]["ppo (shipped)"]["success_rate"]
 
 
 def test_evaluation_on_one_soil_and_the_ood_table():

@@ -97,11 +97,11 @@ def ranges_markdown() -> str:
 
 
 def evaluation_markdown() -> str:
-    """The table of ``rover-soil evaluate`` on its defaults (200 scenarios, seed 2024, damping 0.3)."""
-    from agents.evaluate import markdown_table, run_evaluation
+    """``results.md`` of ``rover-soil evaluate`` on its defaults (both suspensions, 200 scenarios, seed 2024)."""
+    from agents.evaluate import report_markdown, run_evaluation
+    from agents.feasibility import SUSPENSIONS
 
-    result = run_evaluation(progress=False)
-    return markdown_table(result.summary, result.descriptions)
+    return report_markdown([run_evaluation(progress=False, suspension=name) for name in SUSPENSIONS]).strip()
 
 
 TABLES: dict[str, Callable[[], str]] = {

@@ -1,0 +1,583 @@
+"""The ``oracle``: an upper bound that knows the soil and plans the whole episode.
+
+Not realisable on a rover: it knows the scenario (soil n, k1, k2 and drop height) and plans
+with the env's own physics, then replays its plan open loop. It tells how far a controller is
+from what the physics allows.
+
+For each scenario it searches action sequences (one action per control period, 250 periods)
+to maximise the env's return, the undiscounted sum of rewards of ``RoverSoilDrop-v0``:
+
+1. **Seeds**: the closed-loop action sequences of the classical controllers (pump and
+   capacity-pump at their tuned parameters, variants that retract or push before the first
+   contact, and zero force), run on the scenario; their replay gives the same episode.
+2. **Cross-entropy search** (Rubinstein's CEM) around the best candidate: each round samples
+   ``population`` sequences from a Gaussian around the mean with smooth (knot-interpolated)
+   and white perturbations, clipped to [-1, 1], rolls them out in one batch of
+   :class:`rover_soil_env.envs.RoverBatch` (every candidate of every scenario in one compiled
+   step) and refits mean and spread to the elites.
+3. **Refinement** step by step: every action of the best plan up to its end is tried at
+   -1, 0, +1 and +-0.25 around it, and improvements are kept (coordinate ascent).
+
+Elites are ranked by the return among successful candidates; a successful candidate beats
+every failed one, and failed candidates are ranked by their closest approach to success (the
+sum of the wheel-clearance and centre-of-mass shortfalls, which the return of a stuck wheel
+barely sees). The plan returned is the best by return of everything tried.
+
+The search is deterministic for a given ``seed``: scenario ``i`` draws from
+``numpy.random.default_rng([seed, i])`` and rovers in a batch do not interact, so the plan of a
+scenario does not depend on which others share its batch or on the number of processes.
+:func:`plan_scenarios` spreads the scenarios over a process pool.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+import numpy as np
+
+from rover_soil_env.envs.config import EnvConfig, Scenarios
+from rover_soil_env.envs.spec import DEFAULT_MAX_EPISODE_STEPS, observation_index
+from rover_soil_env.soil import SoilParameters
+
+BODY_ACCELERATION = observation_index("body_acceleration")
+CONTACT = observation_index("contact")
+WHEEL_DEPTH = observation_index("wheel_depth")
+
+#: Rank offset of a successful candidate over any failed one (returns lie within +-100).
+SUCCESS_RANK = 1e3
+
+
+@dataclass(frozen=True)
+class OracleSettings:
+    """Search budget of the oracle.
+
+    Attributes:
+        population: Candidates per CEM round and scenario.
+        rounds: CEM rounds per scenario (``hard_rounds`` for a scenario no seed solves).
+        hard_rounds: CEM rounds for scenarios that no seed solves.
+        elite_fraction: Share of a round kept as elites.
+        knot_spacing: Control periods between the knots of the smooth perturbations.
+        initial_std: Initial spread of the actions (in action units).
+        min_std: Floor of the spread.
+        refine_passes: Passes of step-by-step refinement.
+        horizon: Control periods planned (the env truncates after 250).
+        seed: Base seed of the search.
+    """
+
+    population: int = 64
+    rounds: int = 12
+    hard_rounds: int = 60
+    elite_fraction: float = 0.125
+    knot_spacing: int = 3
+    initial_std: float = 0.6
+    min_std: float = 0.05
+    refine_passes: int = 2
+    horizon: int = DEFAULT_MAX_EPISODE_STEPS
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        for name in ("population", "knot_spacing", "horizon"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or value < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        for name in ("rounds", "hard_rounds", "refine_passes"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or value < 0:
+                raise ValueError(f"{name} must be an integer >= 0, got {value!r}")
+        if not 0.0 < self.elite_fraction <= 1.0:
+            raise ValueError(f"elite_fraction must lie in (0, 1], got {self.elite_fraction!r}")
+        if not 0.0 < self.min_std <= self.initial_std:
+            raise ValueError(f"need 0 < min_std <= initial_std, got {self.min_std!r}, {self.initial_std!r}")
+        if self.horizon > DEFAULT_MAX_EPISODE_STEPS:
+            raise ValueError(f"horizon must be <= {DEFAULT_MAX_EPISODE_STEPS}, got {self.horizon}")
+
+
+@dataclass
+class Outcome:
+    """What the rollouts of a batch of action sequences gave, one entry per sequence.
+
+    Attributes:
+        ret: Episode return (undiscounted sum of rewards) [-].
+        success: Pulled out.
+        buried: Wheel buried.
+        steps: Control periods until the episode ended (250 if truncated).
+        time: Time of the end [s].
+        energy: Actuator energy ``int |u d'| dt`` [J].
+        peak_accel: Largest control-period mean body acceleration [m/s^2].
+        impact_sinkage: Rut depth when the first sinkage stage ended [m].
+        final_rut: Rut depth at the end [m].
+        clearance_shortfall: Wheel clearance missing at the closest approach [m] (0 on success):
+            ``max(0, z_us + success_clearance)`` at the state after the impact (the first
+            sinkage stage) that comes closest to success, by the sum of both shortfalls.
+        cm_shortfall: Centre-of-mass height missing there [m] (0 on success):
+            ``max(0, z_cm - z_cm_standing)``.
+    """
+
+    ret: np.ndarray
+    success: np.ndarray
+    buried: np.ndarray
+    steps: np.ndarray
+    time: np.ndarray
+    energy: np.ndarray
+    peak_accel: np.ndarray
+    impact_sinkage: np.ndarray
+    final_rut: np.ndarray
+    clearance_shortfall: np.ndarray
+    cm_shortfall: np.ndarray
+
+    def rank(self) -> np.ndarray:
+        """Search rank: return among successes, above every failure; failures by closest approach."""
+        approach = -(self.clearance_shortfall + self.cm_shortfall)
+        return np.where(self.success, SUCCESS_RANK + self.ret, -SUCCESS_RANK + approach + 1e-3 * self.ret)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The fields by name (the arrays themselves, not copies)."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    def row(self, i: int) -> dict[str, float]:
+        """Entry ``i`` as a dict of Python floats and bools."""
+        return {k: (bool(v[i]) if v.dtype == bool else float(v[i])) for k, v in self.arrays().items()}
+
+
+def _quantize(actions: np.ndarray) -> np.ndarray:
+    """Actions as the env applies them: float32, clipped to [-1, 1], then float64."""
+    return np.clip(np.asarray(actions, dtype=np.float32), -1.0, 1.0).astype(np.float64)
+
+
+def rollout(
+    cfg: EnvConfig,
+    scenarios: Scenarios,
+    actions: np.ndarray,
+    max_steps: int = DEFAULT_MAX_EPISODE_STEPS,
+) -> Outcome:
+    """Roll out open-loop action sequences, one per scenario, in one batch.
+
+    Args:
+        cfg: Env configuration.
+        scenarios: One scenario per sequence (arrays of shape (N,)).
+        actions: (N, T) normalised actions; periods past ``T`` use 0.
+        max_steps: Truncation (the env's 250 periods).
+    """
+    from rover_soil_env.envs import RoverBatch
+
+    n_seq = actions.shape[0]
+    batch = RoverBatch(cfg, n_seq, num_threads=1)
+    batch.reset(np.arange(n_seq), scenarios.n, scenarios.k1, scenarios.k2, scenarios.drop_height)
+    r = cfg.rover
+    zc_star = r.m_s * r.static_compression / r.total_mass
+    clear = cfg.success_clearance
+    plan = _quantize(actions)
+    ret = np.zeros(n_seq)
+    done = np.zeros(n_seq, dtype=bool)
+    success = np.zeros(n_seq, dtype=bool)
+    buried = np.zeros(n_seq, dtype=bool)
+    steps = np.full(n_seq, max_steps)
+    peak = np.zeros(n_seq)
+    impact = np.full(n_seq, np.nan)
+    landed = np.zeros(n_seq, dtype=bool)
+    was_sinking = np.zeros(n_seq, dtype=bool)
+    best_short = np.full(n_seq, np.inf)
+    clear_short = np.full(n_seq, np.nan)
+    cm_short = np.full(n_seq, np.nan)
+    a = np.zeros(n_seq)
+    sinkage_code = _stage_code("sinkage")
+    for t in range(max_steps):
+        live = ~done
+        a[:] = plan[:, t] if t < plan.shape[1] else 0.0
+        batch.step(a, live)
+        ret[live] += batch.reward()[live]
+        peak[live] = np.maximum(peak[live], np.abs(batch.obs[live, BODY_ACCELERATION]))
+        stage = batch.stage_index()
+        sinking = stage == sinkage_code
+        first_end = live & was_sinking & ~sinking & np.isnan(impact)
+        impact[first_end] = batch.rut_depth()[first_end]
+        was_sinking |= sinking & live
+        # the approach is measured once the impact is over (the first sinkage stage ended):
+        # at the touchdown itself the wheel is at the surface, which says nothing of an escape
+        landed |= live & ~np.isnan(impact)
+        info = batch.info_arrays()
+        zc = (r.m_s * info["z_s"] + r.m_us * info["z_us"]) / r.total_mass
+        cs = np.maximum(0.0, info["z_us"] + clear)
+        ms = np.maximum(0.0, zc - zc_star)
+        closer = live & landed & (cs + ms < best_short)
+        best_short[closer] = (cs + ms)[closer]
+        clear_short[closer] = cs[closer]
+        cm_short[closer] = ms[closer]
+        ended = live & batch.terminated()
+        success |= ended & batch.success()
+        buried |= ended & batch.buried()
+        steps[ended] = t + 1
+        done |= ended
+        if done.all():
+            break
+    clear_short[success] = 0.0
+    cm_short[success] = 0.0
+    no_contact = np.isnan(clear_short)  # never landed within the horizon
+    info = batch.info_arrays()
+    return Outcome(
+        ret=ret,
+        success=success,
+        buried=buried,
+        steps=steps,
+        time=info["t"],
+        energy=info["actuator_work"],
+        peak_accel=peak,
+        impact_sinkage=np.where(np.isnan(impact), info["rut_depth"], impact),
+        final_rut=info["rut_depth"],
+        clearance_shortfall=np.where(no_contact, np.inf, clear_short),
+        cm_shortfall=np.where(no_contact, np.inf, cm_short),
+    )
+
+
+def _stage_code(name: str) -> int:
+    from rover_soil_env.envs.core import STAGE_NAME_ARRAY
+
+    return int(list(STAGE_NAME_ARRAY).index(name))
+
+
+def _repeat(scenarios: Scenarios, counts: np.ndarray) -> Scenarios:
+    return Scenarios(*(np.repeat(np.asarray(x, dtype=float), counts) for x in scenarios))
+
+
+# --------------------------------------------------------------------------------------
+# seeds: closed-loop classical controllers, recorded
+# --------------------------------------------------------------------------------------
+
+
+@dataclass
+class _PreContact:
+    """A controller that holds ``pre`` until the first contact, then acts as ``inner``."""
+
+    inner: Any
+    pre: float
+    landed: bool = field(default=False)
+
+    def reset(self, config: EnvConfig) -> None:
+        self.inner.reset(config)
+        self.landed = False
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        self.landed |= bool(obs[CONTACT] > 0.5)
+        inner = self.inner.act(obs)  # keeps the inner controller's state current
+        return inner if self.landed else np.array([self.pre], dtype=np.float32)
+
+
+def _known_capacity_pump(soil: SoilParameters, cfg: EnvConfig, **kwargs: Any) -> Any:
+    """capacity-pump told the soil's true capacity ``F(z_max)`` at its rut (an oracle's knowledge)."""
+    from rover_soil_env.dynamics import RoverSimulator
+
+    from .controllers import CapacityPump
+
+    sim = RoverSimulator(cfg.rover, soil, cfg.law)
+
+    class KnownCapacityPump(CapacityPump):
+        def reset(self, config: EnvConfig) -> None:
+            super().reset(config)
+            self._z_max = 0.0
+
+        def _update_capacity(self, obs: np.ndarray) -> None:
+            self._z_max = max(self._z_max, float(obs[WHEEL_DEPTH]))
+            self._f_hat = sim.loading_force(self._z_max) if self._z_max > 0.0 else 0.0
+
+    return KnownCapacityPump(**kwargs)
+
+
+#: Parameters of the known-capacity seeds: (safety, hold, margin, pull) grid.
+KNOWN_CAPACITY_GRID = [
+    (safety, hold, margin, pull)
+    for safety in (0.9, 0.97, 1.0)
+    for hold in (0.5, 1.0)
+    for margin in (0.0, 0.02)
+    for pull in (0.6, 1.0)
+]
+
+
+def seed_controllers(params: dict[str, dict[str, Any]] | None = None) -> list[tuple[str, Any]]:
+    """The closed-loop controllers whose recorded sequences seed the search.
+
+    Returns ``(label, factory)`` pairs; ``factory(soil, cfg)`` builds a fresh controller for a
+    scenario's soil (only the known-capacity family reads it).
+    """
+    from .config import tuned_controller_params
+    from .controllers import CapacityPump, Passive, Pump
+
+    tuned = tuned_controller_params() if params is None else params
+    pump = tuned.get("pump", {})
+    cap = tuned.get("capacity-pump", {})
+    out: list[tuple[str, Any]] = [
+        ("passive", lambda soil, cfg: Passive()),
+        ("pump", lambda soil, cfg: Pump(**pump)),
+        ("capacity-pump", lambda soil, cfg: CapacityPump(**cap)),
+    ]
+    for pull in (0.3, 1.0):
+        for margin in (0.0, 0.02, 0.05):
+            out.append(
+                (f"pump(pull={pull}, margin={margin})", lambda soil, cfg, p=pull, m=margin: Pump(pull=p, margin=m))
+            )
+    for pre in (-1.0, 1.0):
+        out.append((f"{pre:+g} before contact, then pump", lambda soil, cfg, p=pre: _PreContact(Pump(**pump), p)))
+        out.append(
+            (
+                f"{pre:+g} before contact, then capacity-pump",
+                lambda soil, cfg, p=pre: _PreContact(CapacityPump(**cap), p),
+            )
+        )
+    for safety, hold, margin, pull in KNOWN_CAPACITY_GRID:
+        kw = {"safety": safety, "hold": hold, "margin": margin, "pull": pull}
+        label = "known-capacity pump(" + ", ".join(f"{k}={v:g}" for k, v in kw.items()) + ")"
+        out.append((label, lambda soil, cfg, kw=kw: _known_capacity_pump(soil, cfg, **kw)))
+        out.append(
+            (
+                "-1 before contact, then " + label,
+                lambda soil, cfg, kw=kw: _PreContact(_known_capacity_pump(soil, cfg, **kw), -1.0),
+            )
+        )
+    return out
+
+
+def record_closed_loop(cfg: EnvConfig, scenarios: Scenarios, factories: Sequence[Any]) -> np.ndarray:
+    """The action sequences (K, S, T) that ``K`` closed-loop controllers play on ``S`` scenarios."""
+    from rover_soil_env.envs import RoverBatch
+
+    n_scen = len(scenarios.n)
+    k = len(factories)
+    reps = np.full(n_scen, k)
+    batch = RoverBatch(cfg, n_scen * k, num_threads=1)
+    sc = _repeat(scenarios, reps)
+    batch.reset(np.arange(n_scen * k), sc.n, sc.k1, sc.k2, sc.drop_height)
+    soils = [
+        SoilParameters(n=float(a), k1=float(b), k2=float(c)) for a, b, c in zip(scenarios.n, scenarios.k1, scenarios.k2)
+    ]
+    ctls = [factories[j % k](soils[j // k], cfg) for j in range(n_scen * k)]
+    for c in ctls:
+        c.reset(cfg)
+    horizon = DEFAULT_MAX_EPISODE_STEPS
+    seq = np.zeros((n_scen * k, horizon), dtype=np.float32)
+    done = np.zeros(n_scen * k, dtype=bool)
+    for t in range(horizon):
+        obs = batch.obs.astype(np.float32)
+        for j in np.nonzero(~done)[0]:
+            seq[j, t] = float(ctls[j].act(obs[j])[0])
+        batch.step(_quantize(seq[:, t]), ~done)
+        done |= batch.terminated()
+        if done.all():
+            break
+    return seq.reshape(n_scen, k, horizon).transpose(1, 0, 2)
+
+
+# --------------------------------------------------------------------------------------
+# search
+# --------------------------------------------------------------------------------------
+
+
+@dataclass
+class OraclePlan:
+    """The oracle's result on one scenario.
+
+    Attributes:
+        actions: (250,) float32 plan, one normalised action per control period.
+        outcome: Its episode (see :class:`Outcome`), as a dict of floats and bools.
+        source: Where the final plan came from (a seed label, ``"cem"`` or ``"refine"``).
+        rollouts: Episodes simulated for this scenario.
+    """
+
+    actions: np.ndarray
+    outcome: dict[str, float]
+    source: str
+    rollouts: int
+
+
+def _smooth_noise(rng: np.random.Generator, count: int, horizon: int, spacing: int) -> np.ndarray:
+    knots = np.arange(0, horizon + spacing, spacing)
+    values = rng.standard_normal((count, knots.size))
+    t = np.arange(horizon)
+    return np.stack([np.interp(t, knots, v) for v in values])
+
+
+class _Incumbents:
+    """Per scenario: the best plan by search rank and the best plan by return."""
+
+    def __init__(self, plans: np.ndarray, outcome: Outcome, labels: list[str]) -> None:
+        self.rank_plan = plans.copy()
+        self.rank = outcome.rank()
+        self.ret_plan = plans.copy()
+        self.ret = outcome.ret.copy()
+        self.source = list(labels)
+        self.approach = outcome
+
+    def offer(self, owners: np.ndarray, plans: np.ndarray, outcome: Outcome, label: str) -> None:
+        """Candidates ``plans`` (one row each) of scenarios ``owners``."""
+        rank = outcome.rank()
+        for s in np.unique(owners):
+            mine = np.nonzero(owners == s)[0]
+            j = mine[rank[mine].argmax()]
+            if rank[j] > self.rank[s]:
+                self.rank[s] = rank[j]
+                self.rank_plan[s] = plans[j]
+                for k, v in outcome.arrays().items():
+                    getattr(self.approach, k)[s] = v[j]
+            j = mine[outcome.ret[mine].argmax()]
+            if outcome.ret[j] > self.ret[s]:
+                self.ret[s] = outcome.ret[j]
+                self.ret_plan[s] = plans[j]
+                self.source[s] = label
+
+
+def plan_batch(
+    cfg: EnvConfig,
+    scenarios: Scenarios,
+    indices: Sequence[int],
+    settings: OracleSettings,
+) -> list[OraclePlan]:
+    """Plan scenarios ``indices`` (their positions in the full set seed their generators)."""
+    n_scen = len(scenarios.n)
+    horizon = settings.horizon
+    factories = seed_controllers()
+    labels = [label for label, _ in factories]
+    seeds = record_closed_loop(cfg, scenarios, [f for _, f in factories])[:, :, :horizon]  # (K, S, T)
+    k = seeds.shape[0]
+    flat = seeds.transpose(1, 0, 2).reshape(n_scen * k, horizon).astype(np.float64)
+    out = rollout(cfg, _repeat(scenarios, np.full(n_scen, k)), flat)
+    owners = np.repeat(np.arange(n_scen), k)
+    first = np.arange(n_scen) * k  # passive: the first seed of every scenario
+    inc = _Incumbents(flat[first], _subset(out, first), [labels[0]] * n_scen)
+    for j in range(1, k):
+        rows = first + j
+        inc.offer(owners[rows], flat[rows], _subset(out, rows), labels[j])
+    solved = out.success.reshape(n_scen, k).any(axis=1)
+    counts = np.full(n_scen, k)
+
+    # cross-entropy rounds, all scenarios of this batch in one physics batch per round
+    rngs = [np.random.default_rng([settings.seed, int(i)]) for i in indices]
+    mean = inc.rank_plan.copy()
+    std = np.full((n_scen, horizon), settings.initial_std)
+    rounds = np.where(solved, settings.rounds, settings.hard_rounds)
+    pop = settings.population
+    n_elite = max(1, int(round(settings.elite_fraction * pop)))
+    for rnd in range(int(rounds.max(initial=0))):
+        act = np.nonzero(rounds > rnd)[0]
+        cand = np.empty((act.size, pop, horizon))
+        for a_i, s in enumerate(act):
+            rng = rngs[s]
+            half = pop // 2
+            noise = np.concatenate(
+                [
+                    _smooth_noise(rng, half, horizon, settings.knot_spacing),
+                    rng.standard_normal((pop - half, horizon)),
+                ]
+            )
+            cand[a_i] = np.clip(mean[s] + std[s] * noise, -1.0, 1.0)
+            cand[a_i, 0] = inc.rank_plan[s]  # the incumbent stays in the population
+        flat_c = cand.reshape(-1, horizon)
+        o = rollout(cfg, _repeat(_take(scenarios, act), np.full(act.size, pop)), flat_c)
+        counts[act] += pop
+        inc.offer(np.repeat(act, pop), flat_c, o, "cem")
+        r = o.rank().reshape(act.size, pop)
+        for a_i, s in enumerate(act):
+            elites = cand[a_i, np.argsort(-r[a_i], kind="stable")[:n_elite]]
+            mean[s] = elites.mean(axis=0)
+            std[s] = np.maximum(elites.std(axis=0), settings.min_std)
+
+    # refinement of the best plan by rank: every step up to its end, a few values each
+    for _ in range(settings.refine_passes):
+        final = rollout(cfg, scenarios, inc.rank_plan)
+        counts += 1
+        ends = np.minimum(final.steps, horizon)
+        cands, owner_list = [], []
+        for s in range(n_scen):
+            base = inc.rank_plan[s]
+            for t in range(int(ends[s])):
+                for value in {-1.0, 0.0, 1.0, max(-1.0, base[t] - 0.25), min(1.0, base[t] + 0.25)}:
+                    if value != base[t]:
+                        c = base.copy()
+                        c[t] = value
+                        cands.append(c)
+                        owner_list.append(s)
+        if not cands:
+            break
+        own = np.array(owner_list)
+        before = inc.rank.copy()
+        o = rollout(cfg, _repeat(scenarios, np.bincount(own, minlength=n_scen)), np.stack(cands))
+        counts += np.bincount(own, minlength=n_scen)
+        inc.offer(own, np.stack(cands), o, "refine")
+        if not (inc.rank > before).any():
+            break
+
+    final = rollout(cfg, scenarios, inc.ret_plan)
+    counts += 1
+    pad = np.zeros(DEFAULT_MAX_EPISODE_STEPS - horizon)
+    plans = []
+    for s in range(n_scen):
+        row = final.row(s)
+        if not row["success"]:  # the closest approach of any candidate
+            row["clearance_shortfall"] = float(inc.approach.clearance_shortfall[s])
+            row["cm_shortfall"] = float(inc.approach.cm_shortfall[s])
+        plans.append(
+            OraclePlan(
+                actions=np.concatenate([inc.ret_plan[s], pad]).astype(np.float32),
+                outcome=row,
+                source=inc.source[s],
+                rollouts=int(counts[s]),
+            )
+        )
+    return plans
+
+
+def _subset(outcome: Outcome, rows: np.ndarray) -> Outcome:
+    return Outcome(**{k: v[rows].copy() for k, v in outcome.arrays().items()})
+
+
+def _take(scenarios: Scenarios, idx: np.ndarray) -> Scenarios:
+    return Scenarios(*(np.asarray(x, dtype=float)[idx] for x in scenarios))
+
+
+def _plan_chunk(args: tuple[dict[str, Any], tuple[np.ndarray, ...], list[int], OracleSettings]) -> list[OraclePlan]:
+    env_kwargs, arrays, indices, settings = args
+    return plan_batch(EnvConfig(**env_kwargs), Scenarios(*arrays), indices, settings)
+
+
+def plan_scenarios(
+    scenarios: Scenarios,
+    env_kwargs: dict[str, Any] | None = None,
+    settings: OracleSettings | None = None,
+    workers: int | None = None,
+    chunk: int = 25,
+    progress: bool = False,
+) -> list[OraclePlan]:
+    """Plan every scenario of ``scenarios`` on a process pool of ``workers`` (default: every core).
+
+    The result does not depend on ``workers`` or ``chunk`` (see the module docstring).
+    """
+    settings = settings or OracleSettings()
+    env_kwargs = dict(env_kwargs or {})
+    EnvConfig(**env_kwargs)  # validate before forking
+    count = len(scenarios.n)
+    if workers is None:
+        workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    chunk = max(1, min(chunk, math.ceil(count / workers)))
+    jobs = []
+    for start in range(0, count, chunk):
+        idx = list(range(start, min(count, start + chunk)))
+        arrays = tuple(np.asarray(x, dtype=float)[idx] for x in scenarios)
+        jobs.append((env_kwargs, arrays, idx, settings))
+    if workers == 1:
+        results = [_plan_chunk(j) for j in jobs]
+    else:
+        import multiprocessing
+
+        ctx = multiprocessing.get_context("forkserver")
+        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+            futures = pool.map(_plan_chunk, jobs)
+            if progress:
+                from tqdm.auto import tqdm
+
+                futures = tqdm(futures, total=len(jobs), desc="oracle", unit="chunk")
+            results = list(futures)
+    return [p for chunk_plans in results for p in chunk_plans]

@@ -1,0 +1,168 @@
+"""The oracle, its feasibility labels and the normalised scores of the evaluation."""
+
+from __future__ import annotations
+
+import csv
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from scipy import stats
+
+from agents.evaluate import (
+    ORACLE,
+    PER_SCENARIO_COLUMNS,
+    PlanReplay,
+    check_replay,
+    evaluate,
+    run_batch,
+    run_evaluation,
+    scenario_arrays,
+    scenario_set,
+)
+from agents.feasibility import SUSPENSIONS, load_labels, oracle_labels, save_labels, shipped_labels
+from agents.oracle import OracleSettings, plan_scenarios, rollout
+from agents.scores import bootstrap_interval, iqm, normalized_scores, score_summary
+from rover_soil_env.envs.config import EnvConfig, Scenarios
+from rover_soil_env.envs.spec import ENV_ID
+
+SMALL = OracleSettings(population=16, rounds=2, hard_rounds=4, refine_passes=1)
+
+# Scenario 26 of the default damped evaluation set (seed 2024): pump, capacity-pump, the shipped
+# PPO and SAC and zero force all fail it (measured before the oracle existed); the oracle's
+# search solves it (measured: CEM with 128 candidates, then refinement).
+HARD = 26
+
+
+def _one(index: int) -> Scenarios:
+    scen = scenario_set(200, 2024, SUSPENSIONS["damped"])
+    return scenario_arrays([scen[index]])
+
+
+def _replay_in_plain_env(scen: Scenarios, actions: np.ndarray, **env_kwargs) -> tuple[float, bool, int]:
+    """The plan stepped through ``gym.make(ENV_ID)``: (return, pulled out, steps)."""
+    env = gym.make(ENV_ID, **env_kwargs)
+    options = {"soil": {"n": scen.n[0], "k1": scen.k1[0], "k2": scen.k2[0]}, "drop_height": scen.drop_height[0]}
+    env.reset(seed=0, options=options)
+    total, steps = 0.0, 0
+    for a in actions:
+        _, r, term, trunc, info = env.step(np.array([a], dtype=np.float32))
+        total += r
+        steps += 1
+        if term or trunc:
+            return total, bool(info["pulled_out"]), steps
+    raise AssertionError("the episode did not end within the plan")
+
+
+def test_oracle_solves_a_known_feasible_scenario_that_passive_and_every_controller_fail():
+    scen = _one(HARD)
+    cfg = EnvConfig(**SUSPENSIONS["damped"])
+    assert not rollout(cfg, scen, np.zeros((1, 1))).success[0]  # zero force fails
+    (plan,) = plan_scenarios(scen, SUSPENSIONS["damped"], OracleSettings(population=128, rounds=8), workers=1)
+    assert plan.outcome["success"], plan.outcome
+    assert plan.source in ("cem", "refine")  # no classical seed solved it
+    # its plan replays to the same episode in the plain env
+    ret, success, steps = _replay_in_plain_env(scen, plan.actions, **SUSPENSIONS["damped"])
+    assert success and steps * 0.02 == pytest.approx(plan.outcome["time"], abs=1e-12)
+    assert ret == pytest.approx(plan.outcome["ret"], rel=1e-12, abs=1e-12)
+
+
+def test_plans_do_not_depend_on_workers_or_batching():
+    scen = scenario_arrays(scenario_set(4, 11))
+    one = plan_scenarios(scen, {}, SMALL, workers=1, chunk=4)
+    two = plan_scenarios(scen, {}, SMALL, workers=2, chunk=1)
+    for a, b in zip(one, two):
+        assert np.array_equal(a.actions, b.actions) and a.outcome == b.outcome
+
+
+def test_failed_scenarios_report_the_closest_approach():
+    """On a soil no rover escapes, the shortfalls are positive, finite and in millimetres."""
+    scen = scenario_arrays(scenario_set(2, 3, soil="mars_dlr_simulant"))
+    plans = plan_scenarios(scen, SUSPENSIONS["damped"], SMALL, workers=1)
+    for p in plans:
+        o = p.outcome
+        if not o["success"]:
+            short = o["clearance_shortfall"] + o["cm_shortfall"]
+            assert 0 < short < 0.5 and math.isfinite(short)
+        else:
+            assert o["clearance_shortfall"] == 0 and o["cm_shortfall"] == 0
+
+
+def test_labels_round_trip_match_and_stale_detection(tmp_path):
+    scen_list = scenario_set(3, 5)
+    scen = scenario_arrays(scen_list)
+    labels = oracle_labels(scen, {"damping_ratio": 0.3}, SMALL, workers=1, meta={"command": "test"})
+    save_labels(labels, tmp_path, "damped")
+    back = load_labels(tmp_path, "damped")
+    assert back is not None and back.results == labels.results and np.array_equal(back.actions, labels.actions)
+    assert back.matches(scen, {"damping_ratio": 0.3}) and back.matches(scen, {})  # 0.3 is the default
+    assert not back.matches(scen, {"damping_ratio": 0.0})
+    assert not back.matches(scenario_arrays(scenario_set(3, 6)), {})
+    replay = run_batch(PlanReplay(back, "oracle"), lambda: None, scen_list, {"damping_ratio": 0.3})  # type: ignore[arg-type,return-value]
+    check_replay(labels, replay)  # the evaluation's vector env replays to the labels
+    back.actions[:, :] = 0.0  # other plans (zero force) no longer replay to the labels
+    other = run_batch(PlanReplay(back, "oracle"), lambda: None, scen_list, {"damping_ratio": 0.3})  # type: ignore[arg-type,return-value]
+    with pytest.raises(ValueError, match="stale"):
+        check_replay(labels, other)
+
+
+def test_normalised_score_is_zero_for_passive_and_one_for_the_oracle_and_csv_agrees(tmp_path):
+    summary = evaluate(["passive", "pump", ORACLE], scenarios=8, seed=9, out=tmp_path, progress=False, suspensions=["damped"])
+    s = summary["damped"]
+    assert s["passive"]["score_mean"] == 0.0 and s["passive"]["score_iqm"] == 0.0
+    assert s[ORACLE]["score_mean"] == pytest.approx(1.0, abs=1e-12) and s[ORACLE]["success_feasible"] == 1.0
+    with (tmp_path / "per_scenario.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert set(rows[0]) == set(PER_SCENARIO_COLUMNS)
+    assert len(rows) == 3 * 8
+    for name, metrics in s.items():
+        mine = [r for r in rows if r["controller"] == name]
+        success = np.array([int(r["success"]) for r in mine])
+        assert success.mean() == pytest.approx(metrics["success_rate"])
+        feasible = np.array([int(r["oracle_feasible"]) for r in mine], dtype=bool)
+        assert success[feasible].mean() == pytest.approx(metrics["success_feasible"])
+        scores = np.array([float(r["score"]) for r in mine if r["score"] != ""])
+        assert scores.mean() == pytest.approx(metrics["score_mean"], abs=1e-12)
+        common = np.array([int(r["in_common_set"]) for r in mine], dtype=bool) & success.astype(bool)
+        energy = np.array([float(r["energy_J"]) for r in mine])[common]
+        assert np.median(energy) == pytest.approx(metrics["energy_common_J"])
+    with (tmp_path / "results.csv").open() as fh:
+        table = {r["controller"]: r for r in csv.DictReader(fh)}
+    assert float(table["pump"]["success_rate"]) == pytest.approx(s["pump"]["success_rate"])
+
+
+def test_normalised_scores_by_construction_and_without_headroom():
+    passive = np.array([-5.0, 9.0, -2.0])
+    oracle = np.array([9.0, 9.0, 8.0])
+    assert np.array_equal(normalized_scores(passive, passive, oracle)[[0, 2]], [0.0, 0.0])
+    assert np.array_equal(normalized_scores(oracle, passive, oracle)[[0, 2]], [1.0, 1.0])
+    assert np.isnan(normalized_scores(oracle, passive, oracle)[1])  # no headroom: no score
+    assert normalized_scores(np.array([2.0]), np.array([-5.0]), np.array([9.0]))[0] == pytest.approx(0.5)
+
+
+def test_iqm_and_bootstrap_intervals_against_scipy_and_theory():
+    rng = np.random.default_rng(0)
+    x = rng.normal(1.0, 2.0, 400)
+    assert float(iqm(x)) == pytest.approx(stats.trim_mean(x, 0.25))
+    assert float(iqm(np.arange(8.0))) == pytest.approx(np.mean(np.arange(2.0, 6.0)))
+    lo, hi = bootstrap_interval(x, lambda v, axis=-1: np.mean(v, axis=axis))
+    ref = stats.bootstrap((x,), np.mean, n_resamples=2000, method="percentile", rng=np.random.default_rng(0))
+    assert (lo, hi) == pytest.approx((ref.confidence_interval.low, ref.confidence_interval.high), rel=1e-12)
+    half = 1.96 * 2.0 / math.sqrt(400)  # the normal-theory interval of the mean
+    assert hi - lo == pytest.approx(2 * half, rel=0.15)
+    s = score_summary(x)
+    assert s["score_mean_lo"] < s["score_mean"] < s["score_mean_hi"]
+    assert s["score_iqm_lo"] < s["score_iqm"] < s["score_iqm_hi"] and s["scored"] == 400
+
+
+@pytest.mark.parametrize("suspension", list(SUSPENSIONS))
+def test_shipped_labels_are_for_the_default_set_and_replay(suspension):
+    labels = shipped_labels(suspension)
+    assert labels is not None, "ship the oracle labels: rover-soil oracle --help"
+    env_kwargs = SUSPENSIONS[suspension]
+    assert labels.matches(scenario_arrays(scenario_set(200, 2024, env_kwargs)), env_kwargs)
+    ev = run_evaluation([ORACLE], progress=False, suspension=suspension)
+    check_replay(labels, ev.per_scenario[ORACLE])
+    if suspension == "damped":
+        assert labels.success.sum() >= 188  # issue 12: at least 188 of 200 at damping 0.3
