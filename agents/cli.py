@@ -25,6 +25,18 @@ COMMANDS: dict[str, tuple[str, str, str, tuple[str, ...]]] = {
     ),
     "tune": ("agents.tune", "tune the classical controllers on training scenarios", "rl", ("yaml",)),
     "benchmark": ("benchmarks.run", "speed and accuracy benchmarks", "rl", ("stable_baselines3", "torch", "yaml")),
+    "sweep": (
+        "agents.sweep",
+        "multi-seed training and hyperparameter sweeps on Ray Tune",
+        "sweep",
+        ("stable_baselines3", "torch", "yaml", "ray", "rliable", "matplotlib"),
+    ),
+    "sweep-report": (
+        "agents.sweep_report",
+        "statistics of a sweep: IQM, bootstrap CIs, curves, profiles",
+        "sweep",
+        ("yaml", "rliable", "matplotlib"),
+    ),
     "identify": (
         "agents.identify",
         "fit soil parameters to plate-sinkage tests, with uncertainty",

@@ -153,7 +153,18 @@ def load_train_config(path: str | Path, algo: str) -> TrainConfig:
         ConfigError: naming the file and the offending key.
     """
     path = resolve_config_path(path)
-    data = load_yaml(path)
+    return train_config_from_data(load_yaml(path), path, algo)
+
+
+def train_config_from_data(data: Any, path: Path, algo: str) -> TrainConfig:
+    """Validate the parsed content ``data`` of a zoo hyperparameter file ``path`` for ``algo``.
+
+    ``path`` names the file in errors (:mod:`agents.sweep_config` validates merged configs of a
+    sweep this way before writing them).
+
+    Raises:
+        ConfigError: naming the file and the offending key.
+    """
     if not isinstance(data, dict) or ENV_ID not in data:
         raise ConfigError(f"{path}: expected a top-level key {ENV_ID!r} (RL Zoo format)")
     extra_top = sorted(set(data) - {ENV_ID})

@@ -322,11 +322,13 @@ def evaluate(
     force: bool = False,
     trust_pickle: bool = False,
     soil: Any = None,
+    env_kwargs: dict[str, Any] | None = None,
 ) -> dict[str, dict[str, float]]:
     """Run the evaluation; returns ``{controller: metrics}`` and writes the files into ``out``.
 
     ``out`` defaults to a new ``results/eval-<time>`` folder; an existing results or run folder
-    is refused unless ``force``.
+    is refused unless ``force``. ``env_kwargs`` are merged over the project config's (a sweep
+    trial evaluates on its own env setting).
     """
     from .runs import looks_like_run
 
@@ -335,7 +337,9 @@ def evaluate(
         raise ValueError(f"--out {out}: exists and is not a folder")
     if looks_like_run(out) and not force:
         raise ValueError(f"--out {out}: already holds results or a run; pass --force to overwrite its results")
-    result = run_evaluation(controllers, scenarios, seed, project_config, showcase, progress, trust_pickle, soil=soil)
+    result = run_evaluation(
+        controllers, scenarios, seed, project_config, showcase, progress, trust_pickle, env_kwargs=env_kwargs, soil=soil
+    )
     out.mkdir(parents=True, exist_ok=True)
     _write(out, result)
     return result.summary

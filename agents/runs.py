@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 import shutil
 import signal
+import threading
 import time
 import traceback
 from collections.abc import Iterator
@@ -40,6 +41,7 @@ __all__ = [
     "latest_checkpoint",
     "looks_like_run",
     "read_status",
+    "resume_source",
     "save_replay_buffer",
     "load_replay_buffer",
     "save_state",
@@ -93,6 +95,17 @@ def latest_checkpoint(run: Path) -> Path | None:
         return None
     done = [p for p in folder.iterdir() if p.is_dir() and p.name.isdigit() and (p / "model.zip").is_file()]
     return max(done, key=lambda p: int(p.name)) if done else None
+
+
+def resume_source(run: Path) -> Path | None:
+    """The folder ``--resume run`` continues from: ``run`` itself when it holds a saved model and
+    config and was not left ``running`` or ``failed``, else its latest checkpoint (else ``run``
+    with a model, else None)."""
+    status = read_status(run)
+    source = run if (run / "model.zip").is_file() and (run / "config.yml").is_file() else None
+    if source is None or status.get("state") in ("running", "failed"):
+        source = latest_checkpoint(run) or source
+    return source
 
 
 # --------------------------------------------------------------------------------------
@@ -207,7 +220,14 @@ class StopOnSignal(BaseCallback):
 
 @contextmanager
 def stop_on_signals(stopper: StopOnSignal) -> Iterator[None]:
-    """SIGINT or SIGTERM asks ``stopper`` to end training cleanly; a second one interrupts at once."""
+    """SIGINT or SIGTERM asks ``stopper`` to end training cleanly; a second one interrupts at once.
+
+    Python delivers signals to the main thread only: in any other thread (a Ray Tune function
+    trainable runs in one) nothing is installed and the host process handles signals.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
 
     def handler(signum: int, frame: FrameType | None) -> None:
         if stopper.signal is not None:

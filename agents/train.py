@@ -126,12 +126,18 @@ def train(
     save_replay_buffer: bool = False,
     trust_pickle: bool = False,
     vec_env: str = "native",
+    num_threads: int | None = None,
+    extra_callbacks: Sequence[Any] = (),
 ) -> Path:
     """Train and return the run folder (see the module docstring).
 
     ``resume`` continues a run (its model, or its latest checkpoint when the model is missing);
     ``out`` must not hold another run unless ``force`` (which removes that run's files).
     SIGINT or SIGTERM saves a resumable state and returns; an exception marks the run failed.
+    ``num_threads`` is the thread count of the native VecEnv's batch step (default: every core);
+    ``extra_callbacks`` (SB3 callbacks) run after the evaluation and checkpoint callbacks of a
+    step, so they see that step's ``evaluations.npz`` and ``checkpoints/<steps>/``
+    (:mod:`agents.sweep` reports them to Ray Tune).
     """
     import torch
     from stable_baselines3.common.vec_env import VecNormalize
@@ -155,10 +161,7 @@ def train(
         resume = Path(resume)
         if not resume.is_dir():
             raise ConfigError(f"--resume {resume}: no such run folder")
-        status = runs.read_status(resume)
-        source = resume if (resume / "model.zip").is_file() and (resume / "config.yml").is_file() else None
-        if source is None or status.get("state") in ("running", "failed"):
-            source = runs.latest_checkpoint(resume) or source
+        source = runs.resume_source(resume)
         if source is None:
             raise ConfigError(
                 f"--resume {resume}: neither a model.zip with its config.yml nor a checkpoint to resume from"
@@ -188,10 +191,14 @@ def train(
         runs.clear_run(run)
     run.mkdir(parents=True, exist_ok=True)
 
-    venv = make_envs(cfg.n_envs, seed, cfg.env_kwargs, vec_env=vec_env)
+    venv = make_envs(cfg.n_envs, seed, cfg.env_kwargs, vec_env=vec_env, num_threads=num_threads)
     if vec_env == "native":
         eval_env = make_envs(
-            max(1, min(NATIVE_EVAL_ENVS, eval_episodes)), seed + 10_000, cfg.env_kwargs, vec_env="native"
+            max(1, min(NATIVE_EVAL_ENVS, eval_episodes)),
+            seed + 10_000,
+            cfg.env_kwargs,
+            vec_env="native",
+            num_threads=num_threads,
         )
     else:
         eval_env = make_envs(1, seed + 10_000, cfg.env_kwargs, vec_env="dummy")
@@ -265,6 +272,7 @@ def train(
             verbose=0,
         ),
         runs.RunCheckpoint(run, max(checkpoint_freq // cfg.n_envs, 1), config_doc, save_replay_buffer),
+        *extra_callbacks,
         stopper,
     ]
     runs.write_status(run, "running", resumed_from=str(source) if source else None)
