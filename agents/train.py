@@ -218,9 +218,12 @@ def train(
         model = load_model(
             algo, source, env_cfg, trust_pickle=trust_pickle, env=venv, device="cpu", tensorboard_log=str(run / "tb")
         )
-        for key in ("learning_rate", "clip_range"):  # restore the config's schedules
-            if key in cfg.algo_kwargs:
-                setattr(model, key, cfg.algo_kwargs[key])
+        if "learning_rate" in cfg.algo_kwargs:  # restore the config's schedules
+            model.learning_rate = cfg.algo_kwargs["learning_rate"]
+        if "clip_range" in cfg.algo_kwargs:  # PPO calls it as a schedule: a float needs wrapping
+            from stable_baselines3.common.utils import FloatSchedule
+
+            model.clip_range = FloatSchedule(cfg.algo_kwargs["clip_range"])
         if hasattr(model, "_setup_lr_schedule"):
             model._setup_lr_schedule()
         if save_replay_buffer:

@@ -114,7 +114,7 @@ def _small_config(tmp_path, algo):
     if algo == "ppo":
         text = (
             "RoverSoilDrop-v0:\n  n_envs: 2\n  n_timesteps: 256\n  policy: 'MlpPolicy'\n  normalize: true\n"
-            "  n_steps: 64\n  batch_size: 64\n  n_epochs: 1\n  learning_rate: lin_3e-4\n"
+            "  n_steps: 64\n  batch_size: 64\n  n_epochs: 1\n  learning_rate: lin_3e-4\n  clip_range: 0.2\n"
             '  policy_kwargs: "dict(net_arch=[16, 16], activation_fn=nn.Tanh)"\n'
         )
     else:
