@@ -165,7 +165,7 @@ def _int(path: Path, key: str, value: Any, low: int, high: float = math.inf) -> 
     if isinstance(value, float) and value.is_integer():
         value = int(value)
     if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
-        rng = f"[{low}, {high:g}]" if math.isfinite(high) else f">= {low}"
+        rng = f"in [{low}, {int(high)}]" if math.isfinite(high) else f">= {low}"
         raise _err(path, key, f"must be an integer {rng}, got {value!r}")
     return value
 

@@ -97,23 +97,30 @@ def interval_estimates(
 
     ``scores[key]`` is a ``(runs, tasks)`` matrix (or a list of them, resampled independently,
     for a statistic of two samples); intervals are ``(2, k)`` arrays (lower, upper) for a
-    statistic of ``k`` values. One ``numpy.random.RandomState(seed)`` drives every resample.
+    statistic of ``k`` values. The resamples are seeded by ``seed``: rliable 1.2's
+    ``StratifiedBootstrap`` draws its indices from numpy's global generator (not from the
+    ``random_state`` it is given), so that is seeded here and restored afterwards.
     """
     import warnings
 
     from rliable import library as rly
 
-    with warnings.catch_warnings():
-        # arch >= 7 deprecates random_state in favour of a Generator; rliable 1.2 passes a RandomState
-        warnings.filterwarnings("ignore", message="random_state is deprecated", category=FutureWarning)
-        points, intervals = rly.get_interval_estimates(
-            dict(scores),
-            func,
-            method="percentile",
-            reps=reps,
-            confidence_interval_size=CONFIDENCE,
-            random_state=np.random.RandomState(seed),
-        )
+    saved = np.random.get_state()  # noqa: NPY002 (rliable draws from the legacy global generator)
+    np.random.seed(seed)  # noqa: NPY002
+    try:
+        with warnings.catch_warnings():
+            # arch >= 7 deprecates random_state in favour of a Generator; rliable 1.2 passes a RandomState
+            warnings.filterwarnings("ignore", message="random_state is deprecated", category=FutureWarning)
+            points, intervals = rly.get_interval_estimates(
+                dict(scores),
+                func,
+                method="percentile",
+                reps=reps,
+                confidence_interval_size=CONFIDENCE,
+                random_state=np.random.RandomState(seed),
+            )
+    finally:
+        np.random.set_state(saved)  # noqa: NPY002
     return (
         {k: np.atleast_1d(np.asarray(v, dtype=float)) for k, v in points.items()},
         {k: np.asarray(v, dtype=float).reshape(2, -1) for k, v in intervals.items()},
@@ -206,7 +213,10 @@ def aggregate(configs: Sequence[Configuration], reps: int = DEFAULT_REPS, seed: 
 
 
 def improvement(
-    configs: Sequence[Configuration], baselines: Mapping[str, Mapping[str, float]], seed: int = 0
+    configs: Sequence[Configuration],
+    baselines: Mapping[str, Mapping[str, float]],
+    seed: int = 0,
+    reps: int = CURVE_REPS,
 ) -> list[dict[str, Any]]:
     """P(X > Y) with 95 % CIs for each pair of configurations of different algorithms at the same
     env setting, and for each configuration against each baseline at its env setting."""
@@ -227,7 +237,7 @@ def improvement(
             meta[name] = (x.label, base)
     if not pairs:
         return []
-    points, cis = interval_estimates(pairs, metrics.probability_of_improvement, CURVE_REPS, seed)
+    points, cis = interval_estimates(pairs, metrics.probability_of_improvement, reps, seed)
     return [
         {
             "x": meta[k][0],
@@ -266,7 +276,7 @@ def evaluate_baselines(study: Path, configs: Sequence[Configuration]) -> dict[st
     return out
 
 
-def _plots(configs: Sequence[Configuration], out: Path, seed: int) -> None:
+def _plots(configs: Sequence[Configuration], out: Path, seed: int, reps: int = CURVE_REPS) -> None:
     from rliable import library as rly
 
     from rover_soil_env.extras import pyplot
@@ -277,9 +287,7 @@ def _plots(configs: Sequence[Configuration], out: Path, seed: int) -> None:
     fig, ax = plt.subplots(figsize=(8, 4.5))
     curves = {c.label: c.curves for c in configs if c.curves is not None}
     if curves:
-        points, cis = interval_estimates(
-            {k: v[1] for k, v in curves.items()}, lambda s: np.mean(s, axis=0), CURVE_REPS, seed
-        )
+        points, cis = interval_estimates({k: v[1] for k, v in curves.items()}, lambda s: np.mean(s, axis=0), reps, seed)
         for j, (label, (steps, _)) in enumerate(curves.items()):
             st = style(j)
             ax.plot(steps, 100 * points[label], label=pretty_label(label), markersize=3, **st)
@@ -298,7 +306,7 @@ def _plots(configs: Sequence[Configuration], out: Path, seed: int) -> None:
     fig, ax = plt.subplots(figsize=(8, 4.5))
     scores = {c.label: np.asarray(c.heldout).reshape(-1, 1) for c in configs}
     if scores:
-        profiles, bands = interval_estimates(scores, lambda s: rly.score_distributions(s, TAUS), CURVE_REPS, seed)
+        profiles, bands = interval_estimates(scores, lambda s: rly.score_distributions(s, TAUS), reps, seed)
         for j, label in enumerate(scores):
             st = style(j)
             ax.plot(TAUS * 100, profiles[label], label=pretty_label(label), color=st["color"], ls=st["ls"])
@@ -325,8 +333,13 @@ def _pct(value: float) -> str:
     return "-" if value is None or math.isnan(value) else f"{100 * value:.1f}"
 
 
-def write_report(study: str | Path, reps: int = DEFAULT_REPS, seed: int = 0, baselines: bool = True) -> Path:
-    """Write ``STUDY_DIR/report/`` (see the module docstring); returns the report folder."""
+def write_report(
+    study: str | Path, reps: int = DEFAULT_REPS, seed: int = 0, baselines: bool = True, curve_reps: int = CURVE_REPS
+) -> Path:
+    """Write ``STUDY_DIR/report/`` (see the module docstring); returns the report folder.
+
+    ``reps`` resamples for mean and IQM, ``curve_reps`` for the curves, profiles and P(X > Y).
+    """
     study = Path(study)
     records = load_trials(study)
     configs = configurations(study, records)
@@ -334,7 +347,7 @@ def write_report(study: str | Path, reps: int = DEFAULT_REPS, seed: int = 0, bas
         raise ConfigError(f"{study}: no finished trial to report on")
     rows = aggregate(configs, reps, seed)
     base = evaluate_baselines(study, configs) if baselines else {}
-    poi = improvement(configs, base, seed)
+    poi = improvement(configs, base, seed, curve_reps)
     out = study / "report"
     out.mkdir(exist_ok=True)
     _write_csv(out / "configurations.csv", rows, list(rows[0]))
@@ -352,7 +365,7 @@ def write_report(study: str | Path, reps: int = DEFAULT_REPS, seed: int = 0, bas
         for t, s, h, w, u in zip(c.trials, c.seeds, c.heldout, c.wall_time_s, c.cpu_time_s)
     ]
     _write_csv(out / "trials.csv", trial_rows, list(trial_rows[0]))
-    _plots(configs, out, seed)
+    _plots(configs, out, seed, curve_reps)
 
     spec = json.loads((study / "study.json").read_text())
     unfinished = len(records) - sum(len(c.trials) for c in configs)
@@ -380,7 +393,7 @@ def write_report(study: str | Path, reps: int = DEFAULT_REPS, seed: int = 0, bas
     if poi:
         lines += [
             "",
-            f"Probability of improvement P(X > Y) over seeds (Mann-Whitney; 95 % bootstrap CI, {CURVE_REPS} "
+            f"Probability of improvement P(X > Y) over seeds (Mann-Whitney; 95 % bootstrap CI, {curve_reps} "
             "resamples); pairs at the same env setting:",
             "",
             "| X | Y | P(X > Y) [95 % CI] |",
