@@ -7,6 +7,7 @@ head``) ends quietly.
 
 from __future__ import annotations
 
+import argparse
 import importlib
 import importlib.util
 import sys
@@ -44,6 +45,13 @@ COMMANDS: dict[str, tuple[str, str, str, tuple[str, ...]]] = {
         ("matplotlib",),
     ),
 }
+
+
+def command_parser(command: str, description: str) -> argparse.ArgumentParser:
+    """The argument parser of ``rover-soil COMMAND`` (defaults shown in ``--help``)."""
+    return argparse.ArgumentParser(
+        prog=f"rover-soil {command}", description=description, formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
 
 
 def missing_modules(modules: Sequence[str]) -> list[str]:

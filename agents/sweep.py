@@ -571,11 +571,9 @@ def write_results(study: Path, statuses: dict[str, str] | None = None) -> list[d
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="rover-soil sweep",
-        description="Multi-seed training and hyperparameter sweeps on Ray Tune.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
-    )
+    from .cli import command_parser
+
+    p = command_parser("sweep", "Multi-seed training and hyperparameter sweeps on Ray Tune.")
     p.add_argument("--config", help="sweep file: a path or a packaged name (sweep)")
     p.add_argument("--out", help="study folder (default studies/<name>-<time>)")
     p.add_argument("--resume", metavar="STUDY_DIR", help="continue the study in this folder")

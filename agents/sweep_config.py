@@ -392,37 +392,29 @@ def load_sweep_config(path: str | Path) -> SweepConfig:
     failure = _mapping(path, "failure", doc.get("failure"), {"max_failures"})
     max_failures = _int(path, "failure.max_failures", failure.get("max_failures", 2), 0, 1000)
 
-    evaluation = _mapping(path, "evaluation", doc.get("evaluation"), {*_EVALUATION, "baselines"})
-    values = {k: evaluation.get(k, d) for k, d in (("episodes", 50), ("scenarios", 200), ("seed", 2024))}
-    for key, value in values.items():
+    storage = doc.get("storage_path")
+    if storage is not None and (not isinstance(storage, str) or not storage):
+        raise _err(path, "storage_path", f"must be a folder or a URI such as s3://bucket/studies, got {storage!r}")
+    cfg = SweepConfig(str(path), name, seeds, algorithms, dict(env_kwargs), env_space, storage_path=storage)
+    cfg.search_algorithm, cfg.num_samples, cfg.max_concurrent_trials = search_algorithm, num_samples, concurrent
+    cfg.scheduler, cfg.cpus_per_trial, cfg.max_failures = scheduler, cpus, max_failures
+    _load_evaluation(path, doc.get("evaluation"), cfg)
+    return cfg
+
+
+def _load_evaluation(path: Path, doc: Any, cfg: SweepConfig) -> None:
+    """The ``evaluation`` mapping into ``cfg`` (episodes, held-out scenarios and seed, baselines)."""
+    from .controllers import CLASSICAL
+
+    evaluation = _mapping(path, "evaluation", doc, {*_EVALUATION, "baselines"})
+    for key, attr in (("episodes", "eval_episodes"), ("scenarios", "scenarios"), ("seed", "eval_seed")):
+        value = evaluation.get(key, getattr(cfg, attr))
         try:
             check_value(f"evaluation.{key}", value, _EVALUATION[key])
         except ValueError as exc:
             raise ConfigError(f"{path}: {exc}") from None
-    baselines = evaluation.get("baselines", ["pump"])
-    from .controllers import CLASSICAL
-
+        setattr(cfg, attr, int(value))
+    baselines = evaluation.get("baselines", cfg.baselines)
     if not isinstance(baselines, list) or any(b not in CLASSICAL for b in baselines):
         raise _err(path, "evaluation.baselines", f"must be a list of {sorted(CLASSICAL)}, got {baselines!r}")
-    storage = doc.get("storage_path")
-    if storage is not None and (not isinstance(storage, str) or not storage):
-        raise _err(path, "storage_path", f"must be a folder or a URI such as s3://bucket/studies, got {storage!r}")
-    return SweepConfig(
-        path=str(path),
-        name=name,
-        seeds=seeds,
-        algorithms=algorithms,
-        env_kwargs=dict(env_kwargs),
-        env_space=env_space,
-        search_algorithm=search_algorithm,
-        num_samples=num_samples,
-        max_concurrent_trials=concurrent,
-        scheduler=scheduler,
-        cpus_per_trial=cpus,
-        max_failures=max_failures,
-        eval_episodes=int(values["episodes"]),
-        scenarios=int(values["scenarios"]),
-        eval_seed=int(values["seed"]),
-        baselines=list(baselines),
-        storage_path=storage,
-    )
+    cfg.baselines = list(baselines)

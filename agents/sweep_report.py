@@ -22,7 +22,6 @@ the baselines are kept in ``STUDY_DIR/baselines.json`` (evaluated once per env s
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 import math
@@ -417,26 +416,22 @@ def write_report(
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    p = argparse.ArgumentParser(
-        prog="rover-soil sweep-report",
-        description=__doc__.split("\n\n")[0],
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
-    )
+    from .cli import command_parser
+
+    p = command_parser("sweep-report", __doc__.split("\n\n")[0])
     p.add_argument("study", help="study folder of rover-soil sweep")
     p.add_argument("--reps", type=int, default=DEFAULT_REPS, help="bootstrap resamples of mean and IQM (>= 100)")
     p.add_argument("--seed", type=int, default=0, help="seed of the bootstrap (>= 0)")
     p.add_argument("--no-baselines", action="store_true", help="do not evaluate the classical baselines")
     args = p.parse_args(argv)
-    if args.reps < 100:
-        p.error(f"--reps must be >= 100, got {args.reps}")
-    if args.seed < 0:
-        p.error(f"--seed must be >= 0, got {args.seed}")
+    for name, value, low in (("--reps", args.reps, 100), ("--seed", args.seed, 0)):
+        if value < low:
+            p.error(f"{name} must be >= {low}, got {value}")
     try:
         out = write_report(args.study, args.reps, args.seed, baselines=not args.no_baselines)
     except ConfigError as exc:
         raise SystemExit(f"error: {exc}") from None
-    print((out / "report.md").read_text())
-    print(f"written to {out}")
+    print(f"{(out / 'report.md').read_text()}\nwritten to {out}")
     return 0
 
 
