@@ -7,6 +7,7 @@ head``) ends quietly.
 
 from __future__ import annotations
 
+import argparse
 import importlib
 import importlib.util
 import sys
@@ -31,6 +32,18 @@ COMMANDS: dict[str, tuple[str, str, str, tuple[str, ...]]] = {
     ),
     "tune": ("agents.tune", "tune the classical controllers on training scenarios", "rl", ("yaml",)),
     "benchmark": ("benchmarks.run", "speed and accuracy benchmarks", "rl", ("stable_baselines3", "torch", "yaml")),
+    "sweep": (
+        "agents.sweep",
+        "multi-seed training and hyperparameter sweeps on Ray Tune",
+        "sweep",
+        ("stable_baselines3", "torch", "yaml", "ray", "rliable", "matplotlib"),
+    ),
+    "sweep-report": (
+        "agents.sweep_report",
+        "statistics of a sweep: IQM, bootstrap CIs, curves, profiles",
+        "sweep",
+        ("yaml", "rliable", "matplotlib"),
+    ),
     "identify": (
         "agents.identify",
         "fit soil parameters to plate-sinkage tests, with uncertainty",
@@ -38,6 +51,13 @@ COMMANDS: dict[str, tuple[str, str, str, tuple[str, ...]]] = {
         ("matplotlib",),
     ),
 }
+
+
+def command_parser(command: str, description: str) -> argparse.ArgumentParser:
+    """The argument parser of ``rover-soil COMMAND`` (defaults shown in ``--help``)."""
+    return argparse.ArgumentParser(
+        prog=f"rover-soil {command}", description=description, formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
 
 
 def missing_modules(modules: Sequence[str]) -> list[str]:

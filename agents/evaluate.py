@@ -104,6 +104,12 @@ def scenario_set(count: int, seed: int, env_kwargs: dict[str, Any] | None = None
     return [Scenario(float(a), float(b), float(c), float(d)) for a, b, c, d in zip(n, k1, k2, h)]
 
 
+def suspension_for(env_kwargs: dict[str, Any] | None) -> str:
+    """The suspension setting whose damping ``env_kwargs`` has (``undamped`` for a damping ratio of 0)."""
+    zeta = (env_kwargs or {}).get("damping_ratio", SUSPENSIONS["damped"]["damping_ratio"])
+    return "undamped" if float(zeta) == 0.0 else "damped"
+
+
 def scenario_arrays(scenarios: Sequence[Scenario]) -> Scenarios:
     """The scenarios as the arrays of :class:`rover_soil_env.envs.Scenarios`."""
     return Scenarios(*(np.array([getattr(s, f) for s in scenarios], dtype=float) for f in Scenarios._fields))
@@ -366,7 +372,8 @@ def run_evaluation(
 ) -> Evaluation:
     """Run every controller on the same scenario set of one suspension setting.
 
-    ``env_kwargs`` are merged over the project config's, and the suspension's over both;
+    The suspension's env arguments are merged over the project config's, and ``env_kwargs``
+    over both;
     ``soil`` fixes every scenario's soil. ``controllers`` defaults to
     :data:`DEFAULT_CONTROLLERS` (without ``passive`` for ``undamped``, where it is the reference).
     The oracle's labels are ``labels_dir/<labels_name>`` (default: the shipped labels of the
@@ -378,7 +385,7 @@ def run_evaluation(
         controllers = [c for c in DEFAULT_CONTROLLERS if not (suspension == "undamped" and c == "passive")]
     project = load_project_config(project_config)
     ev_cfg = project.get("evaluation", {})
-    env_kwargs = {**ev_cfg.get("env_kwargs", {}), **(env_kwargs or {}), **SUSPENSIONS[suspension]}
+    env_kwargs = {**ev_cfg.get("env_kwargs", {}), **SUSPENSIONS[suspension], **(env_kwargs or {})}
     params = tuned_controller_params()
     params.update(project.get("controllers", {}))
     scen = scenario_set(scenarios, seed, env_kwargs, soil)
@@ -566,11 +573,13 @@ def evaluate(
     trust_pickle: bool = False,
     soil: Any = None,
     suspensions: Sequence[str] = tuple(SUSPENSIONS),
+    env_kwargs: dict[str, Any] | None = None,
 ) -> dict[str, dict[str, dict[str, float]]]:
     """Run the evaluation; returns ``{suspension: {controller: metrics}}`` and writes the files into ``out``.
 
     ``out`` defaults to a new ``results/eval-<time>`` folder; an existing results or run folder
-    is refused unless ``force``.
+    is refused unless ``force``. ``env_kwargs`` are merged over the project config's and the
+    setting's (a sweep trial evaluates on its own env setting; see :func:`suspension_for`).
     """
     from .runs import looks_like_run
 
@@ -583,7 +592,16 @@ def evaluate(
         raise ValueError(f"--out {out}: already holds results or a run; pass --force to overwrite its results")
     results = [
         run_evaluation(
-            controllers, scenarios, seed, project_config, showcase, progress, trust_pickle, soil=soil, suspension=name
+            controllers,
+            scenarios,
+            seed,
+            project_config,
+            showcase,
+            progress,
+            trust_pickle,
+            env_kwargs=env_kwargs,
+            soil=soil,
+            suspension=name,
         )
         for name in suspensions
     ]
