@@ -63,7 +63,7 @@ from .feasibility import (
     oracle_labels,
     save_labels,
 )
-from .scores import normalized_scores, score_summary
+from .scores import bootstrap_interval, normalized_scores, score_summary
 
 BODY_ACCELERATION = observation_index("body_acceleration")
 POLICY_DIR = Path(__file__).parent / "policies"
@@ -453,8 +453,13 @@ def _score(result: Evaluation) -> None:
     if feasible is not None:
         common &= feasible
     result.common = common
+    ref_success = success.get(REFERENCE)
     for label, res in result.per_scenario.items():
         s = result.summary[label]
+        if ref_success is not None:  # paired over scenarios: does this controller beat the reference?
+            diff = success[label].astype(float) - ref_success.astype(float)
+            s["success_vs_ref"] = float(diff.mean())
+            s["success_vs_ref_lo"], s["success_vs_ref_hi"] = bootstrap_interval(diff, _mean)
         s["success_feasible"] = (
             float(success[label][feasible].mean()) if feasible is not None and feasible.any() else math.nan
         )
@@ -479,9 +484,15 @@ def _score(result: Evaluation) -> None:
             s["time_vs_oracle_s"] = float(np.median(t_mine) - np.median(t_ref)) if both.any() else math.nan
 
 
-def _ci(s: dict[str, float], key: str) -> str:
+def _mean(x: np.ndarray, axis: int = -1) -> np.ndarray:
+    return np.mean(x, axis=axis)
+
+
+def _ci(s: dict[str, float], key: str, percent: bool = False) -> str:
     if math.isnan(s.get(key, math.nan)):
         return "-"
+    if percent:
+        return f"{100 * s[key]:+.1f} [{100 * s[key + '_lo']:+.1f}, {100 * s[key + '_hi']:+.1f}]"
     return f"{s[key]:.2f} [{s[key + '_lo']:.2f}, {s[key + '_hi']:.2f}]"
 
 
@@ -489,12 +500,14 @@ def markdown_table(result: Evaluation) -> str:
     """The main table of one suspension setting (Markdown)."""
     n_feasible = int(result.oracle.success.sum()) if result.oracle is not None else None
     n_common = int(result.common.sum())
+    n_scored = int(np.isfinite(next(iter(result.scores.values()))).sum()) if result.scores else 0
     feas = f"success on oracle-feasible ({n_feasible})" if n_feasible is not None else "success on oracle-feasible"
     head = [
         "controller",
         "success",
+        "vs reference [points, 95 % CI]",
         feas,
-        "score mean [95 % CI]",
+        f"score mean [95 % CI] ({n_scored} scored)",
         "score IQM [95 % CI]",
         f"t pull-out [s] ({n_common} common)",
         "energy [J]",
@@ -507,6 +520,7 @@ def markdown_table(result: Evaluation) -> str:
         cells = [
             result.descriptions.get(name, name),
             f"{s['success_rate']:.1%}",
+            _ci(s, "success_vs_ref", percent=True) if name != REFERENCE else "(reference)",
             _fmt(s["success_feasible"], "{:.1%}"),
             _ci(s, "score_mean"),
             _ci(s, "score_iqm"),
@@ -545,7 +559,10 @@ def report_markdown(results: Sequence[Evaluation]) -> str:
         parts.append(markdown_table(ev))
         notes = [
             "Score: (R - R_passive) / (R_oracle - R_passive) per scenario, R_passive = zero force on this rover; "
-            "mean and interquartile mean over scenarios with 95 % percentile bootstrap intervals.",
+            "mean and interquartile mean over the scored scenarios (those where the oracle gains at least "
+            "0.5 over zero force; agents/scores.py) with 95 % percentile bootstrap intervals.",
+            f"vs reference: success minus that of {REFERENCE} (no actuator, damping 0), paired over the scenarios, "
+            "in percentage points with a 95 % bootstrap interval: an interval above 0 beats the paper's rover.",
             f"Time, energy, peak acceleration and final rut: medians over the {int(ev.common.sum())} scenarios that "
             "every actuated controller and the oracle solve (* a zero-force row: over those of them it solves).",
         ]
@@ -621,6 +638,9 @@ def default_out() -> Path:
 SUMMARY_COLUMNS = (
     "success_rate",
     "success_feasible",
+    "success_vs_ref",
+    "success_vs_ref_lo",
+    "success_vs_ref_hi",
     "score_mean",
     "score_mean_lo",
     "score_mean_hi",

@@ -30,7 +30,7 @@ import numpy as np
 
 from rover_soil_env.envs.config import EnvConfig, Scenarios
 
-from .oracle import OraclePlan, OracleSettings, plan_scenarios
+from .oracle import OraclePlan, OracleSettings, available_workers, plan_scenarios
 
 #: The two suspension settings of the evaluation: env arguments of each.
 SUSPENSIONS: dict[str, dict[str, Any]] = {
@@ -112,11 +112,9 @@ def save_labels(labels: Labels, out: Path, name: str) -> tuple[Path, Path]:
     }
     jpath, npath = out / f"{name}.json", out / f"{name}.npz"
     jpath.write_text(json.dumps(doc, indent=1, allow_nan=True) + "\n")
-    np.savez_compressed(
-        npath,
-        actions=labels.actions.astype(np.float32),
-        **{f: np.asarray(x) for f, x in zip(Scenarios._fields, labels.scenarios)},
-    )
+    arrays: dict[str, Any] = {f: np.asarray(x) for f, x in zip(Scenarios._fields, labels.scenarios)}
+    arrays["actions"] = labels.actions.astype(np.float32)
+    np.savez_compressed(npath, **arrays)
     return jpath, npath
 
 
@@ -154,7 +152,11 @@ def oracle_labels(
     meta: dict[str, Any] | None = None,
 ) -> Labels:
     """Plan the oracle on ``scenarios`` and return its labels (timed)."""
+    import os
+
     settings = settings or OracleSettings()
+    workers = workers or available_workers()
+    load_start = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     start = time.perf_counter()
     plans = plan_scenarios(scenarios, env_kwargs, settings, workers=workers, progress=progress)
     info = {
@@ -162,6 +164,7 @@ def oracle_labels(
         "settings": asdict(settings),
         "wall_time_s": round(time.perf_counter() - start, 1),
         "workers": workers,
+        "load_average_1min_start_end": [load_start, os.getloadavg()[0] if hasattr(os, "getloadavg") else None],
     }
     return labels_from_plans(plans, scenarios, env_kwargs, info)
 

@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field, fields
 from typing import Any
@@ -462,8 +462,8 @@ def plan_batch(
     for rnd in range(int(rounds.max(initial=0))):
         act = np.nonzero(rounds > rnd)[0]
         cand = np.empty((act.size, pop, horizon))
-        for a_i, s in enumerate(act):
-            rng = rngs[s]
+        for a_i, sc in enumerate(act):
+            rng = rngs[sc]
             half = pop // 2
             noise = np.concatenate(
                 [
@@ -471,17 +471,17 @@ def plan_batch(
                     rng.standard_normal((pop - half, horizon)),
                 ]
             )
-            cand[a_i] = np.clip(mean[s] + std[s] * noise, -1.0, 1.0)
-            cand[a_i, 0] = inc.rank_plan[s]  # the incumbent stays in the population
+            cand[a_i] = np.clip(mean[sc] + std[sc] * noise, -1.0, 1.0)
+            cand[a_i, 0] = inc.rank_plan[sc]  # the incumbent stays in the population
         flat_c = cand.reshape(-1, horizon)
         o = rollout(cfg, _repeat(_take(scenarios, act), np.full(act.size, pop)), flat_c)
         counts[act] += pop
         inc.offer(np.repeat(act, pop), flat_c, o, "cem")
         r = o.rank().reshape(act.size, pop)
-        for a_i, s in enumerate(act):
+        for a_i, sc in enumerate(act):
             elites = cand[a_i, np.argsort(-r[a_i], kind="stable")[:n_elite]]
-            mean[s] = elites.mean(axis=0)
-            std[s] = np.maximum(elites.std(axis=0), settings.min_std)
+            mean[sc] = elites.mean(axis=0)
+            std[sc] = np.maximum(elites.std(axis=0), settings.min_std)
 
     # refinement of the best plan by rank: every step up to its end, a few values each
     for _ in range(settings.refine_passes):
@@ -541,6 +541,11 @@ def _plan_chunk(args: tuple[dict[str, Any], tuple[np.ndarray, ...], list[int], O
     return plan_batch(EnvConfig(**env_kwargs), Scenarios(*arrays), indices, settings)
 
 
+def available_workers() -> int:
+    """The cores this process may use (the default size of the planning pool)."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+
 def plan_scenarios(
     scenarios: Scenarios,
     env_kwargs: dict[str, Any] | None = None,
@@ -558,7 +563,7 @@ def plan_scenarios(
     EnvConfig(**env_kwargs)  # validate before forking
     count = len(scenarios.n)
     if workers is None:
-        workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+        workers = available_workers()
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
     chunk = max(1, min(chunk, math.ceil(count / workers)))
@@ -574,7 +579,7 @@ def plan_scenarios(
 
         ctx = multiprocessing.get_context("forkserver")
         with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-            futures = pool.map(_plan_chunk, jobs)
+            futures: Iterable[list[OraclePlan]] = pool.map(_plan_chunk, jobs)
             if progress:
                 from tqdm.auto import tqdm
 

@@ -7,8 +7,14 @@ The normalised score of a controller on a scenario is
 with ``R`` the episode return, ``R_passive`` the return of zero actuator force on the same
 rover and scenario, and ``R_oracle`` the oracle's (:mod:`agents.oracle`): 0 is doing
 nothing, 1 is the oracle. A scenario where the oracle gains less than :data:`MIN_HEADROOM`
-over zero force (nothing to gain there) has no score and is left out of the aggregates
-(their number is reported). Aggregates are the mean and the interquartile mean (IQM, the mean
+(0.5) over zero force has no score and is left out of the aggregates (their number is
+reported): there zero force already escapes (or nothing does) and only the fine terms of the
+reward are at stake, a few hundredths of return, so the ratio divides by almost nothing. On the
+default damped set the oracle's gain is either below 0.1 or above 9 (scenarios that zero force
+fails and the oracle solves), so any threshold in [0.1, 9] gives the same scores there; with a
+purely numerical threshold (1e-6) the means are dominated by those ill-conditioned scenarios.
+How controllers compare on the fine terms is reported directly (energy and time against the
+oracle's, :func:`agents.evaluate.oracle_table`). Aggregates are the mean and the interquartile mean (IQM, the mean
 of the middle 50 %, Agarwal et al. 2021) over scenarios, with 95 % percentile bootstrap
 intervals from :func:`scipy.stats.bootstrap` (seeded, so tables are reproducible).
 """
@@ -19,8 +25,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-#: Least oracle gain over zero force [return units] for a scenario to have a normalised score.
-MIN_HEADROOM = 1e-6
+#: Least oracle gain over zero force [return units] for a scenario to have a normalised score:
+#: 5 % of the success bonus, half a second of pull-out time or 50 J by the reward's rates.
+MIN_HEADROOM = 0.5
 #: Bootstrap resamples and seed of every interval of the evaluation.
 BOOTSTRAP_RESAMPLES = 2000
 BOOTSTRAP_SEED = 0

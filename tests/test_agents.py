@@ -218,7 +218,10 @@ def test_evaluation_is_deterministic_and_writes_outputs(tmp_path):
         for f in ("success_vs_soil", "timeseries"):
             assert (tmp_path / "a" / f"{f}_{setting}.png").is_file()
     rows = list(csv.DictReader((tmp_path / "a" / "results.csv").open()))
-    assert [(r["suspension"], r["controller"]) for r in rows][:2] == [("damped", "passive-undamped"), ("damped", "passive")]
+    assert [(r["suspension"], r["controller"]) for r in rows][:2] == [
+        ("damped", "passive-undamped"),
+        ("damped", "passive"),
+    ]
     # independent: passive-undamped is the same rover and controller in both settings
     ref = [r for r in rows if r["controller"] == "passive-undamped"]
     assert ref[0]["success_rate"] == ref[1]["success_rate"] and ref[0]["return_mean"] == ref[1]["return_mean"]

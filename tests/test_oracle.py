@@ -108,7 +108,9 @@ def test_labels_round_trip_match_and_stale_detection(tmp_path):
 
 
 def test_normalised_score_is_zero_for_passive_and_one_for_the_oracle_and_csv_agrees(tmp_path):
-    summary = evaluate(["passive", "pump", ORACLE], scenarios=8, seed=9, out=tmp_path, progress=False, suspensions=["damped"])
+    summary = evaluate(
+        ["passive", "pump", ORACLE], scenarios=8, seed=9, out=tmp_path, progress=False, suspensions=["damped"]
+    )
     s = summary["damped"]
     assert s["passive"]["score_mean"] == 0.0 and s["passive"]["score_iqm"] == 0.0
     assert s[ORACLE]["score_mean"] == pytest.approx(1.0, abs=1e-12) and s[ORACLE]["success_feasible"] == 1.0

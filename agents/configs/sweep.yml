@@ -6,14 +6,13 @@ name: headline
 seeds: 5
 algorithms:
   ppo:
-    config: ppo                 # configs/ppo.yml: 64 native envs x 64 steps (about 155 s for 2 M steps)
-    timesteps: 2000000
+    config: ppo                 # configs/ppo.yml: 64 native envs x 64 steps, for 1 M steps (half the
+    timesteps: 1000000          # shipped run's 2 M: PPO reaches 93 % at about 200 k; 2-5 min per trial)
     eval_freq: 100000
   sac:
-    config: sac                 # configs/sac.yml on 8 native envs, one env-step per update of 4 gradient
-    timesteps: 30000            # steps (benchmarks/configs/sac_native8.yml): about 150 s for 30 k steps
+    config: sac_native          # configs/sac_native.yml (the shipped SAC's config: 8 native envs, 4 gradient
+    timesteps: 30000            # steps per env-step) for 30 k steps, about 150 s (the shipped SAC had 100 k)
     eval_freq: 5000
-    hyperparameters: {n_envs: 8, train_freq: 1, gradient_steps: 4}
 search_space:
   env_kwargs:
     damping_ratio: {grid: [0.3, 0.0]}

@@ -1,33 +1,5 @@
 algo: ppo
 config_file: configs/ppo.yml
-hyperparameters:
-  n_envs: 8
-  n_timesteps: 2000000.0
-  policy: MlpPolicy
-  normalize: true
-  n_steps: 256
-  batch_size: 512
-  gamma: 0.99
-  gae_lambda: 0.95
-  n_epochs: 10
-  ent_coef: 0.0
-  learning_rate: 0.0003
-  clip_range: 0.2
-  policy_kwargs: dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-0.5)
-n_envs: 8
-env_kwargs: {}
-normalize:
-  norm_obs: true
-  norm_reward: true
-seed: 0
-total_timesteps: 2000896
-history:
-- timesteps: 2000000
-  seed: 0
-  wall_time_s: 880.6
-  resumed: false
-eval_freq: 20000
-eval_episodes: 50
 observation_spec:
   env_id: RoverSoilDrop-v0
   version: 1
@@ -39,3 +11,32 @@ observation_spec:
   - wheel_depth
   - contact
   - last_action
+hyperparameters:
+  n_envs: 64
+  n_timesteps: 2000000.0
+  policy: MlpPolicy
+  normalize: true
+  n_steps: 64
+  batch_size: 1024
+  gamma: 0.99
+  gae_lambda: 0.95
+  n_epochs: 10
+  ent_coef: 0.0
+  learning_rate: 0.0003
+  clip_range: 0.2
+  policy_kwargs: dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-0.5)
+n_envs: 64
+env_kwargs: {}
+normalize:
+  norm_obs: true
+  norm_reward: true
+seed: 0
+total_timesteps: 2002944
+history:
+- timesteps: 2000000
+  seed: 0
+  wall_time_s: 173.9
+  resumed: false
+  state: completed
+eval_freq: 100000
+eval_episodes: 50

@@ -1,34 +1,5 @@
 algo: sac
-config_file: configs/sac.yml
-hyperparameters:
-  n_envs: 1
-  n_timesteps: 250000.0
-  policy: MlpPolicy
-  normalize: '{''norm_obs'': True, ''norm_reward'': False}'
-  learning_rate: 0.00073
-  buffer_size: 300000
-  batch_size: 256
-  gamma: 0.99
-  tau: 0.02
-  train_freq: 4
-  gradient_steps: 2
-  learning_starts: 5000
-  ent_coef: auto
-  policy_kwargs: dict(net_arch=[128, 128])
-n_envs: 1
-env_kwargs: {}
-normalize:
-  norm_obs: true
-  norm_reward: false
-seed: 0
-total_timesteps: 250000
-history:
-- timesteps: 250000
-  seed: 0
-  wall_time_s: 1183.9
-  resumed: false
-eval_freq: 10000
-eval_episodes: 50
+config_file: configs/sac_native.yml
 observation_spec:
   env_id: RoverSoilDrop-v0
   version: 1
@@ -40,3 +11,33 @@ observation_spec:
   - wheel_depth
   - contact
   - last_action
+hyperparameters:
+  n_envs: 8
+  n_timesteps: 100000.0
+  policy: MlpPolicy
+  normalize: '{''norm_obs'': True, ''norm_reward'': False}'
+  learning_rate: 0.00073
+  buffer_size: 300000
+  batch_size: 256
+  gamma: 0.99
+  tau: 0.02
+  train_freq: 1
+  gradient_steps: 4
+  learning_starts: 5000
+  ent_coef: auto
+  policy_kwargs: dict(net_arch=[128, 128])
+n_envs: 8
+env_kwargs: {}
+normalize:
+  norm_obs: true
+  norm_reward: false
+seed: 0
+total_timesteps: 100000
+history:
+- timesteps: 100000
+  seed: 0
+  wall_time_s: 929.5
+  resumed: false
+  state: completed
+eval_freq: 5000
+eval_episodes: 50

@@ -1,6 +1,6 @@
 !!python/object/apply:collections.OrderedDict
 - - - batch_size
-    - 512
+    - 1024
   - - clip_range
     - 0.2
   - - ent_coef
@@ -12,11 +12,11 @@
   - - learning_rate
     - 0.0003
   - - n_envs
-    - 8
+    - 64
   - - n_epochs
     - 10
   - - n_steps
-    - 256
+    - 64
   - - n_timesteps
     - 2000000.0
   - - normalize

@@ -8,15 +8,15 @@
   - - gamma
     - 0.99
   - - gradient_steps
-    - 2
+    - 4
   - - learning_rate
     - 0.00073
   - - learning_starts
     - 5000
   - - n_envs
-    - 1
+    - 8
   - - n_timesteps
-    - 250000.0
+    - 100000.0
   - - normalize
     - '{''norm_obs'': True, ''norm_reward'': False}'
   - - policy
@@ -26,4 +26,4 @@
   - - tau
     - 0.02
   - - train_freq
-    - 4
+    - 1

@@ -1,0 +1,46 @@
+algo: sac
+config_file: configs/sac_undamped.yml
+observation_spec:
+  env_id: RoverSoilDrop-v0
+  version: 1
+  names:
+  - stroke
+  - stroke_rate
+  - body_velocity
+  - body_acceleration
+  - wheel_depth
+  - contact
+  - last_action
+hyperparameters:
+  n_envs: 8
+  n_timesteps: 100000.0
+  policy: MlpPolicy
+  normalize: '{''norm_obs'': True, ''norm_reward'': False}'
+  learning_rate: 0.00073
+  buffer_size: 300000
+  batch_size: 256
+  gamma: 0.99
+  tau: 0.02
+  train_freq: 1
+  gradient_steps: 4
+  learning_starts: 5000
+  ent_coef: auto
+  policy_kwargs: dict(net_arch=[128, 128])
+  env_kwargs:
+    damping_ratio: 0.0
+n_envs: 8
+env_kwargs:
+  damping_ratio: 0.0
+normalize:
+  norm_obs: true
+  norm_reward: false
+seed: 0
+total_timesteps: 100000
+history:
+- timesteps: 100000
+  seed: 0
+  wall_time_s: 728.4
+  resumed: false
+  state: completed
+eval_freq: 5000
+eval_episodes: 50
