@@ -554,7 +554,7 @@ def report_markdown(results: Sequence[Evaluation]) -> str:
     parts = []
     for ev in results:
         n = len(ev.scenarios)
-        parts.append(f"### {SUSPENSION_TITLES[ev.suspension]} ({ev.suspension})\n")
+        parts.append(f"#### {SUSPENSION_TITLES[ev.suspension]} ({ev.suspension})\n")
         parts.append(f"{n} scenarios, seed {ev.seed}.\n")
         parts.append(markdown_table(ev))
         notes = [

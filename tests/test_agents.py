@@ -209,7 +209,7 @@ def test_train_cli_reports_config_errors(tmp_path):
 def test_evaluation_is_deterministic_and_writes_outputs(tmp_path):
     names = ["passive-undamped", "passive", "pump", "capacity-pump"]
     a = evaluate(names, scenarios=5, seed=7, out=tmp_path / "a", progress=False)
-    b = evaluate(names, scenarios=5, seed=7, out=tmp_path / "b", progress=False)
+    evaluate(names, scenarios=5, seed=7, out=tmp_path / "b", progress=False)
     assert (tmp_path / "a" / "results.csv").read_text() == (tmp_path / "b" / "results.csv").read_text()
     assert list(a) == ["damped", "undamped"]  # both suspension settings by default
     for f in ("results.md", "results.csv", "per_scenario.csv"):
