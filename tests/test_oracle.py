@@ -22,7 +22,7 @@ from agents.evaluate import (
     scenario_set,
 )
 from agents.feasibility import SUSPENSIONS, load_labels, oracle_labels, save_labels, shipped_labels
-from agents.oracle import OracleSettings, plan_scenarios, rollout
+from agents.oracle import OracleSettings, plan_scenarios, record_closed_loop, rollout, seed_controllers
 from agents.scores import bootstrap_interval, iqm, normalized_scores, score_summary
 from rover_soil_env.envs.config import EnvConfig, Scenarios
 from rover_soil_env.envs.spec import ENV_ID
@@ -59,9 +59,13 @@ def test_oracle_solves_a_known_feasible_scenario_that_passive_and_every_controll
     scen = _one(HARD)
     cfg = EnvConfig(**SUSPENSIONS["damped"])
     assert not rollout(cfg, scen, np.zeros((1, 1))).success[0]  # zero force fails
+    # the classical controllers fail it (closed loop, recorded: their replay is their episode)
+    labels = ["pump", "capacity-pump"]
+    factories = [f for label, f in seed_controllers() if label in labels]
+    recorded = record_closed_loop(cfg, scen, factories)[:, 0, :]
+    assert not rollout(cfg, Scenarios(*(np.repeat(x, 2) for x in scen)), recorded).success.any()
     (plan,) = plan_scenarios(scen, SUSPENSIONS["damped"], OracleSettings(population=128, rounds=8), workers=1)
     assert plan.outcome["success"], plan.outcome
-    assert plan.source in ("cem", "refine")  # no classical seed solved it
     # its plan replays to the same episode in the plain env
     ret, success, steps = _replay_in_plain_env(scen, plan.actions, **SUSPENSIONS["damped"])
     assert success and steps * 0.02 == pytest.approx(plan.outcome["time"], abs=1e-12)
