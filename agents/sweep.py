@@ -366,6 +366,11 @@ def _init_ray(address: str | None, cpus: int | None) -> None:
 
     if ray.is_initialized():
         return
+    if not address:
+        # Ray starts its workers at nice 15: next to two busy processes on this 2-core machine
+        # the trials got 5 % of a core each. An embedded instance runs them at the driver's
+        # priority instead (set RAY_worker_niceness to keep Ray's default).
+        os.environ.setdefault("RAY_worker_niceness", "0")
     kwargs: dict[str, Any] = {"address": address} if address else {"num_cpus": cpus or os.cpu_count() or 1}
     context = ray.init(log_to_driver=False, **kwargs)
     url = getattr(context, "dashboard_url", None)
