@@ -332,3 +332,18 @@ def test_killed_sweep_resumes_without_rerunning_the_finished_trial(tmp_path):
     assert [a["outcome"] for a in second["attempts"]][-1] == "completed"
     resolved = yaml.safe_load((study / "trials" / second["trial"] / "config.yml").read_text())
     assert resolved["total_timesteps"] == 2048
+
+
+def test_embedded_ray_runs_trials_at_the_drivers_priority():
+    """Ray's default worker niceness (15) starved trials next to other work; the embedded instance uses 0."""
+    code = (
+        "import os, ray\n"
+        "from agents.sweep import _init_ray\n"
+        "_init_ray(None, 1)\n"
+        "print('nice', ray.get(ray.remote(lambda: os.nice(0)).remote()))\n"
+        "ray.shutdown()\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "RAY_worker_niceness"}
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "nice 0" in proc.stdout
