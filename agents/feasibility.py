@@ -175,15 +175,20 @@ def build_parser() -> argparse.ArgumentParser:
         description="Plan the oracle (an upper bound that knows the soil) on an evaluation set and write its labels.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    p.add_argument("--suspension", default="damped", choices=list(SUSPENSIONS))
+    p.add_argument("--suspension", default="damped", choices=list(SUSPENSIONS), help="damped: damping 0.3; undamped: 0")
     p.add_argument("--scenarios", type=int, default=200, help="size of the evaluation set")
     p.add_argument("--seed", type=int, default=2024, help="evaluation seed (the set of rover-soil evaluate)")
-    p.add_argument("--workers", type=int, help="processes (default: every core)")
-    p.add_argument("--out", help="folder of the labels (default: a new results/oracle-<time>)")
-    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--workers", type=int, help="processes (None: every core)")
+    p.add_argument("--out", help="folder of the labels (None: a new results/oracle-<time>)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     defaults = OracleSettings()
     for name in ("population", "rounds", "hard_rounds", "refine_passes"):
-        p.add_argument(f"--{name.replace('_', '-')}", type=int, default=getattr(defaults, name), help="search budget")
+        p.add_argument(
+            f"--{name.replace('_', '-')}",
+            type=int,
+            default=getattr(defaults, name),
+            help="search budget (agents.oracle.OracleSettings)",
+        )
     return p
 
 
