@@ -44,6 +44,14 @@ class Controller:
         """Action in [-1, 1], shape (1,), float32."""
         raise NotImplementedError
 
+    #: True when :meth:`act_batch` serves a whole batch of episodes (the evaluator then uses
+    #: one instance for all of them instead of one copy per episode).
+    batched: ClassVar[bool] = False
+
+    def act_batch(self, obs: np.ndarray) -> np.ndarray:
+        """Actions (N, 1) float32 for observations (N, n_obs), for a ``batched`` controller."""
+        raise NotImplementedError
+
     def describe(self) -> str:
         return self.name
 
@@ -52,9 +60,13 @@ class Passive(Controller):
     """Zero actuator force: the passive suspension with the env's damping ratio."""
 
     name = "passive"
+    batched: ClassVar[bool] = True
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         return np.zeros(1, dtype=np.float32)
+
+    def act_batch(self, obs: np.ndarray) -> np.ndarray:
+        return np.zeros((obs.shape[0], 1), dtype=np.float32)
 
 
 class PassiveUndamped(Passive):
@@ -235,8 +247,13 @@ class PolicyController(Controller):
         self.policy.check_env(config)
         super().reset(config)
 
+    batched: ClassVar[bool] = True
+
     def act(self, obs: np.ndarray) -> np.ndarray:
         return np.asarray(self.policy.predict(obs), dtype=np.float32).reshape(1)
+
+    def act_batch(self, obs: np.ndarray) -> np.ndarray:
+        return np.asarray(self.policy.predict(obs), dtype=np.float32).reshape(-1, 1)
 
 
 CLASSICAL = {"passive": Passive, "passive-undamped": PassiveUndamped, "pump": Pump, "capacity-pump": CapacityPump}

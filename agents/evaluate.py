@@ -161,8 +161,8 @@ def run_batch(
     """One episode of ``ctl`` on every scenario at once, in one native vector env.
 
     Every env starts its own scenario (``reset(options={"scenarios": ...})``); a trained policy
-    acts on the whole batch of observations in one call, a plan replay on its plans, a
-    classical controller through one copy per scenario (``make()``). An env's episode ends at
+    (and any ``batched`` controller) acts on the whole batch of observations in one call, a plan
+    replay on its plans, any other controller through one copy per scenario (``make()``). An env's episode ends at
     its first termination or truncation (250 steps); what it does afterwards is not recorded.
     ``showcase`` keeps the time series of that scenario; ``progress`` is the label of a
     progress bar.
@@ -170,13 +170,11 @@ def run_batch(
     from rover_soil_env.envs import RoverSoilDropVectorEnv
     from rover_soil_env.envs.spec import DEFAULT_MAX_EPISODE_STEPS
 
-    from .controllers import PolicyController
-
     count = len(scenarios)
     venv = RoverSoilDropVectorEnv(num_envs=count, max_episode_steps=DEFAULT_MAX_EPISODE_STEPS, **env_kwargs)
     obs, info = venv.reset(seed=0, options={"scenarios": scenario_arrays(scenarios)})
     copies: list[Controller] = []
-    if isinstance(ctl, PolicyController | PlanReplay):
+    if isinstance(ctl, PlanReplay) or ctl.batched:
         ctl.reset(venv.config)
     else:
         copies = [make() for _ in range(count)]
@@ -201,12 +199,12 @@ def run_batch(
     for t in steps:
         if isinstance(ctl, PlanReplay):
             actions = ctl.actions(t)
-        elif copies:
+        elif ctl.batched:
+            actions = ctl.act_batch(obs)
+        else:
             actions = np.stack(
                 [c.act(o) if not d else np.zeros(1, dtype=np.float32) for c, o, d in zip(copies, obs, done)]
             )
-        else:
-            actions = ctl.policy.predict(obs)  # type: ignore[attr-defined]
         obs, rew, terminated, truncated, info = venv.step(actions)
         live = ~done
         ret[live] += rew[live]
