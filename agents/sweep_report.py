@@ -297,7 +297,8 @@ def _plots(configs: Sequence[Configuration], out: Path, seed: int, reps: int = C
             st = style(j)
             ax.plot(steps, 100 * points[label], label=pretty_label(label), markersize=3, **st)
             ax.fill_between(steps, 100 * cis[label][0], 100 * cis[label][1], color=st["color"], alpha=0.2)
-    ax.set_xlabel("training timesteps")
+    ax.set_xscale("log")  # SAC runs 30 k steps, PPO 1 M: a linear axis hides SAC
+    ax.set_xlabel("training timesteps (log scale)")
     ax.set_ylabel("evaluation success [%]")
     ax.set_ylim(0, 100)
     ax.set_title("Learning curves: mean over seeds, 95 % bootstrap band")
