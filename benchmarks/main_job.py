@@ -3,7 +3,7 @@
     python -m benchmarks.main_job
 
 Runs the installed command in a fresh process (imports, the numba cache, the policies and the
-evaluation of 6 controllers on 200 scenarios included) and reports its wall time next to the
+evaluation of 7 controllers, the oracle replayed, on 200 scenarios and both suspensions included) and reports its wall time next to the
 same process doing only its imports, measured in the same run.
 """
 
@@ -40,7 +40,7 @@ def main_job_table(repeats: int = 3) -> str:
     ev, imp = statistics.median(evaluate), statistics.median(bare)
     return "\n".join(
         [
-            f"`rover-soil evaluate` on defaults (6 controllers x 200 scenarios), fresh process, median of {repeats}.",
+            f"`rover-soil evaluate` on defaults (both suspensions, 7 controllers with the oracle x 200 scenarios), fresh process, median of {repeats}.",
             "",
             "| case | wall time [s] | / imports only | target |",
             "|---|---|---|---|",

@@ -343,7 +343,9 @@ def test_render_rgb_array_changes_with_state():
     env.reset(seed=3, options={"drop_height": 0.3})
     f0 = env.render()
     for _ in range(40):
-        env.step(np.zeros(1, dtype=np.float32))
+        _, _, term, trunc, _ = env.step(np.zeros(1, dtype=np.float32))
+        if term or trunc:  # stepping on would warn: the episode is over
+            break
     f1 = env.render()
     assert f0.shape == f1.shape == (640, 480, 3) and f0.dtype == np.uint8
     assert len(np.unique(f0.reshape(-1, 3), axis=0)) > 4  # regression value (measured here: 182 colours)
