@@ -671,6 +671,8 @@ PER_SCENARIO_COLUMNS = (
     "drop_height_m",
     "success",
     "oracle_feasible",
+    "oracle_clearance_shortfall_mm",
+    "oracle_cm_shortfall_mm",
     "return",
     "passive_return",
     "score",
@@ -682,6 +684,10 @@ PER_SCENARIO_COLUMNS = (
     "buried",
     "in_common_set",
 )
+
+
+def _shortfall_mm(labels: Labels | None, i: int, key: str) -> float | str:
+    return "" if labels is None else 1e3 * float(labels.results[i][key])
 
 
 def per_scenario_rows(ev: Evaluation) -> list[dict[str, Any]]:
@@ -702,6 +708,9 @@ def per_scenario_rows(ev: Evaluation) -> list[dict[str, Any]]:
                     "drop_height_m": sc.drop_height,
                     "success": int(r.success),
                     "oracle_feasible": "" if feasible is None else int(feasible[i]),
+                    # the oracle's closest approach (0 where it succeeds) [mm]
+                    "oracle_clearance_shortfall_mm": _shortfall_mm(ev.oracle, i, "clearance_shortfall"),
+                    "oracle_cm_shortfall_mm": _shortfall_mm(ev.oracle, i, "cm_shortfall"),
                     "return": r.ret,
                     "passive_return": float(ev.passive_returns[i]),
                     "score": "" if scores is None or not np.isfinite(scores[i]) else float(scores[i]),

@@ -128,6 +128,8 @@ def test_normalised_score_is_zero_for_passive_and_one_for_the_oracle_and_csv_agr
         assert success.mean() == pytest.approx(metrics["success_rate"])
         feasible = np.array([int(r["oracle_feasible"]) for r in mine], dtype=bool)
         assert success[feasible].mean() == pytest.approx(metrics["success_feasible"])
+        short = np.array([float(r["oracle_clearance_shortfall_mm"]) + float(r["oracle_cm_shortfall_mm"]) for r in mine])
+        assert np.all(short[feasible] == 0) and np.all(short[~feasible] > 0)  # the closest approach of failures
         scores = np.array([float(r["score"]) for r in mine if r["score"] != ""])
         assert scores.mean() == pytest.approx(metrics["score_mean"], abs=1e-12)
         common = np.array([int(r["in_common_set"]) for r in mine], dtype=bool) & success.astype(bool)
