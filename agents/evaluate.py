@@ -53,6 +53,7 @@ from rover_soil_env.envs.spec import observation_index
 
 from .config import ConfigError, load_project_config, tuned_controller_params
 from .controllers import Controller, make_controller
+from .episodes import EpisodeMetrics
 from .feasibility import (
     SHIPPED_LABELS,
     SUSPENSION_TITLES,
@@ -63,7 +64,7 @@ from .feasibility import (
     oracle_labels,
     save_labels,
 )
-from .scores import bootstrap_interval, normalized_scores, score_summary
+from .scores import bootstrap_interval, normalized_scores, sample_mean, score_summary
 
 BODY_ACCELERATION = observation_index("body_acceleration")
 POLICY_DIR = Path(__file__).parent / "policies"
@@ -182,10 +183,7 @@ def run_batch(
             c.reset(venv.config)
     done = np.zeros(count, dtype=bool)
     results: list[EpisodeResult | None] = [None] * count
-    impact = np.full(count, np.nan)
-    peak_acc = np.zeros(count)
-    ret = np.zeros(count)
-    was_sinking = np.zeros(count, dtype=bool)
+    metrics = EpisodeMetrics(count)
     keys = ("t", "z_s", "z_us", "soil_force", "stage", "rut_depth")
     trace: dict[str, list] | None = None
     if showcase is not None:
@@ -207,27 +205,25 @@ def run_batch(
             )
         obs, rew, terminated, truncated, info = venv.step(actions)
         live = ~done
-        ret[live] += rew[live]
-        peak_acc[live] = np.maximum(peak_acc[live], np.abs(obs[live, BODY_ACCELERATION].astype(float)))
-        sinking = info["stage"] == "sinkage"
-        first_end = live & was_sinking & ~sinking & np.isnan(impact)
-        impact[first_end] = info["rut_depth"][first_end]
-        was_sinking |= sinking & live
+        metrics.update(
+            live, rew, obs[:, BODY_ACCELERATION].astype(float), info["stage"] == "sinkage", info["rut_depth"]
+        )
         if trace is not None and showcase is not None and live[showcase]:
             for k in keys:
                 trace[k].append(info[k][showcase])
             trace["action"].append(float(np.clip(actions[showcase, 0], -1, 1)))
         ending = live & (terminated | truncated)
+        impact_sinkage = metrics.impact_sinkage(info["rut_depth"])
         for i in np.nonzero(ending)[0]:
             results[i] = EpisodeResult(
                 success=bool(info["pulled_out"][i]),
                 time=float(info["t"][i]),
-                impact_sinkage=float(impact[i] if not np.isnan(impact[i]) else info["rut_depth"][i]),
-                peak_accel=float(peak_acc[i]),
+                impact_sinkage=float(impact_sinkage[i]),
+                peak_accel=float(metrics.peak_accel[i]),
                 energy=float(info["actuator_work"][i]),
                 final_rut=float(info["rut_depth"][i]),
                 buried=bool(info["buried"][i]),
-                ret=float(ret[i]),
+                ret=float(metrics.ret[i]),
                 trace=trace if i == showcase else None,
             )
         done |= ending
@@ -457,7 +453,7 @@ def _score(result: Evaluation) -> None:
         if ref_success is not None:  # paired over scenarios: does this controller beat the reference?
             diff = success[label].astype(float) - ref_success.astype(float)
             s["success_vs_ref"] = float(diff.mean())
-            s["success_vs_ref_lo"], s["success_vs_ref_hi"] = bootstrap_interval(diff, _mean)
+            s["success_vs_ref_lo"], s["success_vs_ref_hi"] = bootstrap_interval(diff, sample_mean)
         s["success_feasible"] = (
             float(success[label][feasible].mean()) if feasible is not None and feasible.any() else math.nan
         )
@@ -480,10 +476,6 @@ def _score(result: Evaluation) -> None:
             med_ref = float(np.median(ref)) if both.any() else math.nan
             s["energy_vs_oracle"] = float(np.median(mine)) / med_ref if both.any() and med_ref > 0 else math.nan
             s["time_vs_oracle_s"] = float(np.median(t_mine) - np.median(t_ref)) if both.any() else math.nan
-
-
-def _mean(x: np.ndarray, axis: int = -1) -> np.ndarray:
-    return np.mean(x, axis=axis)
 
 
 def _ci(s: dict[str, float], key: str, percent: bool = False) -> str:

@@ -33,16 +33,20 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
 
+from rover_soil_env.dynamics import RoverSimulator
 from rover_soil_env.envs.config import EnvConfig, Scenarios
 from rover_soil_env.envs.spec import DEFAULT_MAX_EPISODE_STEPS, observation_index
 from rover_soil_env.soil import SoilParameters
+
+from .controllers import CapacityPump, Passive, Pump
+from .episodes import EpisodeMetrics
 
 BODY_ACCELERATION = observation_index("body_acceleration")
 CONTACT = observation_index("contact")
@@ -172,15 +176,11 @@ def rollout(
     zc_star = r.m_s * r.static_compression / r.total_mass
     clear = cfg.success_clearance
     plan = _quantize(actions)
-    ret = np.zeros(n_seq)
     done = np.zeros(n_seq, dtype=bool)
     success = np.zeros(n_seq, dtype=bool)
     buried = np.zeros(n_seq, dtype=bool)
     steps = np.full(n_seq, max_steps)
-    peak = np.zeros(n_seq)
-    impact = np.full(n_seq, np.nan)
-    landed = np.zeros(n_seq, dtype=bool)
-    was_sinking = np.zeros(n_seq, dtype=bool)
+    metrics = EpisodeMetrics(n_seq)
     best_short = np.full(n_seq, np.inf)
     clear_short = np.full(n_seq, np.nan)
     cm_short = np.full(n_seq, np.nan)
@@ -190,21 +190,20 @@ def rollout(
         live = ~done
         a[:] = plan[:, t] if t < plan.shape[1] else 0.0
         batch.step(a, live)
-        ret[live] += batch.reward()[live]
-        peak[live] = np.maximum(peak[live], np.abs(batch.obs[live, BODY_ACCELERATION]))
-        stage = batch.stage_index()
-        sinking = stage == sinkage_code
-        first_end = live & was_sinking & ~sinking & np.isnan(impact)
-        impact[first_end] = batch.rut_depth()[first_end]
-        was_sinking |= sinking & live
+        metrics.update(
+            live,
+            batch.reward(),
+            batch.obs[:, BODY_ACCELERATION],
+            batch.stage_index() == sinkage_code,
+            batch.rut_depth(),
+        )
         # the approach is measured once the impact is over (the first sinkage stage ended):
         # at the touchdown itself the wheel is at the surface, which says nothing of an escape
-        landed |= live & ~np.isnan(impact)
         info = batch.info_arrays()
         zc = (r.m_s * info["z_s"] + r.m_us * info["z_us"]) / r.total_mass
         cs = np.maximum(0.0, info["z_us"] + clear)
         ms = np.maximum(0.0, zc - zc_star)
-        closer = live & landed & (cs + ms < best_short)
+        closer = live & metrics.impact_over & (cs + ms < best_short)
         best_short[closer] = (cs + ms)[closer]
         clear_short[closer] = cs[closer]
         cm_short[closer] = ms[closer]
@@ -220,14 +219,14 @@ def rollout(
     no_contact = np.isnan(clear_short)  # never landed within the horizon
     info = batch.info_arrays()
     return Outcome(
-        ret=ret,
+        ret=metrics.ret,
         success=success,
         buried=buried,
         steps=steps,
         time=info["t"],
         energy=info["actuator_work"],
-        peak_accel=peak,
-        impact_sinkage=np.where(np.isnan(impact), info["rut_depth"], impact),
+        peak_accel=metrics.peak_accel,
+        impact_sinkage=metrics.impact_sinkage(info["rut_depth"]),
         final_rut=info["rut_depth"],
         clearance_shortfall=np.where(no_contact, np.inf, clear_short),
         cm_shortfall=np.where(no_contact, np.inf, cm_short),
@@ -267,24 +266,25 @@ class _PreContact:
         return inner if self.landed else np.array([self.pre], dtype=np.float32)
 
 
-def _known_capacity_pump(soil: SoilParameters, cfg: EnvConfig, **kwargs: Any) -> Any:
-    """capacity-pump told the soil's true capacity ``F(z_max)`` at its rut (an oracle's knowledge)."""
-    from rover_soil_env.dynamics import RoverSimulator
+@dataclass
+class KnownCapacityPump(CapacityPump):
+    """capacity-pump told the soil's true capacity ``F(z_max)`` at its rut (an oracle's knowledge).
 
-    from .controllers import CapacityPump
+    ``loading_force`` is the loading curve ``F(z)`` [N] of the scenario's soil
+    (:meth:`rover_soil_env.dynamics.RoverSimulator.loading_force`); it replaces the estimate
+    ``F_hat`` that a rover would have to make from its measurements.
+    """
 
-    sim = RoverSimulator(cfg.rover, soil, cfg.law)
+    loading_force: Callable[[float], float] | None = field(default=None, repr=False)
 
-    class KnownCapacityPump(CapacityPump):
-        def reset(self, config: EnvConfig) -> None:
-            super().reset(config)
-            self._z_max = 0.0
+    def reset(self, config: EnvConfig) -> None:
+        super().reset(config)
+        self._z_max = 0.0
 
-        def _update_capacity(self, obs: np.ndarray) -> None:
-            self._z_max = max(self._z_max, float(obs[WHEEL_DEPTH]))
-            self._f_hat = sim.loading_force(self._z_max) if self._z_max > 0.0 else 0.0
-
-    return KnownCapacityPump(**kwargs)
+    def _update_capacity(self, obs: np.ndarray) -> None:
+        assert self.loading_force is not None, "KnownCapacityPump needs the soil's loading_force"
+        self._z_max = max(self._z_max, float(obs[WHEEL_DEPTH]))
+        self._f_hat = self.loading_force(self._z_max) if self._z_max > 0.0 else 0.0
 
 
 #: Parameters of the known-capacity seeds: (safety, hold, margin, pull) grid.
@@ -300,48 +300,48 @@ KNOWN_CAPACITY_GRID = [
 def seed_controllers(params: dict[str, dict[str, Any]] | None = None) -> list[tuple[str, Any]]:
     """The closed-loop controllers whose recorded sequences seed the search.
 
-    Returns ``(label, factory)`` pairs; ``factory(soil, cfg)`` builds a fresh controller for a
-    scenario's soil (only the known-capacity family reads it).
+    Returns ``(label, factory)`` pairs; ``factory(loading_force)`` builds a fresh controller for
+    a scenario, given its soil's loading curve ``F(z)`` (only the known-capacity family reads it).
     """
     from .config import tuned_controller_params
-    from .controllers import CapacityPump, Passive, Pump
 
     tuned = tuned_controller_params() if params is None else params
     pump = tuned.get("pump", {})
     cap = tuned.get("capacity-pump", {})
     out: list[tuple[str, Any]] = [
-        ("passive", lambda soil, cfg: Passive()),
-        ("pump", lambda soil, cfg: Pump(**pump)),
-        ("capacity-pump", lambda soil, cfg: CapacityPump(**cap)),
+        ("passive", lambda force: Passive()),
+        ("pump", lambda force: Pump(**pump)),
+        ("capacity-pump", lambda force: CapacityPump(**cap)),
     ]
     for pull in (0.3, 1.0):
         for margin in (0.0, 0.02, 0.05):
-            out.append(
-                (f"pump(pull={pull}, margin={margin})", lambda soil, cfg, p=pull, m=margin: Pump(pull=p, margin=m))
-            )
+            out.append((f"pump(pull={pull}, margin={margin})", lambda force, p=pull, m=margin: Pump(pull=p, margin=m)))
     for pre in (-1.0, 1.0):
-        out.append((f"{pre:+g} before contact, then pump", lambda soil, cfg, p=pre: _PreContact(Pump(**pump), p)))
+        out.append((f"{pre:+g} before contact, then pump", lambda force, p=pre: _PreContact(Pump(**pump), p)))
         out.append(
             (
                 f"{pre:+g} before contact, then capacity-pump",
-                lambda soil, cfg, p=pre: _PreContact(CapacityPump(**cap), p),
+                lambda force, p=pre: _PreContact(CapacityPump(**cap), p),
             )
         )
     for safety, hold, margin, pull in KNOWN_CAPACITY_GRID:
         kw = {"safety": safety, "hold": hold, "margin": margin, "pull": pull}
         label = "known-capacity pump(" + ", ".join(f"{k}={v:g}" for k, v in kw.items()) + ")"
-        out.append((label, lambda soil, cfg, kw=kw: _known_capacity_pump(soil, cfg, **kw)))
+        out.append((label, lambda force, kw=kw: KnownCapacityPump(loading_force=force, **kw)))
         out.append(
             (
                 "-1 before contact, then " + label,
-                lambda soil, cfg, kw=kw: _PreContact(_known_capacity_pump(soil, cfg, **kw), -1.0),
+                lambda force, kw=kw: _PreContact(KnownCapacityPump(loading_force=force, **kw), -1.0),
             )
         )
     return out
 
 
 def record_closed_loop(cfg: EnvConfig, scenarios: Scenarios, factories: Sequence[Any]) -> np.ndarray:
-    """The action sequences (K, S, T) that ``K`` closed-loop controllers play on ``S`` scenarios."""
+    """The action sequences (K, S, T) that ``K`` closed-loop controllers play on ``S`` scenarios.
+
+    ``factories[k](loading_force)`` builds controller ``k`` for a scenario (see :func:`seed_controllers`).
+    """
     from rover_soil_env.envs import RoverBatch
 
     n_scen = len(scenarios.n)
@@ -350,10 +350,12 @@ def record_closed_loop(cfg: EnvConfig, scenarios: Scenarios, factories: Sequence
     batch = RoverBatch(cfg, n_scen * k, num_threads=1)
     sc = _repeat(scenarios, reps)
     batch.reset(np.arange(n_scen * k), sc.n, sc.k1, sc.k2, sc.drop_height)
-    soils = [
-        SoilParameters(n=float(a), k1=float(b), k2=float(c)) for a, b, c in zip(scenarios.n, scenarios.k1, scenarios.k2)
+    # one compiled loading curve per scenario, shared by its controllers
+    forces = [
+        RoverSimulator(cfg.rover, SoilParameters(n=float(a), k1=float(b), k2=float(c)), cfg.law).loading_force
+        for a, b, c in zip(scenarios.n, scenarios.k1, scenarios.k2)
     ]
-    ctls = [factories[j % k](soils[j // k], cfg) for j in range(n_scen * k)]
+    ctls = [factories[j % k](forces[j // k]) for j in range(n_scen * k)]
     for c in ctls:
         c.reset(cfg)
     horizon = DEFAULT_MAX_EPISODE_STEPS

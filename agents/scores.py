@@ -73,7 +73,8 @@ def bootstrap_interval(
     return float(res.confidence_interval.low), float(res.confidence_interval.high)
 
 
-def _mean(x: np.ndarray, axis: int = -1) -> np.ndarray:
+def sample_mean(x: np.ndarray, axis: int = -1) -> np.ndarray:
+    """The mean along ``axis`` (the vectorised statistic :func:`bootstrap_interval` takes)."""
     return np.mean(x, axis=axis)
 
 
@@ -85,7 +86,7 @@ def score_summary(scores: np.ndarray) -> dict[str, float]:
         return dict.fromkeys(
             ("score_mean", "score_mean_lo", "score_mean_hi", "score_iqm", "score_iqm_lo", "score_iqm_hi"), nan
         ) | {"scored": 0.0}
-    m_lo, m_hi = bootstrap_interval(finite, _mean)
+    m_lo, m_hi = bootstrap_interval(finite, sample_mean)
     q_lo, q_hi = bootstrap_interval(finite, iqm)
     return {
         "score_mean": float(finite.mean()),

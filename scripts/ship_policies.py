@@ -36,15 +36,14 @@ def plot_shipped() -> None:
 def ship(name: str, run: Path) -> Path:
     if name not in NAMES:
         raise SystemExit(f"error: policy name must be one of {list(NAMES)}, got {name!r}")
-    source = run
     dest = POLICIES / name
     dest.mkdir(parents=True, exist_ok=True)
     for f in FILES:
-        if (source / f).is_file():
-            shutil.copy2(source / f, dest / f)
+        if (run / f).is_file():
+            shutil.copy2(run / f, dest / f)
     shutil.copy2(run / "evaluations.npz", dest / "evaluations.npz")
     write_checksums(dest)
-    print(f"{name}: {dest} from {source} ({sum(f.stat().st_size for f in dest.iterdir()) / 1e3:.0f} kB)")
+    print(f"{name}: {dest} from {run} ({sum(f.stat().st_size for f in dest.iterdir()) / 1e3:.0f} kB)")
     return dest
 
 
