@@ -128,9 +128,12 @@ def _rollout_hash(num_envs: int, steps: int, seed: int, rewards: bool = True, **
 
 # regression value (measured here: the serial kernel of commit 5cff87a, before the multi-core step,
 # was f61f5236...; the reward revision of issue 12 changed only the rewards: the same rollout
-# without them hashes to PHYSICS_512x250_SEED_123 before (d74b36d) and after the revision)
-ROLLOUT_512x250_SEED_123 = "251b67b758d608cff3d7c5adc98e112d208645b65d7b067829f94bace3ef81f6"
-PHYSICS_512x250_SEED_123 = "81e5abaf6d05ecab6c10849f0107577219429bbdd37635b07405ef94b49b7f00"
+# without them hashed to 81e5abaf... before (d74b36d) and after the revision; the Newton event
+# location of issue 11 changed the bits at round-off level only: against 1fdd2f9 the float32
+# observations and the termination flags of this rollout are identical, z_us differs by at most
+# 5.8e-16 m, rewards by 5.5e-14 and actuator work by 5.2e-12 J)
+ROLLOUT_512x250_SEED_123 = "401324d9b32451da62d992c6c155ce5ffe5b393ad92076767fdea6cfb7facccc"
+PHYSICS_512x250_SEED_123 = "c3f9d1194a63393c66ed5ba406fa5420bb055be9475cb92dd6f013bdcee63e72"
 
 
 def test_rollouts_bitwise_identical_for_any_thread_count():

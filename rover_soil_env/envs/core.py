@@ -31,6 +31,7 @@ from ..kernel.layout import (
     J_BND,
     J_FLAGS,
     J_NEV,
+    J_RKE,
     J_RKS,
     J_STAGE,
     J_ZONE,
@@ -524,6 +525,11 @@ class RoverBatch:
     def rk_step_count(self) -> np.ndarray:
         """Accepted Runge-Kutta steps per rover since its reset, shape (N,)."""
         return self.int_state[:, J_RKS].copy()
+
+    def rk_evaluation_count(self) -> np.ndarray:
+        """Runge-Kutta steps computed per rover since its reset (accepted, rejected and those of
+        event location; each costs seven soil-force evaluations), shape (N,)."""
+        return self.int_state[:, J_RKE].copy()
 
     def last_action(self) -> np.ndarray:
         """Action of the last step per rover (clipped, in [-1, 1]; times ``force_limit`` the force [N]), shape (N,)."""

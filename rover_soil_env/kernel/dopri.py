@@ -1,16 +1,38 @@
-"""Dormand-Prince 5(4) step of the SINKAGE stage, written on scalars.
+"""Dormand-Prince 5(4) step of the SINKAGE stage, written on scalars, and its dense output.
 
 In SINKAGE the soil force ``F(z_us)`` is nonlinear, so the stage is integrated numerically
 (adaptive step control and event location are in :mod:`.stages`). The position rows of each
 Runge-Kutta stage derivative are the stage velocities, so only the two accelerations are
-evaluated per stage.
+evaluated per stage. Each step leaves its seven stage derivatives in ``K`` for the quartic
+dense output (:func:`dense_state`), which gives the first guess of an event's time.
 """
 
 from __future__ import annotations
 
 from .forces import bump_linear, soil_force
 from .jit import drop_stale_cache, jit
-from .layout import ATOL_V, ATOL_Z, C_S, GRAV, K_END, K_S, K_START, M_S, M_US, RTOL, V_S, V_US, V_YNEW, Z_S, Z_US
+from .layout import (
+    ATOL_V,
+    ATOL_Z,
+    C_S,
+    GRAV,
+    K_END,
+    K_S,
+    K_STAGE3,
+    K_STAGE4,
+    K_STAGE5,
+    K_STAGE6,
+    K_START,
+    M_S,
+    M_US,
+    N_Y,
+    RTOL,
+    V_S,
+    V_US,
+    V_YNEW,
+    Z_S,
+    Z_US,
+)
 
 drop_stale_cache(__file__)
 
@@ -22,6 +44,14 @@ _A51, _A52, _A53, _A54 = 19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729
 _A61, _A62, _A63, _A64, _A65 = 9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656
 _B1, _B3, _B4, _B5, _B6 = 35 / 384, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84
 _E1, _E3, _E4, _E5, _E6, _E7 = 71 / 57600, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40
+# Quartic dense output (Shampine 1986, the optimum c6; scipy's RK45.P): the weight of stage k at
+# the fraction x of the step is x (P_k1 + x (P_k2 + x (P_k3 + x P_k4))); stage 2 has none.
+_P11, _P12, _P13, _P14 = 1.0, -8048581381 / 2820520608, 8663915743 / 2820520608, -12715105075 / 11282082432
+_P32, _P33, _P34 = 131558114200 / 32700410799, -68118460800 / 10900136933, 87487479700 / 32700410799
+_P42, _P43, _P44 = -1754552775 / 470086768, 14199869525 / 1410260304, -10690763975 / 1880347072
+_P52, _P53, _P54 = 127303824393 / 49829197408, -318862633887 / 49829197408, 701980252875 / 199316789632
+_P62, _P63, _P64 = -282668133 / 205662961, 2019193451 / 616988883, -1453857185 / 822651844
+_P72, _P73, _P74 = 40617522 / 29380423, -110615467 / 29380423, 69997945 / 29380423
 
 
 @jit
@@ -48,7 +78,7 @@ def dp_step(y, h, u, zone, prm, K, V, k1_valid):
     else:
         a1s, a1u = sinkage_accel(y0, y1, y2, y3, u, k, f0, prm)
         K[K_START, Z_S], K[K_START, Z_US], K[K_START, V_S], K[K_START, V_US] = y2, y3, a1s, a1u
-    # stage 2
+    # stage 2 (its derivative has no weight in the solution or the dense output: not stored)
     v2s, v2u = y2 + h * _A21 * a1s, y3 + h * _A21 * a1u
     a2s, a2u = sinkage_accel(y0 + h * _A21 * y2, y1 + h * _A21 * y3, v2s, v2u, u, k, f0, prm)
     # stage 3
@@ -104,6 +134,10 @@ def dp_step(y, h, u, zone, prm, K, V, k1_valid):
     a7s, a7u = sinkage_accel(n0, n1, n2, n3, u, k, f0, prm)
     yn = V[V_YNEW]
     yn[Z_S], yn[Z_US], yn[V_S], yn[V_US] = n0, n1, n2, n3
+    K[K_STAGE3, Z_S], K[K_STAGE3, Z_US], K[K_STAGE3, V_S], K[K_STAGE3, V_US] = v3s, v3u, a3s, a3u
+    K[K_STAGE4, Z_S], K[K_STAGE4, Z_US], K[K_STAGE4, V_S], K[K_STAGE4, V_US] = v4s, v4u, a4s, a4u
+    K[K_STAGE5, Z_S], K[K_STAGE5, Z_US], K[K_STAGE5, V_S], K[K_STAGE5, V_US] = v5s, v5u, a5s, a5u
+    K[K_STAGE6, Z_S], K[K_STAGE6, Z_US], K[K_STAGE6, V_S], K[K_STAGE6, V_US] = v6s, v6u, a6s, a6u
     K[K_END, Z_S], K[K_END, Z_US], K[K_END, V_S], K[K_END, V_US] = n2, n3, a7s, a7u
     e0 = h * (_E1 * y2 + _E3 * v3s + _E4 * v4s + _E5 * v5s + _E6 * v6s + _E7 * n2)
     e1 = h * (_E1 * y3 + _E3 * v3u + _E4 * v4u + _E5 * v5u + _E6 * v6u + _E7 * n3)
@@ -114,6 +148,30 @@ def dp_step(y, h, u, zone, prm, K, V, k1_valid):
     err = max(err, abs(e1) / (prm[ATOL_Z] + rtol * max(abs(y1), abs(n1))))
     err = max(err, abs(e2) / (prm[ATOL_V] + rtol * max(abs(y2), abs(n2))))
     return max(err, abs(e3) / (prm[ATOL_V] + rtol * max(abs(y3), abs(n3))))
+
+
+@jit
+def dense_state(y, h, x, K, out):
+    """State at the fraction ``x`` in [0, 1] of the last step of length ``h`` from ``y``, into ``out``.
+
+    The quartic dense output of the Dormand-Prince pair from the stage derivatives that
+    :func:`dp_step` left in ``K``: fourth order, and equal to the step's result at ``x = 1``.
+    """
+    w1 = x * (_P11 + x * (_P12 + x * (_P13 + x * _P14)))
+    w3 = x * x * (_P32 + x * (_P33 + x * _P34))
+    w4 = x * x * (_P42 + x * (_P43 + x * _P44))
+    w5 = x * x * (_P52 + x * (_P53 + x * _P54))
+    w6 = x * x * (_P62 + x * (_P63 + x * _P64))
+    w7 = x * x * (_P72 + x * (_P73 + x * _P74))
+    for i in range(N_Y):
+        out[i] = y[i] + h * (
+            w1 * K[K_START, i]
+            + w3 * K[K_STAGE3, i]
+            + w4 * K[K_STAGE4, i]
+            + w5 * K[K_STAGE5, i]
+            + w6 * K[K_STAGE6, i]
+            + w7 * K[K_END, i]
+        )
 
 
 #: Bisections for the turning point of the Hermite interpolant (2^-60 of the step).

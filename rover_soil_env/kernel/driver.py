@@ -20,6 +20,7 @@ from .layout import (
     J_BND,
     J_FLAGS,
     J_NEV,
+    J_RKE,
     J_RKS,
     J_STAGE,
     J_ZONE,
@@ -130,6 +131,11 @@ class KernelState:
     def rk_steps(self) -> int:
         """Accepted Runge-Kutta steps so far."""
         return int(self.js[J_RKS])
+
+    @property
+    def rk_evaluations(self) -> int:
+        """Runge-Kutta steps computed so far: accepted, rejected and those of event location."""
+        return int(self.js[J_RKE])
 
     @property
     def flags(self) -> int:

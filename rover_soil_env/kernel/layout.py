@@ -106,6 +106,7 @@ JS_FIELDS: tuple[tuple[str, str], ...] = (
     ("boundary", "BND_* bits: event functions that start exactly on their boundary"),
     ("events", "stage and bump-stop changes so far"),
     ("rk_steps", "accepted Runge-Kutta steps so far"),
+    ("rk_evaluations", "Runge-Kutta steps computed so far: accepted, rejected and those of event location"),
     ("flags", "FLAG_* bits"),
 )
 _JS_NAMES = tuple(f[0] for f in JS_FIELDS)
@@ -114,6 +115,7 @@ J_ZONE = _JS_NAMES.index("zone")
 J_BND = _JS_NAMES.index("boundary")
 J_NEV = _JS_NAMES.index("events")
 J_RKS = _JS_NAMES.index("rk_steps")
+J_RKE = _JS_NAMES.index("rk_evaluations")
 J_FLAGS = _JS_NAMES.index("flags")
 N_JS = len(JS_FIELDS)
 
@@ -128,13 +130,16 @@ BND_DN = 4  # the lower bump-zone boundary
 BND_RF = 8  # the resume-sinkage boundary R = F(z_max)
 
 # --- scratch ------------------------------------------------------------------------------------
-#: Rows of the scratch array ``V`` (N_V, 5): event coefficients and the Runge-Kutta result.
-V_YNEW, V_LAND, V_UP, V_DN, V_R0, V_RF, V_EVENTS = range(7)
+#: Rows of the scratch array ``V`` (N_V, 5): event coefficients, the Runge-Kutta result and a
+#: dense-output state.
+V_YNEW, V_LAND, V_UP, V_DN, V_R0, V_RF, V_DENSE, V_EVENTS = range(8)
 N_V = V_EVENTS + 4  # the last four rows hold the pending events of a Runge-Kutta step
-#: Rows of the Runge-Kutta stage array ``K`` (N_K, N_Y): the derivative at the step's start
-#: and at its end (first same as last); the columns follow ``Y_FIELDS``.
+#: Rows of the Runge-Kutta stage array ``K`` (N_K, N_Y): the seven stage derivatives of the last
+#: Dormand-Prince step, row 0 at the step's start and row 6 at its end (first same as last), the
+#: rows between for the dense output; the columns follow ``Y_FIELDS``.
 N_K = 7
 K_START, K_END = 0, N_K - 1
+K_STAGE3, K_STAGE4, K_STAGE5, K_STAGE6 = 2, 3, 4, 5  # row 1 (stage 2) has no weight: unused
 
 # --- numerical constants ------------------------------------------------------------------------
 #: Smallest positive stand-in, against a division by zero [-].

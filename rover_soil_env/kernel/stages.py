@@ -5,8 +5,9 @@ and moving below the rut bottom, ``F_soil = F(z_us)``), STUCK (wheel at rest at 
 reaction ``R = m_us g + P`` in ``[0, F(z_max)]``). Each advancer integrates from ``fs[F_T]``
 towards ``t_end`` with a constant actuator force ``u`` [N] and returns at ``t_end`` or at the
 first event (a stage change or a bump-stop contact), located as the exact root of its event
-function: Brent's method on the closed form (:mod:`.oscillator`) in AIR and STUCK, regula falsi
-on the Runge-Kutta step length in SINKAGE.
+function: Brent's method on the closed form (:mod:`.oscillator`) in AIR and STUCK; in SINKAGE
+the root of the Runge-Kutta map itself, by Newton's method on the step length from a first
+guess on the step's dense output (one or two extra steps per event, :func:`locate_sink_event`).
 
 Arguments shared by the advancers: ``y`` (N_Y,) state, ``fs`` (N_FS,) and ``js`` (N_JS,) the
 integrator record, ``prm`` the parameter vector, ``K`` (N_K, N_Y) and ``V`` (N_V, 5) scratch
@@ -17,7 +18,7 @@ from __future__ import annotations
 
 import math
 
-from .dopri import dp_step, hermite_travel
+from .dopri import dense_state, dp_step, hermite_travel
 from .forces import bump_linear, reaction, soil_force
 from .jit import drop_stale_cache, jit
 from .layout import (
@@ -41,6 +42,7 @@ from .layout import (
     J_BND,
     J_FLAGS,
     J_NEV,
+    J_RKE,
     J_RKS,
     J_STAGE,
     J_ZONE,
@@ -58,6 +60,7 @@ from .layout import (
     STEP_UNDERFLOW,
     STUCK,
     TINY,
+    V_DENSE,
     V_DN,
     V_EVENTS,
     V_LAND,
@@ -99,8 +102,10 @@ FIRST_STEP_Z_FLOOR = 1e-6  # [m], depth floor of both scales
 # a step below STEP_UNDERFLOW_REL of it is an integrator failure.
 CLOCK_ROUNDOFF_REL = 1e-15
 STEP_UNDERFLOW_REL = 1e-14
-# Event location in SINKAGE: Hermite first guess by bisection, then Illinois regula falsi
-LOCATE_BISECTIONS = 40
+# Event location in SINKAGE: first guess on the dense output (regula falsi to DENSE_XTOL of the
+# step), then Newton's method on the Runge-Kutta step length, bisection as the fallback
+DENSE_XTOL = 1e-13
+DENSE_MAX_ITER = 60
 LOCATE_MAX_ITER = 100
 LOCATE_RTOL = 1e-12  # of the step length
 LOCATE_ATOL = 1e-18  # [s]
@@ -343,39 +348,24 @@ def event_slope(which, zone, krow):
 
 
 @jit
-def locate_sink_event(y, h, u, zone, prm, K, V, which, g0, s0, g1, s1):
-    """Smallest RK step length in (0, h] that brings event ``which`` to zero.
+def dense_event_fraction(y, h, prm, zone, K, V, which, g0, g1):
+    """First guess of event ``which`` as a fraction of the step just taken: the root in (0, 1] of
+    the event on the step's quartic dense output (:func:`.dopri.dense_state`), ``g0 > 0 >= g1``.
 
-    ``g0, s0`` and ``g1, s1`` are the event value and slope at the start and at the end of the
-    trial step (``g0 > 0 >= g1``, or ``g0 <= 0`` when the event starts on its boundary). The first
-    guess is the root of the cubic Hermite interpolant; Illinois regula falsi on the step length
-    then converges to 1e-12 of the step, each iteration one Runge-Kutta step.
+    Illinois regula falsi on the polynomial: no Runge-Kutta step. Its error is that of the dense
+    output, about the step's local error, which the Newton iteration of
+    :func:`locate_sink_event` removes.
     """
-    a, b = 0.0, h
+    out = V[V_DENSE]
+    a, b = 0.0, 1.0
     fa, fb = g0, g1
-    if fa <= 0.0:  # starts on its boundary: any positive stand-in brackets the crossing
-        fa = abs(fb) + TINY
-        c = 0.5 * h
-    else:
-        # root of H(x) = g0 h00 + h s0 h10 + g1 h01 + h s1 h11 on (0, 1), by bisection
-        lo, hi = 0.0, 1.0
-        for _ in range(LOCATE_BISECTIONS):
-            x = 0.5 * (lo + hi)
-            x2 = x * x
-            x3 = x2 * x
-            hx = g0 * (2 * x3 - 3 * x2 + 1) + h * s0 * (x3 - 2 * x2 + x) + g1 * (3 * x2 - 2 * x3) + h * s1 * (x3 - x2)
-            if hx > 0.0:
-                lo = x
-            else:
-                hi = x
-        c = 0.5 * (lo + hi) * h
-    tol = LOCATE_RTOL * h + LOCATE_ATOL
     side = 0
-    for _ in range(LOCATE_MAX_ITER):
+    for _ in range(DENSE_MAX_ITER):
+        c = b - fb * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
         if not (a < c < b):
             c = 0.5 * (a + b)
-        dp_step(y, c, u, zone, prm, K, V, True)
-        fc = sink_event_value(V[V_YNEW], prm, zone, which)
+        dense_state(y, h, c, K, out)
+        fc = sink_event_value(out, prm, zone, which)
         if fc > 0.0:
             a, fa = c, fc
             if side == -1:
@@ -386,10 +376,50 @@ def locate_sink_event(y, h, u, zone, prm, K, V, which, g0, s0, g1, s1):
             if side == 1:
                 fa *= 0.5
             side = 1
-        if fc == 0.0 or b - a <= tol:
+        if fc == 0.0 or b - a <= DENSE_XTOL:
             break
-        c = b - fb * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
     return b
+
+
+@jit
+def locate_sink_event(y, h, u, zone, prm, K, V, which, g0, x0):
+    """Smallest RK step length in (0, h] that brings event ``which`` to zero, and the number of
+    Runge-Kutta steps it took; leaves that step in ``V[V_YNEW]`` and ``K``.
+
+    ``g0`` is the event value at the start of the trial step of length ``h`` and ``x0`` the first
+    guess as a fraction of it (:func:`dense_event_fraction`). The root is that of the Runge-Kutta
+    map itself, found by Newton's method on the step length with the event's slope at the step's
+    end, each iteration one Runge-Kutta step (from the dense-output guess, one or two), aimed
+    half a tolerance past the root; it is kept inside the bracket ``[a, b]`` (event value > 0 at
+    ``a``, <= 0 at ``b``) and falls back to bisection. The result has event value <= 0 and lies
+    within ``LOCATE_RTOL`` of the step (plus ``LOCATE_ATOL``) past the root. An event that
+    starts on its boundary (``g0 <= 0``: it was just left) has no dense guess and starts from
+    half the step.
+    """
+    a, b = 0.0, h
+    tol = LOCATE_RTOL * h + LOCATE_ATOL
+    c = x0 * h if g0 > 0.0 else 0.5 * h
+    last = -1.0  # step length of the state in V[V_YNEW]
+    n_steps = 0
+    for _ in range(LOCATE_MAX_ITER):
+        if not (a < c < b):
+            c = 0.5 * (a + b)
+        dp_step(y, c, u, zone, prm, K, V, True)
+        n_steps += 1
+        last = c
+        fc = sink_event_value(V[V_YNEW], prm, zone, which)
+        sc = event_slope(which, zone, K[K_END])
+        if fc > 0.0:
+            a = c
+        else:
+            b = c
+            if b - a <= tol or (sc < 0.0 and fc >= sc * tol):  # within tol past the root
+                return c, n_steps
+        c = c - fc / sc + 0.5 * tol if sc < 0.0 else 0.5 * (a + b)
+    if last != b:
+        dp_step(y, b, u, zone, prm, K, V, True)
+        n_steps += 1
+    return b, n_steps
 
 
 @jit
@@ -441,7 +471,7 @@ def advance_sinkage(y, fs, js, t_end, u, prm, K, V):
     entry.
     """
     zone = js[J_ZONE]
-    G = V[V_EVENTS:]  # pending events of a step: which, g0, slope0, g1, slope1
+    G = V[V_EVENTS:]  # pending events of a step: which, value at the start, value at the end, guess
     attempts = 0
     h_prop = fs[F_H] if fs[F_H] > 0.0 else initial_step(y, fs[F_ZMAX], prm)
     k1_valid = False
@@ -459,6 +489,7 @@ def advance_sinkage(y, fs, js, t_end, u, prm, K, V):
             fs[F_H] = h_prop
             return WORK_BUDGET_EXCEEDED
         err = dp_step(y, h, u, zone, prm, K, V, k1_valid)
+        js[J_RKE] += 1
         k1_valid = True
         if not (err <= 1.0):
             fac = STEP_SHRINK_MIN if not math.isfinite(err) else max(STEP_SHRINK_MIN, STEP_SAFETY * err**STEP_EXPONENT)
@@ -468,22 +499,31 @@ def advance_sinkage(y, fs, js, t_end, u, prm, K, V):
         hit = -1
         h_hit = h
         n_hits = 0
+        last_is_hit = False
         for which in range(N_SINK_EVENTS):
             g_new = sink_event_value(yn, prm, zone, which)
             if g_new <= 0.0 and (which != EV_WHEEL_STOPS or y[V_US] > 0.0 or bnd_v):
                 G[n_hits, 0] = which
                 G[n_hits, 1] = sink_event_value(y, prm, zone, which)
-                G[n_hits, 2] = event_slope(which, zone, K[K_START])
-                G[n_hits, 3] = g_new
-                G[n_hits, 4] = event_slope(which, zone, K[K_END])
+                G[n_hits, 2] = g_new
                 n_hits += 1
-        for m in range(n_hits):  # K[K_END] is overwritten by the searches: slopes were taken first
+        for m in range(n_hits):  # the dense guesses need the trial step's stages: before any search
+            G[m, 3] = (
+                dense_event_fraction(y, h, prm, zone, K, V, int(G[m, 0]), G[m, 1], G[m, 2]) if G[m, 1] > 0.0 else 0.5
+            )
+        for m in range(n_hits):
             which = int(G[m, 0])
-            h_w = locate_sink_event(y, h, u, zone, prm, K, V, which, G[m, 1], G[m, 2], G[m, 3], G[m, 4])
+            h_w, n_steps = locate_sink_event(y, h, u, zone, prm, K, V, which, G[m, 1], G[m, 3])
+            js[J_RKE] += n_steps
             if hit < 0 or h_w < h_hit:
                 hit, h_hit = which, h_w
+                last_is_hit = True
+            else:
+                last_is_hit = False
         if hit >= 0:
-            dp_step(y, h_hit, u, zone, prm, K, V, True)
+            if not last_is_hit:  # a later search overwrote the step to the first event
+                dp_step(y, h_hit, u, zone, prm, K, V, True)
+                js[J_RKE] += 1
             accept_step(y, V[V_YNEW], fs, u, h_hit)
             js[J_RKS] += 1
             fs[F_H] = h_prop

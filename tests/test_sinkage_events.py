@@ -1,0 +1,143 @@
+"""Event location in the SINKAGE stage: the Dormand-Prince dense output and Newton's method on the
+Runge-Kutta step length (issue 11, cheaper sinkage restarts)."""
+
+import copy
+import os
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+from scipy import optimize
+
+import rover_soil_env.kernel as kn
+from rover_soil_env.dynamics import RoverParameters, RoverSimulator
+from rover_soil_env.kernel import dopri, stages
+from rover_soil_env.kernel.layout import K_END, V_DENSE, V_US, V_YNEW
+from rover_soil_env.soil import soil_preset
+
+ROVER = RoverParameters().with_damping_ratio(0.3)
+SAND = soil_preset("dry_sand", ROVER.width)
+
+
+def _sinking(sim: RoverSimulator, before_stop: float) -> tuple[kn.KernelState, float]:
+    """A state in SINKAGE ``before_stop`` [s] before the wheel stops, and the stop's time [s]."""
+    st = sim.initial_state(drop_height=0.3)
+    sim.advance(st, 2.0, 0.0, [], stop_on_stage=True)
+    assert st.stage == kn.SINKAGE
+    probe = copy.deepcopy(st)
+    sim.advance(probe, 2.0, 0.0, [], stop_on_stage=True)
+    t_stop = probe.t
+    sim.advance(st, t_stop - before_stop, 0.0)
+    assert st.stage == kn.SINKAGE and st.y[V_US] > 0.0
+    return st, t_stop
+
+
+def _step(st: kn.KernelState, prm: np.ndarray, h: float) -> np.ndarray:
+    """The Runge-Kutta map: one Dormand-Prince step of length ``h`` [s] from ``st``; returns y."""
+    dopri.dp_step(st.y, h, 0.0, st.zone, prm, st.K, st.V, False)
+    return st.V[V_YNEW, :4].copy()
+
+
+def test_dense_output_ends_on_the_step_and_is_fourth_order():
+    """x = 0 gives the start, x = 1 the step's result; halving h divides the midpoint error by ~2^5."""
+    sim = RoverSimulator(ROVER, SAND, rtol=1e-7)
+    st, _ = _sinking(sim, 8e-3)
+    errors = []
+    for h in (2e-3, 1e-3, 5e-4):
+        y1 = _step(st, sim.params, h)
+        out = st.V[V_DENSE]
+        dopri.dense_state(st.y, h, 0.0, st.K, out)
+        assert np.array_equal(out[:4], st.y)  # independent: the weights vanish at x = 0
+        dopri.dense_state(st.y, h, 1.0, st.K, out)
+        # independent: the dense weights sum to the fifth-order weights B (round-off; measured 1e-16 m)
+        np.testing.assert_allclose(out[:4], y1, rtol=1e-13, atol=1e-15)
+        dopri.dense_state(st.y, h, 0.5, st.K, out)
+        mid = out[:4].copy()
+        half = _step(st, sim.params, 0.5 * h)  # fifth order: its error is far below the dense output's
+        errors.append(abs(mid[V_US] - half[V_US]))
+    ratios = [errors[i] / errors[i + 1] for i in range(2)]
+    # independent: a fourth-order interpolant has error O(h^5), ratio 2^5 = 32 per halving (2^4 for
+    # third order, 2^6 for the step's own fifth order); measured here: 41 and 37, nearing 32
+    assert all(24.0 < r < 60.0 for r in ratios), (errors, ratios)
+
+
+@pytest.mark.parametrize("fraction", [0.2, 0.6, 0.95])
+def test_newton_location_is_the_root_of_the_runge_kutta_map(fraction):
+    """The located step length is within tolerance past the root of v_us after one RK step."""
+    sim = RoverSimulator(ROVER, SAND, rtol=1e-7)
+    st, t_stop = _sinking(sim, 3e-4)
+    h = (t_stop - st.t) / fraction
+    prm = sim.params
+    y1 = _step(st, prm, h)
+    g0, g1 = st.y[V_US], y1[V_US]
+    assert g0 > 0.0 >= g1
+    x0 = stages.dense_event_fraction(st.y, h, prm, st.zone, st.K, st.V, stages.EV_WHEEL_STOPS, g0, g1)
+    c, n_steps = stages.locate_sink_event(st.y, h, 0.0, st.zone, prm, st.K, st.V, stages.EV_WHEEL_STOPS, g0, x0)
+    assert 1 <= n_steps <= 3  # regression value (measured here: 2)
+    left = st.V[V_YNEW, :4].copy()
+    slope = st.K[K_END, V_US]
+    tol = stages.LOCATE_RTOL * h + stages.LOCATE_ATOL
+    # the state left behind is the step to c, bit for bit
+    assert np.array_equal(left, _step(st, prm, c))
+    # at or past the event, by at most the tolerance
+    assert left[V_US] <= 0.0
+    assert left[V_US] >= slope * tol * 1.01
+    # independent: Brent's method on the same Runge-Kutta map (xtol 1e-15 s)
+    root = optimize.brentq(lambda s: _step(st, prm, s)[V_US], 1e-3 * h, h, xtol=1e-15, rtol=1e-15)
+    assert 0.0 <= c - root <= tol * 1.01
+    # the dense guess is already close: about the step's local error
+    assert abs(x0 * h - root) < 1e-4 * h  # regression value (measured here: below 1e-7 of the step)
+
+
+def test_locating_a_sinkage_event_takes_about_two_runge_kutta_steps():
+    """Counted in the pure-Python kernel over random actions: Runge-Kutta steps per located event.
+
+    Before the change (Hermite guess, Illinois regula falsi to 1e-12 of the step, then the step
+    taken once more) a location cost 4.5 steps plus the repeated one, measured with this count.
+    """
+    script = textwrap.dedent(
+        """
+        import numpy as np
+        from rover_soil_env.kernel import stages
+        from rover_soil_env.envs import EnvConfig, RoverBatch, sample_scenarios
+
+        counts = {"locate": 0, "in_locate": 0, "steps": 0}
+        depth = [0]
+        dp, loc = stages.dp_step, stages.locate_sink_event
+
+        def dp_counted(*a):
+            counts["steps"] += 1
+            counts["in_locate"] += depth[0]
+            return dp(*a)
+
+        def loc_counted(*a):
+            counts["locate"] += 1
+            depth[0] = 1
+            try:
+                return loc(*a)
+            finally:
+                depth[0] = 0
+
+        stages.dp_step, stages.locate_sink_event = dp_counted, loc_counted
+        cfg = EnvConfig()
+        rng = np.random.default_rng(0)
+        batch = RoverBatch(cfg, 16, num_threads=1)
+        batch.reset(np.arange(16), *sample_scenarios(rng, 16, cfg))
+        for _ in range(150):
+            batch.step(rng.uniform(-1, 1, 16), np.ones(16, dtype=bool))
+            done = np.nonzero(batch.terminated())[0]
+            if done.size:
+                batch.reset(done, *sample_scenarios(rng, done.size, cfg))
+        print(counts["locate"], counts["in_locate"], counts["steps"])
+        """
+    )
+    env = dict(os.environ, ROVER_SOIL_ENV_JIT="0")
+    out = subprocess.run(
+        [sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=300, check=True
+    )
+    located, in_locate, steps = (int(v) for v in out.stdout.split())
+    assert located >= 50  # enough events to average over
+    # regression value (measured here: 2.0 RK steps per location, against 4.5 + 1 before the change)
+    assert in_locate / located <= 2.5, (located, in_locate, steps)
