@@ -2,8 +2,17 @@
 
 Zoo format (``configs/ppo.yml``, ``configs/sac.yml``): one top-level key, the env id
 ``RoverSoilDrop-v0``, holding zoo keys (``n_envs``, ``n_timesteps``, ``policy``,
-``normalize``, ``policy_kwargs``, ``env_kwargs``, ...) and constructor arguments of the
-Stable-Baselines3 algorithm. The same file works with ``python -m rl_zoo3.train``.
+``normalize``, ``policy_kwargs``, ``env_kwargs``, ``env_wrapper``, ``vec_env_wrapper``,
+``frame_stack``) and constructor arguments of the Stable-Baselines3 algorithm. The same file
+works with ``python -m rl_zoo3.train``.
+
+Wrappers (:func:`wrapper_entries`, :func:`resolve_wrappers`) are read as the zoo reads them
+(``rl_zoo3.utils.get_wrapper_class``): ``"module.Class"``, ``{"module.Class": {kwargs}}`` or a
+list of those, applied in list order. Naming a class imports its module, as the zoo does (an
+import runs that installed module's top-level code; the YAML itself only holds names and
+plain values), and the class must then be a subclass of ``gymnasium.Wrapper``
+(``env_wrapper``) or of SB3's ``VecEnvWrapper`` (``vec_env_wrapper``) that accepts the given
+keyword arguments; nothing else is called or instantiated while loading.
 
 Project config (``configs/project.yml``): evaluation scenarios and tuning settings that are
 not hyperparameters (the zoo would reject them).
@@ -12,8 +21,11 @@ not hyperparameters (the zoo would reject them).
 from __future__ import annotations
 
 import ast
+import importlib
 import inspect
-from dataclasses import dataclass
+import re
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -36,8 +48,38 @@ ZOO_KEYS = {
     "vec_env_wrapper",
     "normalize_kwargs",
 }
-# zoo keys this project supports (others are valid for the zoo but not for `rover-soil train`)
-SUPPORTED_ZOO_KEYS = {"n_envs", "n_timesteps", "policy", "normalize", "policy_kwargs", "env_kwargs"}
+#: Zoo keys `rover-soil train` refuses (valid for the zoo), and why.
+UNSUPPORTED_ZOO_KEYS = {
+    "normalize_kwargs": (
+        "the zoo derives it from 'normalize' and passes a 'normalize_kwargs' key of a hyperparameter file to "
+        "the algorithm, which rejects it; give the VecNormalize options as normalize: "
+        "\"{'norm_obs': True, 'norm_reward': False}\""
+    ),
+    "callback": "training callbacks are not configurable in `rover-soil train`",
+}
+# zoo keys this project supports
+SUPPORTED_ZOO_KEYS = ZOO_KEYS - set(UNSUPPORTED_ZOO_KEYS)
+#: Zoo keys naming wrapper classes: the class each entry must subclass, as ``(module, name)``.
+WRAPPER_KEYS = {
+    "env_wrapper": ("gymnasium", "Wrapper"),
+    "vec_env_wrapper": ("stable_baselines3.common.vec_env", "VecEnvWrapper"),
+}
+#: Wrappers that change neither observations nor actions (episode bookkeeping and time limits):
+#: a policy trained with them is evaluated on the native batch as it is (:func:`unevaluable_wrappers`).
+OBSERVATION_NEUTRAL_WRAPPERS = frozenset(
+    {
+        "gymnasium.wrappers.TimeLimit",
+        "gymnasium.wrappers.common.TimeLimit",
+        "gymnasium.wrappers.RecordEpisodeStatistics",
+        "gymnasium.wrappers.common.RecordEpisodeStatistics",
+        "stable_baselines3.common.monitor.Monitor",
+        "stable_baselines3.common.vec_env.VecMonitor",
+        "stable_baselines3.common.vec_env.vec_monitor.VecMonitor",
+    }
+)
+#: ``frame_stack``: the number of stacked observations (SB3 ``VecFrameStack``).
+FRAME_STACK = Rule("int", 1, 1000)
+_DOTTED = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)+")
 FORBIDDEN_KEYS = {"seed", "device", "verbose", "tensorboard_log", "env"}
 PACKAGE_DATA = Path(__file__).parent / "data"
 #: The configs shipped with the package (``configs/`` in the source tree links here).
@@ -65,9 +107,38 @@ class ConfigError(ValueError):
     """A malformed configuration file; the message names the file and the key."""
 
 
+@dataclass(frozen=True)
+class WrapperSpec:
+    """One entry of a zoo ``env_wrapper`` or ``vec_env_wrapper`` list: a class and its keyword arguments."""
+
+    name: str
+    cls: type
+    kwargs: dict[str, Any]
+
+    def __call__(self, env: Any) -> Any:
+        """``cls(env, **kwargs)``: the wrapped env (a gym env or a VecEnv)."""
+        return self.cls(env, **self.kwargs)
+
+    def document(self) -> dict[str, dict[str, Any]]:
+        """The zoo form ``{name: kwargs}`` (what ``config.yml`` records)."""
+        return {self.name: dict(self.kwargs)}
+
+
+def apply_wrappers(env: Any, wrappers: list[WrapperSpec]) -> Any:
+    """``env`` wrapped by each of ``wrappers`` in turn (the first innermost, as in the zoo)."""
+    for wrapper in wrappers:
+        env = wrapper(env)
+    return env
+
+
 @dataclass
 class TrainConfig:
-    """A validated zoo hyperparameter set for one algorithm."""
+    """A validated zoo hyperparameter set for one algorithm.
+
+    ``env_wrapper`` wraps each gym env (inside its ``Monitor``), ``vec_env_wrapper`` the VecEnv,
+    then ``VecNormalize`` (``normalize``) and ``VecFrameStack(frame_stack)``: the zoo's order
+    (``rl_zoo3.exp_manager.ExperimentManager.create_envs``).
+    """
 
     path: Path
     algo: str
@@ -79,6 +150,24 @@ class TrainConfig:
     env_kwargs: dict[str, Any]
     algo_kwargs: dict[str, Any]
     raw: dict[str, Any]
+    env_wrapper: list[WrapperSpec] = field(default_factory=list)
+    vec_env_wrapper: list[WrapperSpec] = field(default_factory=list)
+    frame_stack: int | None = None
+
+    def env_wrapper_fn(self) -> Callable[[Any], Any] | None:
+        """The ``wrapper_class`` of ``make_vec_env`` that applies ``env_wrapper`` (None without one)."""
+        if not self.env_wrapper:
+            return None
+        wrappers = list(self.env_wrapper)
+        return lambda env: apply_wrappers(env, wrappers)
+
+    def wrappers_document(self) -> dict[str, Any]:
+        """The wrappers in zoo form, for the run's ``config.yml``."""
+        return {
+            "env_wrapper": [w.document() for w in self.env_wrapper],
+            "vec_env_wrapper": [w.document() for w in self.vec_env_wrapper],
+            "frame_stack": self.frame_stack,
+        }
 
 
 def algo_class(algo: str) -> Any:
@@ -120,6 +209,106 @@ def parse_literal(text: str, path: Path, key: str) -> Any:
         raise ConfigError(f"{path}: key {key!r}: only dict(...), literals and nn.<Activation> are allowed in {text!r}")
 
     return convert(tree.body)
+
+
+def wrapper_entries(value: Any, path: str | Path, key: str) -> list[tuple[str, dict[str, Any]]]:
+    """The ``(dotted name, kwargs)`` pairs of a zoo wrapper value, in order, without importing anything.
+
+    Accepted, as ``rl_zoo3.utils.get_wrapper_class`` reads them: null (no wrapper),
+    ``"module.Class"``, ``{"module.Class": {kwargs}}`` or a list of those.
+
+    Raises:
+        ConfigError: naming the file, the key and the accepted forms.
+    """
+    forms = "'module.Class', {'module.Class': {keyword: value}} or a list of those"
+    if value is None:
+        return []
+    entries = []
+    for item in value if isinstance(value, list) else [value]:
+        kwargs: Any
+        if isinstance(item, str):
+            name, kwargs = item, {}
+        elif isinstance(item, dict) and len(item) == 1:
+            name, kwargs = next(iter(item.items()))
+        else:
+            raise ConfigError(f"{path}: key {key!r} must be {forms}, got {item!r}")
+        if not isinstance(name, str) or not _DOTTED.fullmatch(name):
+            raise ConfigError(f"{path}: key {key!r}: {name!r} is not a dotted class name 'module.Class' ({forms})")
+        if not isinstance(kwargs, dict) or not all(isinstance(k, str) for k in kwargs):
+            raise ConfigError(
+                f"{path}: key {key!r}: the arguments of {name} must be a mapping of keywords, got {kwargs!r}"
+            )
+        entries.append((name, dict(kwargs)))
+    return entries
+
+
+def resolve_wrappers(value: Any, path: str | Path, key: str) -> list[WrapperSpec]:
+    """The classes of a zoo ``env_wrapper`` / ``vec_env_wrapper`` value (``key``), checked.
+
+    Each named module is imported (as the zoo does); the attribute must be a class, a subclass
+    of the key's base (:data:`WRAPPER_KEYS`), and accept the keyword arguments (checked on its
+    signature, without calling it). ``VecNormalize`` is refused: ``normalize`` sets it up, and
+    its statistics are what the run folder saves.
+
+    Raises:
+        ConfigError: naming the file, the key, the class and what is allowed.
+    """
+    entries = wrapper_entries(value, path, key)
+    if not entries:
+        return []
+    base_module, base_name = WRAPPER_KEYS[key]
+    base = getattr(importlib.import_module(base_module), base_name)
+    allowed = f"a subclass of {base_module}.{base_name}"
+    wrappers = []
+    for name, kwargs in entries:
+        module_name, _, class_name = name.rpartition(".")
+        try:
+            module = importlib.import_module(module_name)
+        except Exception as exc:  # noqa: BLE001 - any failure of the import is the config's error
+            raise ConfigError(
+                f"{path}: key {key!r}: cannot import module {module_name!r} of {name} ({type(exc).__name__}: {exc}); "
+                f"the value must name {allowed}"
+            ) from None
+        cls = getattr(module, class_name, None)
+        if not isinstance(cls, type):
+            what = "has no attribute" if cls is None else f"has {type(cls).__name__}, not a class, as"
+            raise ConfigError(f"{path}: key {key!r}: module {module_name!r} {what} {class_name!r}; expected {allowed}")
+        if not issubclass(cls, base):
+            raise ConfigError(f"{path}: key {key!r}: {name} is not {allowed}")
+        if key == "vec_env_wrapper":
+            from stable_baselines3.common.vec_env import VecNormalize
+
+            if issubclass(cls, VecNormalize):
+                raise ConfigError(f"{path}: key {key!r}: {name}: set up normalisation with the key 'normalize'")
+        try:
+            signature = inspect.signature(cls)
+        except (TypeError, ValueError):  # no signature to check against (a C type): the call will tell
+            signature = None
+        if signature is not None:
+            try:
+                signature.bind(None, **kwargs)
+            except TypeError as exc:
+                raise ConfigError(f"{path}: key {key!r}: {name} does not take the arguments {kwargs} ({exc})") from None
+        wrappers.append(WrapperSpec(name, cls, kwargs))
+    return wrappers
+
+
+def unevaluable_wrappers(hyperparameters: dict[str, Any], path: str | Path) -> list[str]:
+    """The wrappers of a run's ``hyperparameters`` that change what its policy observes or does.
+
+    ``rover-soil evaluate`` runs policies on the native batch of rovers, with no per-env gym
+    wrapper, VecEnv wrapper or frame stack; only :data:`OBSERVATION_NEUTRAL_WRAPPERS` can be left
+    out there without showing the policy other observations. Reads names only (imports nothing).
+    Each item reads like ``"frame_stack: 2"`` or ``"env_wrapper: module.Class"``.
+    """
+    found = []
+    for key in WRAPPER_KEYS:
+        for name, _ in wrapper_entries(hyperparameters.get(key), path, key):
+            if name not in OBSERVATION_NEUTRAL_WRAPPERS:
+                found.append(f"{key}: {name}")
+    if hyperparameters.get("frame_stack") is not None:
+        found.append(f"frame_stack: {hyperparameters['frame_stack']}")
+    return found
 
 
 def parse_schedule(value: Any, path: Path, key: str):
@@ -180,7 +369,9 @@ def train_config_from_data(data: Any, path: Path, algo: str) -> TrainConfig:
         if key in FORBIDDEN_KEYS:
             raise ConfigError(f"{path}: key {key!r} does not belong in a hyperparameter file (use the command line)")
         if key in ZOO_KEYS and key not in SUPPORTED_ZOO_KEYS:
-            raise ConfigError(f"{path}: zoo key {key!r} is not supported by `rover-soil train`")
+            raise ConfigError(
+                f"{path}: zoo key {key!r} is not supported by `rover-soil train`: {UNSUPPORTED_ZOO_KEYS[key]}"
+            )
         if key not in ZOO_KEYS and key not in ctor:
             raise ConfigError(f"{path}: key {key!r} is neither a zoo key nor a {cls.__name__} argument")
         if key not in ZOO_KEYS and key not in rules:
@@ -237,6 +428,15 @@ def train_config_from_data(data: Any, path: Path, algo: str) -> TrainConfig:
     if not isinstance(env_kwargs, dict):
         raise ConfigError(f"{path}: key 'env_kwargs' must be a mapping, got {env_kwargs!r}")
     check_env_kwargs(path, "env_kwargs", env_kwargs)
+    env_wrapper = resolve_wrappers(hp.get("env_wrapper"), path, "env_wrapper")
+    vec_env_wrapper = resolve_wrappers(hp.get("vec_env_wrapper"), path, "vec_env_wrapper")
+    frame_stack = hp.get("frame_stack")
+    if frame_stack is not None:
+        try:
+            check_value("frame_stack", frame_stack, FRAME_STACK)
+        except ValueError as exc:
+            raise ConfigError(f"{path}: {exc}") from None
+        frame_stack = int(frame_stack)
     if algo == "ppo":
         rollout = int(hp.get("n_steps", 2048)) * n_envs
         if rollout < 2 or int(hp.get("batch_size", 64)) > rollout:
@@ -261,6 +461,9 @@ def train_config_from_data(data: Any, path: Path, algo: str) -> TrainConfig:
         env_kwargs=env_kwargs,
         algo_kwargs=algo_kwargs,
         raw=hp,
+        env_wrapper=env_wrapper,
+        vec_env_wrapper=vec_env_wrapper,
+        frame_stack=frame_stack,
     )
 
 

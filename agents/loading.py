@@ -13,7 +13,11 @@ holds:
   with ``numpy.load(allow_pickle=False)``. A ``vecnormalize.pkl`` (a pickle, as SB3 writes it)
   is only read with ``trust_pickle=True`` (``--trust-pickle``), which warns.
 * ``config.yml``: read with ``yaml.safe_load``; holds the observation spec the policy was trained
-  with (checked against the env's).
+  with (checked against the env's) and its wrappers. A policy trained with wrappers that change
+  what it observes (``frame_stack``, an ``env_wrapper`` or ``vec_env_wrapper`` other than
+  :data:`agents.config.OBSERVATION_NEUTRAL_WRAPPERS`) is refused by :func:`load_policy`, naming
+  them: the evaluation runs policies on the native batch of rovers, which has none of them.
+  ``rover-soil train --resume`` rebuilds them (:func:`load_model` with ``observation_space``).
 * ``checksums.json``: SHA-256 of the files above, verified on load when present (the shipped
   policies always have it; a mismatch is an error).
 """
@@ -46,6 +50,7 @@ __all__ = [
     "UnsafeFileError",
     "atomic_write_bytes",
     "atomic_write_text",
+    "check_evaluable",
     "load_model",
     "load_normalization",
     "read_run_config",
@@ -389,7 +394,9 @@ def _check_space(stored: Any, space: Any, what: str, path: Path) -> None:
             raise ValueError(f"{path}: the model's {what} {bound} {stored.get(bound)} differs from the env's {want}")
 
 
-def _custom_objects(algo: str, data: dict[str, Any], cfg: EnvConfig, run_config: dict[str, Any]) -> dict[str, Any]:
+def _custom_objects(
+    algo: str, data: dict[str, Any], cfg: EnvConfig, run_config: dict[str, Any], observation_space: Any = None
+) -> dict[str, Any]:
     """Objects that replace every cloudpickled entry of an SB3 archive's ``data``."""
     from stable_baselines3.common.buffers import ReplayBuffer, RolloutBuffer
     from stable_baselines3.common.type_aliases import TrainFreq, TrainFrequencyUnit
@@ -399,6 +406,7 @@ def _custom_objects(algo: str, data: dict[str, Any], cfg: EnvConfig, run_config:
 
     cls = algo_class(algo)
     obs_space, act_space = env_spaces(cfg)
+    obs_space = obs_space if observation_space is None else observation_space
     hyper = run_config.get("hyperparameters", {}) if isinstance(run_config.get("hyperparameters"), dict) else {}
     where = Path(str(run_config.get("config_file", "config.yml")))
     stored_lr = data.get("learning_rate")
@@ -447,7 +455,14 @@ def _custom_objects(algo: str, data: dict[str, Any], cfg: EnvConfig, run_config:
 
 
 def load_model(
-    algo: str, run: str | Path, cfg: EnvConfig, *, trust_pickle: bool = False, env: Any = None, **load_kwargs: Any
+    algo: str,
+    run: str | Path,
+    cfg: EnvConfig,
+    *,
+    trust_pickle: bool = False,
+    env: Any = None,
+    observation_space: Any = None,
+    **load_kwargs: Any,
 ) -> Any:
     """Load ``run/model.zip`` (or an RL-Zoo ``<env>.zip``) as ``algo`` without unpickling anything.
 
@@ -457,6 +472,8 @@ def load_model(
         cfg: The env configuration the policy will act in (spaces and observation spec).
         trust_pickle: Let SB3 unpickle entries this loader cannot rebuild (warns).
         env: Passed to ``Algorithm.load`` (for resuming training).
+        observation_space: The observation space the model must have, when wrappers of the
+            training config (``frame_stack``, an observation wrapper) change the env's.
         **load_kwargs: More arguments of ``Algorithm.load`` (``device``, ``tensorboard_log``...).
 
     Raises:
@@ -482,6 +499,7 @@ def load_model(
     if stored_module != expected_module:
         raise ValueError(f"{path}: a policy of {stored_module!r}, not a {algo.upper()} policy ({expected_module!r})")
     obs_space, act_space = env_spaces(cfg)
+    obs_space = obs_space if observation_space is None else observation_space
     _check_space(data.get("observation_space"), obs_space, "observation space", path)
     _check_space(data.get("action_space"), act_space, "action space", path)
     run_config = read_run_config(run)
@@ -491,11 +509,11 @@ def load_model(
         warnings.warn(f"loading {path} with trust_pickle=True: pickled entries run code from the file", stacklevel=2)
         custom: dict[str, Any] = {}
         try:
-            custom = _custom_objects(algo, data, cfg, run_config)
+            custom = _custom_objects(algo, data, cfg, run_config, obs_space)
         except UnsafeFileError:
             custom = {}
     else:
-        custom = _custom_objects(algo, data, cfg, run_config)
+        custom = _custom_objects(algo, data, cfg, run_config, obs_space)
     try:
         return algo_class(algo).load(path, env=env, custom_objects=custom, **load_kwargs)
     except (RuntimeError, KeyError, ValueError, zipfile.BadZipFile) as exc:
@@ -576,6 +594,34 @@ def read_status(run: str | Path) -> dict[str, Any]:
     return doc if isinstance(doc, dict) else {"state": "unknown"}
 
 
+def check_evaluable(run: str | Path, run_config: dict[str, Any]) -> None:
+    """Refuse a run whose policy was trained with wrappers that change what it observes.
+
+    The wrappers are read by name from the run config's ``hyperparameters`` (a run of
+    ``rover-soil train`` or of the RL Zoo); nothing is imported.
+
+    Raises:
+        ValueError: naming the run, each such wrapper and the wrappers that are allowed.
+    """
+    from .config import OBSERVATION_NEUTRAL_WRAPPERS, ConfigError, unevaluable_wrappers
+
+    hyper = run_config.get("hyperparameters")
+    if not isinstance(hyper, dict):
+        return
+    where = Path(run) / "config.yml"
+    try:
+        found = unevaluable_wrappers(hyper, where)
+    except ConfigError as exc:
+        raise ValueError(str(exc)) from None
+    if found:
+        raise ValueError(
+            f"{run}: the policy was trained with {'; '.join(found)} ({where}). Policies are evaluated on the native "
+            "batch of rovers, which applies no per-env gym wrapper, VecEnv wrapper or frame stack, so this policy "
+            "would see other observations than in training; evaluating it is refused. Wrappers that change no "
+            f"observation are allowed: {sorted(OBSERVATION_NEUTRAL_WRAPPERS)}"
+        )
+
+
 def load_policy(name_or_dir: str | Path, algo: str | None = None, *, trust_pickle: bool = False) -> Policy:
     """Load a shipped policy (``"ppo"``, ``"sac"``) or a run folder, safely (see the module docstring).
 
@@ -611,6 +657,7 @@ def load_policy(name_or_dir: str | Path, algo: str | None = None, *, trust_pickl
     env_kwargs = run_config.get("env_kwargs") or {}
     if not isinstance(env_kwargs, dict):
         raise ValueError(f"{run / 'config.yml'}: env_kwargs must be a mapping")
+    check_evaluable(run, run_config)
     config = EnvConfig(**env_kwargs)
     model = load_model(algo, run, config, trust_pickle=trust_pickle, device="cpu")
     normalize = run_config.get("normalize")

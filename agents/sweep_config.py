@@ -38,7 +38,14 @@ from typing import Any
 
 from rover_soil_env.envs.spec import ENV_ID
 
-from .config import ConfigError, check_env_kwargs, load_yaml, resolve_config_path, train_config_from_data
+from .config import (
+    ConfigError,
+    check_env_kwargs,
+    load_yaml,
+    resolve_config_path,
+    train_config_from_data,
+    unevaluable_wrappers,
+)
 from .schema import HYPERPARAMETERS, Rule, check_value
 
 __all__ = [
@@ -247,6 +254,14 @@ def _load_algorithm(path: Path, name: str, doc: Any, env_kwargs: dict[str, Any])
         raise _err(path, f"{where}.config", str(exc)) from None
     base_doc = load_yaml(config_path)
     train_config_from_data(base_doc, config_path, name)  # the base config itself must be valid
+    blockers = unevaluable_wrappers(base_doc[ENV_ID], config_path)
+    if blockers:
+        raise _err(
+            path,
+            f"{where}.config",
+            f"{config_path} trains with {'; '.join(blockers)}, which the held-out evaluation of a trial "
+            "(on the native batch of rovers) cannot apply",
+        )
     timesteps = _int(path, f"{where}.timesteps", doc["timesteps"], 1, _TIMESTEPS.high)
     eval_freq = _int(path, f"{where}.eval_freq", doc["eval_freq"], 1, _TIMESTEPS.high)
     if eval_freq > timesteps:

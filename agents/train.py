@@ -4,6 +4,14 @@
                      [--n-envs K] [--out DIR] [--resume DIR] [--vec-env native|subproc|dummy]
     python -m agents.train ...   (same arguments)
 
+The training and evaluation VecEnvs are built as RL Baselines3 Zoo builds them
+(:func:`build_vec_env`): ``env_wrapper`` around each gym env (inside its ``Monitor``), then
+``vec_env_wrapper``, ``VecNormalize`` (``normalize``) and ``VecFrameStack`` (``frame_stack``).
+The native adapter steps every rover in one batch and has no per-env gym env, so an
+``env_wrapper`` needs ``make_vec_env``: without ``--vec-env`` such a config trains on
+``dummy`` (the zoo's default, said on stderr), and ``--vec-env native`` with it is an error.
+``vec_env_wrapper`` and ``frame_stack`` apply to every kind.
+
 A run folder gets ``model.zip``, ``vecnormalize.npz`` (when the config normalises; plain
 arrays, no pickle), ``config.yml`` (the resolved configuration, command line, timing and the
 observation spec), ``checksums.json``, ``status.json``, ``evaluations.npz`` (the whole history,
@@ -19,7 +27,8 @@ import json
 import shutil
 import sys
 import time
-from collections.abc import Sequence
+import warnings
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -29,7 +38,7 @@ import yaml
 from rover_soil_env.envs.config import EnvConfig
 from rover_soil_env.envs.spec import ENV_ID, observation_signature
 
-from .config import ConfigError, TrainConfig, algo_class, load_train_config
+from .config import ConfigError, TrainConfig, algo_class, apply_wrappers, load_train_config
 
 ENV_SPEC = f"rover_soil_env:{ENV_ID}"  # importable in subprocess workers
 
@@ -49,6 +58,7 @@ def make_envs(
     subproc: bool | None = None,
     vec_env: str = "native",
     num_threads: int | None = None,
+    env_wrapper: Callable[[Any], Any] | None = None,
 ):
     """The training ``VecEnv`` of ``n_envs`` envs, of kind ``vec_env`` (:data:`VEC_ENV_KINDS`).
 
@@ -59,28 +69,93 @@ def make_envs(
     overrides the kind: True for ``"subproc"``, False for ``"dummy"``. The env and its episodes
     are the same for every kind; only the seeding differs (one generator for ``"native"``,
     per-env seeds ``seed + i`` otherwise).
+
+    ``env_wrapper`` (``make_vec_env``'s ``wrapper_class``; not with ``"native"``) wraps each
+    env around its ``Monitor``, as in the zoo. A ``VecMonitor`` then records the episodes as
+    the agent sees them: an episode that a wrapper ends (a ``TimeLimit`` shorter than the env's
+    250 steps) never reaches the inner ``Monitor``, and SB3's ``evaluate_policy``, which counts
+    the ``Monitor``'s episodes, would wait for it forever.
     """
     from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
 
     if subproc is not None:
         vec_env = "subproc" if subproc else "dummy"
     if vec_env not in VEC_ENV_KINDS:
         raise ConfigError(f"--vec-env must be one of {list(VEC_ENV_KINDS)}, got {vec_env!r}")
     if vec_env == "native":
+        if env_wrapper is not None:
+            raise ConfigError("--vec-env native: per-env gym wrappers (env_wrapper) need --vec-env dummy or subproc")
         from rover_soil_env.sb3 import make_native_vec_env
 
         return make_native_vec_env(n_envs, seed=seed, num_threads=num_threads, **env_kwargs)
+    workers: dict[str, Any] = {"vec_env_cls": DummyVecEnv}
     if vec_env == "subproc" and n_envs > 1:
-        return make_vec_env(
-            ENV_SPEC,
-            n_envs=n_envs,
-            seed=seed,
-            env_kwargs=env_kwargs,
-            vec_env_cls=SubprocVecEnv,
-            vec_env_kwargs={"start_method": "forkserver"},
+        workers = {"vec_env_cls": SubprocVecEnv, "vec_env_kwargs": {"start_method": "forkserver"}}
+    venv = make_vec_env(ENV_SPEC, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs, wrapper_class=env_wrapper, **workers)
+    if env_wrapper is None:
+        return venv
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", "The environment is already wrapped with a `Monitor`", UserWarning)
+        return VecMonitor(venv)
+
+
+def resolve_vec_env(vec_env: str | None, cfg: TrainConfig) -> str:
+    """The VecEnv kind for ``cfg``: ``vec_env``, or, when None, ``"native"`` (``"dummy"`` for an ``env_wrapper``).
+
+    Raises:
+        ConfigError: ``--vec-env native`` asked for with a config that sets ``env_wrapper``.
+    """
+    if vec_env is not None and vec_env not in VEC_ENV_KINDS:
+        raise ConfigError(f"--vec-env must be one of {list(VEC_ENV_KINDS)}, got {vec_env!r}")
+    names = [w.name for w in cfg.env_wrapper]
+    if not names:
+        return vec_env or "native"
+    if vec_env == "native":
+        raise ConfigError(
+            f"{cfg.path}: key 'env_wrapper' ({', '.join(names)}) wraps each gym env, and the native adapter of "
+            "--vec-env native steps every rover in one batch without per-env envs; use --vec-env dummy or "
+            "subproc, or move the wrapper to 'vec_env_wrapper' if it is a VecEnvWrapper"
         )
-    return make_vec_env(ENV_SPEC, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs, vec_env_cls=DummyVecEnv)
+    if vec_env is None:
+        print(
+            f"rover-soil train: {cfg.path} sets env_wrapper ({', '.join(names)}), which the native adapter cannot "
+            "apply; training on --vec-env dummy (pass --vec-env subproc for worker processes)",
+            file=sys.stderr,
+            flush=True,
+        )
+        return "dummy"
+    return vec_env
+
+
+def build_vec_env(
+    cfg: TrainConfig,
+    n_envs: int,
+    seed: int,
+    vec_env: str,
+    num_threads: int | None = None,
+    evaluation: bool = False,
+):
+    """The ``VecEnv`` of ``cfg`` as the zoo builds it: :func:`make_envs` (with ``env_wrapper``),
+    ``vec_env_wrapper``, ``VecNormalize`` and ``VecFrameStack``, in this order.
+
+    ``evaluation`` builds the EvalCallback's env: its ``VecNormalize`` neither updates its
+    statistics (the callback copies the training env's) nor normalises rewards.
+    """
+    from stable_baselines3.common.vec_env import VecFrameStack, VecNormalize
+
+    venv = make_envs(
+        n_envs, seed, cfg.env_kwargs, vec_env=vec_env, num_threads=num_threads, env_wrapper=cfg.env_wrapper_fn()
+    )
+    venv = apply_wrappers(venv, cfg.vec_env_wrapper)
+    if cfg.normalize is not None:
+        if evaluation:
+            venv = VecNormalize(venv, training=False, norm_obs=cfg.normalize.get("norm_obs", True), norm_reward=False)
+        else:
+            venv = VecNormalize(venv, **cfg.normalize)
+    if cfg.frame_stack is not None:
+        venv = VecFrameStack(venv, cfg.frame_stack)
+    return venv
 
 
 def _resolved(cfg: TrainConfig, args: dict[str, Any]) -> dict[str, Any]:
@@ -104,6 +179,7 @@ def _resolved(cfg: TrainConfig, args: dict[str, Any]) -> dict[str, Any]:
         "n_envs": cfg.n_envs,
         "env_kwargs": plain(cfg.env_kwargs),
         "normalize": plain(cfg.normalize),
+        "wrappers": plain(cfg.wrappers_document()),
         **{k: plain(v) for k, v in args.items()},
     }
 
@@ -125,7 +201,7 @@ def train(
     force: bool = False,
     save_replay_buffer: bool = False,
     trust_pickle: bool = False,
-    vec_env: str = "native",
+    vec_env: str | None = None,
     num_threads: int | None = None,
     extra_callbacks: Sequence[Any] = (),
 ) -> Path:
@@ -134,13 +210,14 @@ def train(
     ``resume`` continues a run (its model, or its latest checkpoint when the model is missing);
     ``out`` must not hold another run unless ``force`` (which removes that run's files).
     SIGINT or SIGTERM saves a resumable state and returns; an exception marks the run failed.
+    ``vec_env`` is the VecEnv kind (:data:`VEC_ENV_KINDS`; None: :func:`resolve_vec_env`);
     ``num_threads`` is the thread count of the native VecEnv's batch step (default: every core);
     ``extra_callbacks`` (SB3 callbacks) run after the evaluation and checkpoint callbacks of a
     step, so they see that step's ``evaluations.npz`` and ``checkpoints/<steps>/``
     (:mod:`agents.sweep` reports them to Ray Tune).
     """
     import torch
-    from stable_baselines3.common.vec_env import VecNormalize
+    from stable_baselines3.common.vec_env import unwrap_vec_normalize
 
     from . import runs
     from .loading import load_model, load_normalization
@@ -180,6 +257,7 @@ def train(
     total = int(timesteps) if timesteps is not None else cfg.n_timesteps
     if total < 1:
         raise ConfigError(f"--timesteps must be >= 1, got {total}")
+    kind = resolve_vec_env(vec_env, cfg)
     run = Path(out) if out is not None else (resume or Path("runs") / f"{algo}-{time.strftime('%Y%m%d-%H%M%S')}")
     if run.exists() and not run.is_dir():
         raise ConfigError(f"--out {run}: exists and is not a folder")
@@ -191,32 +269,30 @@ def train(
         runs.clear_run(run)
     run.mkdir(parents=True, exist_ok=True)
 
-    venv = make_envs(cfg.n_envs, seed, cfg.env_kwargs, vec_env=vec_env, num_threads=num_threads)
-    if vec_env == "native":
-        eval_env = make_envs(
-            max(1, min(NATIVE_EVAL_ENVS, eval_episodes)),
-            seed + 10_000,
-            cfg.env_kwargs,
-            vec_env="native",
-            num_threads=num_threads,
+    venv = build_vec_env(cfg, cfg.n_envs, seed, kind, num_threads)
+    if kind == "native":
+        eval_env = build_vec_env(
+            cfg, max(1, min(NATIVE_EVAL_ENVS, eval_episodes)), seed + 10_000, "native", num_threads, evaluation=True
         )
     else:
-        eval_env = make_envs(1, seed + 10_000, cfg.env_kwargs, vec_env="dummy")
-    if cfg.normalize is not None:
-        venv = VecNormalize(venv, **cfg.normalize)
-        if source is not None:
-            stats = load_normalization(
-                source, len(EnvConfig(**cfg.env_kwargs).observation_fields()), trust_pickle=trust_pickle, required=True
-            )
-            assert stats is not None
-            stats.apply_to(venv)
-        eval_env = VecNormalize(
-            eval_env, training=False, norm_obs=cfg.normalize.get("norm_obs", True), norm_reward=False
-        )
+        eval_env = build_vec_env(cfg, 1, seed + 10_000, "dummy", evaluation=True)
+    normalizer = unwrap_vec_normalize(venv)
+    if normalizer is not None and source is not None:
+        dim = int(np.prod(normalizer.observation_space.shape or (1,)))
+        stats = load_normalization(source, dim, trust_pickle=trust_pickle, required=True)
+        assert stats is not None
+        stats.apply_to(normalizer)
     if source is not None:
         env_cfg = EnvConfig(**cfg.env_kwargs)
         model = load_model(
-            algo, source, env_cfg, trust_pickle=trust_pickle, env=venv, device="cpu", tensorboard_log=str(run / "tb")
+            algo,
+            source,
+            env_cfg,
+            trust_pickle=trust_pickle,
+            env=venv,
+            device="cpu",
+            tensorboard_log=str(run / "tb"),
+            observation_space=venv.observation_space,
         )
         if "learning_rate" in cfg.algo_kwargs:  # restore the config's schedules
             model.learning_rate = cfg.algo_kwargs["learning_rate"]
@@ -260,6 +336,7 @@ def train(
                 "history": [*history, entry],
                 "eval_freq": eval_freq,
                 "eval_episodes": eval_episodes,
+                "vec_env": kind,
             },
         )
 
@@ -334,8 +411,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--vec-env",
         choices=list(VEC_ENV_KINDS),
-        default="native",
-        help="training VecEnv: native batched adapter (default), make_vec_env with SubprocVecEnv or DummyVecEnv",
+        default=None,
+        help="training VecEnv: native batched adapter, make_vec_env with SubprocVecEnv or DummyVecEnv "
+        "(default: native; dummy when the config sets env_wrapper, which the native adapter cannot apply)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p

@@ -1,0 +1,287 @@
+"""Zoo wrapper keys in `rover-soil train`: env_wrapper, vec_env_wrapper and frame_stack (issue 11).
+
+Each training test asserts on the VecEnv the model steps (captured by a callback at the start
+of training), not only on the run folder.
+"""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import yaml
+
+import rover_soil_env  # noqa: F401
+
+pytest.importorskip("stable_baselines3")
+
+from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
+from stable_baselines3.common.monitor import Monitor  # noqa: E402
+from stable_baselines3.common.vec_env import (  # noqa: E402
+    DummyVecEnv,
+    VecEnvWrapper,
+    VecFrameStack,
+    VecMonitor,
+    VecNormalize,
+)
+
+from agents.config import ConfigError, load_train_config  # noqa: E402
+from agents.controllers import make_controller  # noqa: E402
+from agents.loading import load_policy  # noqa: E402
+from agents.train import build_vec_env, train  # noqa: E402
+from rover_soil_env.sb3 import RoverSoilVecEnv  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+N_OBS = 7
+BASE = (
+    "RoverSoilDrop-v0:\n  n_envs: 2\n  n_timesteps: 128\n  policy: MlpPolicy\n  normalize: true\n"
+    '  n_steps: 32\n  batch_size: 32\n  n_epochs: 1\n  policy_kwargs: "dict(net_arch=[8])"\n'
+)
+
+
+class ConstantFeature(gym.ObservationWrapper):
+    """A project-local test wrapper: appends the constant ``value`` to the observation."""
+
+    def __init__(self, env: gym.Env, value: float = 1.0) -> None:
+        super().__init__(env)
+        self.value = float(value)
+        space = env.observation_space
+        self.observation_space = gym.spaces.Box(
+            np.append(space.low, -np.inf).astype(np.float32), np.append(space.high, np.inf).astype(np.float32)
+        )
+
+    def observation(self, observation):
+        return np.append(observation, self.value).astype(np.float32)
+
+
+def vec_chain(venv) -> list[type]:
+    """The VecEnv wrapper classes from the outside in, ending with the base VecEnv's."""
+    found = []
+    while isinstance(venv, VecEnvWrapper):
+        found.append(type(venv))
+        venv = venv.venv
+    return [*found, type(venv)]
+
+
+def gym_chain(env) -> list[type]:
+    """The gym wrapper classes of one env from the outside in (down to the Monitor)."""
+    found = []
+    while isinstance(env, gym.Wrapper) and not isinstance(env, Monitor):
+        found.append(type(env))
+        env = env.env
+    return [*found, type(env)]
+
+
+class Capture(BaseCallback):
+    """Keeps the wrapper stack of the VecEnv the model trains on."""
+
+    def _on_training_start(self) -> None:
+        venv = self.training_env
+        self.chain = vec_chain(venv)
+        self.obs_shape = venv.observation_space.shape
+        base = venv
+        while isinstance(base, VecEnvWrapper):
+            base = base.venv
+        self.env0 = gym_chain(base.envs[0]) if isinstance(base, DummyVecEnv) else None
+        self.env0_wrapper = base.envs[0] if isinstance(base, DummyVecEnv) else None
+        norm = venv
+        while isinstance(norm, VecEnvWrapper) and not isinstance(norm, VecNormalize):
+            norm = norm.venv
+        self.norm_shape = norm.obs_rms.mean.shape if isinstance(norm, VecNormalize) else None
+
+    def _on_step(self) -> bool:
+        return True
+
+
+def _config(tmp_path, extra: str, base: str = BASE) -> Path:
+    path = tmp_path / "cfg.yml"
+    path.write_text(base + extra)
+    return path
+
+
+def _train(tmp_path, cfg, **kwargs):
+    capture = Capture()
+    run = train(
+        "ppo",
+        cfg,
+        timesteps=kwargs.pop("timesteps", 128),
+        out=tmp_path / kwargs.pop("name", "run"),
+        eval_freq=64,
+        eval_episodes=2,
+        checkpoint_freq=10_000,
+        progress_bar=False,
+        extra_callbacks=[capture],
+        **kwargs,
+    )
+    return run, capture, yaml.safe_load((run / "config.yml").read_text())
+
+
+def test_env_wrapper_time_limit_falls_back_to_dummy_and_is_in_the_stack(tmp_path, capsys):
+    """A TimeLimit shorter than the env's 250 steps wraps each env outside its Monitor (zoo order);
+    without --vec-env the run falls back to DummyVecEnv, says so, and its evaluations end."""
+    cfg = _config(tmp_path, "  env_wrapper:\n    - gymnasium.wrappers.TimeLimit:\n        max_episode_steps: 20\n")
+    run, cap, doc = _train(tmp_path, cfg)
+    assert "training on --vec-env dummy" in capsys.readouterr().err
+    assert cap.chain == [VecNormalize, VecMonitor, DummyVecEnv]
+    assert cap.env0[0] is gym.wrappers.TimeLimit and cap.env0[-1] is Monitor
+    assert cap.env0_wrapper._max_episode_steps == 20
+    ev = np.load(run / "evaluations.npz")
+    assert ev["ep_lengths"].size and ev["ep_lengths"].max() <= 20  # the EvalCallback saw the wrapper's episodes
+    assert doc["vec_env"] == "dummy"
+    assert doc["wrappers"] == {
+        "env_wrapper": [{"gymnasium.wrappers.TimeLimit": {"max_episode_steps": 20}}],
+        "vec_env_wrapper": [],
+        "frame_stack": None,
+    }
+    policy = load_policy(run)  # a time limit changes no observation: the policy can be evaluated
+    assert policy.predict(np.zeros((3, N_OBS), dtype=np.float32)).shape == (3, 1)
+
+
+def test_explicit_native_with_env_wrapper_is_refused(tmp_path):
+    cfg = _config(tmp_path, "  env_wrapper: gymnasium.wrappers.TimeLimit\n")
+    with pytest.raises(ConfigError, match="max_episode_steps"):
+        load_train_config(cfg, "ppo")  # TimeLimit needs its argument
+    cfg = _config(tmp_path, "  env_wrapper:\n    gymnasium.wrappers.TimeLimit: {max_episode_steps: 50}\n")
+    with pytest.raises(ConfigError, match="key 'env_wrapper'.*gymnasium.wrappers.TimeLimit.*--vec-env dummy") as info:
+        train("ppo", cfg, timesteps=64, out=tmp_path / "run", vec_env="native", progress_bar=False)
+    assert str(cfg) in str(info.value)
+    assert not (tmp_path / "run").exists()  # refused before anything is written
+
+
+def test_project_local_observation_wrapper_trains_and_its_policy_is_refused_by_evaluation(tmp_path):
+    cfg = _config(
+        tmp_path,
+        "  env_wrapper:\n    - test_wrappers.ConstantFeature:\n        value: 2.5\n",
+        base=BASE.replace("normalize: true", "normalize: false"),
+    )
+    loaded = load_train_config(cfg, "ppo")
+    assert [w.cls for w in loaded.env_wrapper] == [ConstantFeature]
+    venv = build_vec_env(loaded, 2, 0, "dummy")
+    obs = venv.reset()
+    assert obs.shape == (2, N_OBS + 1) and np.all(obs[:, -1] == 2.5)
+    venv.close()
+    run, cap, _ = _train(tmp_path, cfg, vec_env="dummy")
+    assert cap.env0[0] is ConstantFeature and cap.env0_wrapper.value == 2.5
+    assert cap.obs_shape == (N_OBS + 1,)
+    with pytest.raises(ValueError, match="env_wrapper: test_wrappers.ConstantFeature.*other observations"):
+        load_policy(run)
+
+
+def test_frame_stack_on_native_resumes_and_is_refused_by_evaluation(tmp_path):
+    """frame_stack is VecFrameStack over VecNormalize (the zoo's order) on the native adapter."""
+    cfg = _config(tmp_path, "  frame_stack: 2\n")
+    run, cap, doc = _train(tmp_path, cfg)
+    assert cap.chain == [VecFrameStack, VecNormalize, VecMonitor, RoverSoilVecEnv]
+    assert cap.obs_shape == (2 * N_OBS,) and cap.norm_shape == (N_OBS,)  # statistics of single frames
+    assert doc["vec_env"] == "native" and doc["wrappers"]["frame_stack"] == 2
+    assert np.load(run / "vecnormalize.npz")["obs_mean"].shape == (N_OBS,)
+    _, cap2, doc2 = _train(tmp_path, None, resume=run, name="run", timesteps=64)
+    assert cap2.chain == cap.chain and doc2["total_timesteps"] > doc["total_timesteps"]
+    for load in (lambda: load_policy(run), lambda: make_controller(f"ppo:{run}")):
+        with pytest.raises(ValueError, match="trained with frame_stack: 2.*evaluating it is refused"):
+            load()
+
+
+# the config's own VecMonitor over DummyVecEnv's Monitors: SB3 warns, rightly, that it overwrites their statistics
+@pytest.mark.filterwarnings("ignore:The environment is already wrapped with a `Monitor`:UserWarning")
+@pytest.mark.parametrize("kind", ["native", "dummy"])
+def test_vec_env_wrappers_with_kwargs_apply_to_every_kind(tmp_path, kind):
+    cfg = _config(
+        tmp_path,
+        "  vec_env_wrapper:\n    - stable_baselines3.common.vec_env.VecMonitor\n"
+        "    - stable_baselines3.common.vec_env.VecFrameStack:\n        n_stack: 3\n",
+    )
+    run, cap, doc = _train(tmp_path, cfg, vec_env=kind)
+    base = {"native": [VecMonitor, RoverSoilVecEnv], "dummy": [DummyVecEnv]}[kind]
+    assert cap.chain == [VecNormalize, VecFrameStack, VecMonitor, *base]
+    assert cap.obs_shape == (3 * N_OBS,) and cap.norm_shape == (3 * N_OBS,)  # stacked before normalising
+    assert doc["wrappers"]["vec_env_wrapper"] == [
+        {"stable_baselines3.common.vec_env.VecMonitor": {}},
+        {"stable_baselines3.common.vec_env.VecFrameStack": {"n_stack": 3}},
+    ]
+    with pytest.raises(ValueError, match="vec_env_wrapper: stable_baselines3.common.vec_env.VecFrameStack"):
+        load_policy(run)
+
+
+@pytest.mark.parametrize(
+    ("extra", "key", "match"),
+    [
+        ("  env_wrapper: os.path.join\n", "env_wrapper", "has function, not a class, as 'join'"),
+        ("  env_wrapper: subprocess.Popen\n", "env_wrapper", "subprocess.Popen is not a subclass of gymnasium.Wrapper"),
+        ("  env_wrapper: no_such_module_xyz.Wrapper\n", "env_wrapper", "cannot import module 'no_such_module_xyz'"),
+        ("  env_wrapper: gymnasium.wrappers.NoSuchWrapper\n", "env_wrapper", "has no attribute 'NoSuchWrapper'"),
+        ("  env_wrapper: 42\n", "env_wrapper", "must be 'module.Class'"),
+        ("  env_wrapper: TimeLimit\n", "env_wrapper", "not a dotted class name"),
+        ("  env_wrapper: 'os.system(1)'\n", "env_wrapper", "not a dotted class name"),
+        ("  env_wrapper: {a.B: {}, c.D: {}}\n", "env_wrapper", "must be 'module.Class'"),
+        ("  env_wrapper:\n    - gymnasium.wrappers.TimeLimit: 5\n", "env_wrapper", "must be a mapping of keywords"),
+        ("  env_wrapper:\n    - gymnasium.wrappers.TimeLimit:\n", "env_wrapper", "must be a mapping of keywords"),
+        (
+            "  env_wrapper:\n    - gymnasium.wrappers.TimeLimit: {max_steps: 5}\n",
+            "env_wrapper",
+            "does not take the arguments",
+        ),
+        (
+            "  env_wrapper: stable_baselines3.common.vec_env.VecMonitor\n",
+            "env_wrapper",
+            "is not a subclass of gymnasium.Wrapper",
+        ),
+        (
+            "  vec_env_wrapper: gymnasium.wrappers.TimeLimit\n",
+            "vec_env_wrapper",
+            "not a subclass of stable_baselines3.common.vec_env.VecEnvWrapper",
+        ),
+        ("  vec_env_wrapper: stable_baselines3.common.vec_env.VecNormalize\n", "vec_env_wrapper", "'normalize'"),
+        ("  frame_stack: 0\n", "frame_stack", "an integer in \\[1, 1000\\]"),
+        ("  frame_stack: true\n", "frame_stack", "an integer"),
+        ("  frame_stack: '2'\n", "frame_stack", "an integer"),
+        ("  normalize_kwargs: {norm_reward: false}\n", "normalize_kwargs", "normalize: "),
+        ("  callback: stable_baselines3.common.callbacks.StopTrainingOnMaxEpisodes\n", "callback", "not supported"),
+    ],
+)
+def test_bad_wrapper_values_name_the_file_and_key(tmp_path, extra, key, match):
+    path = _config(tmp_path, extra)
+    with pytest.raises(ConfigError, match=match) as info:
+        load_train_config(path, "ppo")
+    assert str(path) in str(info.value) and f"'{key}'" in str(info.value)
+
+
+def test_yaml_tags_cannot_name_objects(tmp_path):
+    path = _config(tmp_path, "  env_wrapper: !!python/name:gymnasium.wrappers.TimeLimit\n")
+    with pytest.raises(ConfigError, match="not valid YAML"):
+        load_train_config(path, "ppo")
+
+
+def test_sweep_refuses_a_base_config_whose_wrappers_evaluation_cannot_apply(tmp_path):
+    from agents.sweep_config import load_sweep_config
+
+    _config(tmp_path, "  frame_stack: 2\n")
+    sweep = tmp_path / "sweep.yml"
+    text = (ROOT / "tests" / "data" / "sweep_tiny.yml").read_text().replace("config: ppo", "config: cfg.yml")
+    sweep.write_text(text)
+    with pytest.raises(ConfigError, match="algorithms.ppo.config.*frame_stack: 2.*cannot apply"):
+        load_sweep_config(sweep)
+
+
+@pytest.mark.slow
+def test_rl_zoo_trains_the_same_wrapper_config(tmp_path):
+    """The wrapper keys as written for `rover-soil train` are valid for rl_zoo3.train, and the zoo's
+    run folder of a frame-stacked policy is refused by the evaluation as ours is."""
+    pytest.importorskip("rl_zoo3")
+    cfg = _config(
+        tmp_path,
+        "  env_wrapper:\n    - gymnasium.wrappers.TimeLimit:\n        max_episode_steps: 100\n"
+        "  vec_env_wrapper:\n    - stable_baselines3.common.vec_env.VecMonitor\n  frame_stack: 2\n",
+    )
+    load_train_config(cfg, "ppo")
+    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "RoverSoilDrop-v0"]
+    cmd += ["--gym-packages", "rover_soil_env", "--conf-file", str(cfg), "-n", "256", "--eval-freq", "-1"]
+    cmd += ["-f", str(tmp_path / "zoo"), "--seed", "0", "--vec-env", "dummy"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "Stacking 2 frames" in proc.stdout
+    (model,) = (tmp_path / "zoo" / "ppo").glob("RoverSoilDrop-v0_*/RoverSoilDrop-v0.zip")
+    with pytest.raises(ValueError, match="frame_stack: 2"):  # the zoo's run folder records the wrappers too
+        load_policy(model.parent, "ppo")
