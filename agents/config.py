@@ -23,6 +23,7 @@ from __future__ import annotations
 import ast
 import importlib
 import inspect
+import os
 import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -64,6 +65,11 @@ WRAPPER_KEYS = {
     "env_wrapper": ("gymnasium", "Wrapper"),
     "vec_env_wrapper": ("stable_baselines3.common.vec_env", "VecEnvWrapper"),
 }
+#: Packages whose modules a config may name as wrappers; importing a module runs its top-level
+#: code, so any other module needs the user's explicit consent (:data:`TRUST_WRAPPER_MODULES_ENV`).
+TRUSTED_WRAPPER_PACKAGES = ("gymnasium", "stable_baselines3", "sb3_contrib", "rl_zoo3", "rover_soil_env", "agents")
+#: Environment variable that, set to ``1``, lets configs name wrappers from any importable module.
+TRUST_WRAPPER_MODULES_ENV = "ROVER_SOIL_TRUST_WRAPPER_MODULES"
 #: Wrappers that change neither observations nor actions (episode bookkeeping and time limits):
 #: a policy trained with them is evaluated on the native batch as it is (:func:`unevaluable_wrappers`).
 OBSERVATION_NEUTRAL_WRAPPERS = frozenset(
@@ -245,7 +251,10 @@ def wrapper_entries(value: Any, path: str | Path, key: str) -> list[tuple[str, d
 def resolve_wrappers(value: Any, path: str | Path, key: str) -> list[WrapperSpec]:
     """The classes of a zoo ``env_wrapper`` / ``vec_env_wrapper`` value (``key``), checked.
 
-    Each named module is imported (as the zoo does); the attribute must be a class, a subclass
+    Each named module is imported (as the zoo does) if it belongs to one of
+    :data:`TRUSTED_WRAPPER_PACKAGES`, or to any package when the environment variable
+    :data:`TRUST_WRAPPER_MODULES_ENV` is ``1`` (an import runs the module's top-level code, so a
+    config handed to you cannot make it import an arbitrary module). The attribute must be a class, a subclass
     of the key's base (:data:`WRAPPER_KEYS`), and accept the keyword arguments (checked on its
     signature, without calling it). ``VecNormalize`` is refused: ``normalize`` sets it up, and
     its statistics are what the run folder saves.
@@ -262,6 +271,14 @@ def resolve_wrappers(value: Any, path: str | Path, key: str) -> list[WrapperSpec
     wrappers = []
     for name, kwargs in entries:
         module_name, _, class_name = name.rpartition(".")
+        if (
+            module_name.split(".")[0] not in TRUSTED_WRAPPER_PACKAGES
+            and os.environ.get(TRUST_WRAPPER_MODULES_ENV) != "1"
+        ):
+            raise ConfigError(
+                f"{path}: key {key!r}: {name}: wrappers are imported only from {', '.join(TRUSTED_WRAPPER_PACKAGES)}; "
+                f"importing {module_name!r} would run its code: set {TRUST_WRAPPER_MODULES_ENV}=1 if you trust it"
+            )
         try:
             module = importlib.import_module(module_name)
         except Exception as exc:  # noqa: BLE001 - any failure of the import is the config's error

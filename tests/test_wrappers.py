@@ -150,7 +150,8 @@ def test_explicit_native_with_env_wrapper_is_refused(tmp_path):
     assert not (tmp_path / "run").exists()  # refused before anything is written
 
 
-def test_project_local_observation_wrapper_trains_and_its_policy_is_refused_by_evaluation(tmp_path):
+def test_project_local_observation_wrapper_trains_and_its_policy_is_refused_by_evaluation(tmp_path, monkeypatch):
+    monkeypatch.setenv("ROVER_SOIL_TRUST_WRAPPER_MODULES", "1")  # a module outside the trusted packages
     cfg = _config(
         tmp_path,
         "  env_wrapper:\n    - test_wrappers.ConstantFeature:\n        value: 2.5\n",
@@ -241,11 +242,35 @@ def test_vec_env_wrappers_with_kwargs_apply_to_every_kind(tmp_path, kind):
         ("  callback: stable_baselines3.common.callbacks.StopTrainingOnMaxEpisodes\n", "callback", "not supported"),
     ],
 )
-def test_bad_wrapper_values_name_the_file_and_key(tmp_path, extra, key, match):
+def test_bad_wrapper_values_name_the_file_and_key(tmp_path, monkeypatch, extra, key, match):
+    monkeypatch.setenv("ROVER_SOIL_TRUST_WRAPPER_MODULES", "1")  # the checks after the import
     path = _config(tmp_path, extra)
     with pytest.raises(ConfigError, match=match) as info:
         load_train_config(path, "ppo")
     assert str(path) in str(info.value) and f"'{key}'" in str(info.value)
+
+
+def test_modules_outside_the_trusted_packages_are_not_imported(tmp_path, monkeypatch):
+    """Without ROVER_SOIL_TRUST_WRAPPER_MODULES=1 a config cannot make train import (run) a module."""
+    marker = tmp_path / "imported"
+    (tmp_path / "side_effect_wrapper.py").write_text(
+        "import pathlib\n"
+        f"pathlib.Path({str(marker)!r}).touch()\n"
+        "import gymnasium\n"
+        "class Wrapper(gymnasium.Wrapper):\n"
+        "    pass\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.delenv("ROVER_SOIL_TRUST_WRAPPER_MODULES", raising=False)
+    for name in ("side_effect_wrapper.Wrapper", "os.path.join", "subprocess.Popen"):
+        path = _config(tmp_path, f"  env_wrapper: {name}\n")
+        with pytest.raises(ConfigError, match="imported only from gymnasium.*ROVER_SOIL_TRUST_WRAPPER_MODULES=1"):
+            load_train_config(path, "ppo")
+    assert not marker.exists()
+    monkeypatch.setenv("ROVER_SOIL_TRUST_WRAPPER_MODULES", "1")
+    path = _config(tmp_path, "  env_wrapper: side_effect_wrapper.Wrapper\n")
+    assert [w.name for w in load_train_config(path, "ppo").env_wrapper] == ["side_effect_wrapper.Wrapper"]
+    assert marker.exists()
 
 
 def test_yaml_tags_cannot_name_objects(tmp_path):
