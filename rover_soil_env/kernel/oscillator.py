@@ -95,6 +95,44 @@ def lin_event_deriv(t, q, alpha, beta2):
 
 
 @jit
+def lin_event_and_deriv(t, q, alpha, beta2):
+    """``(E(t), E'(t))``: bit for bit :func:`lin_event` and :func:`lin_event_deriv`, sharing their
+    transcendental calls (the scan of :func:`first_rise` needs both at every piece's end)."""
+    if beta2 > 0.0:
+        b = math.sqrt(beta2)
+        c = math.cos(b * t)
+        sn = math.sin(b * t)
+        em1 = math.expm1(-alpha * t)
+        cm1 = -sn * sn / (1.0 + c) if c > 0.0 else c - 1.0
+        ecm1, es_m = em1 * c + cm1, (em1 + 1.0) * sn / b
+        ea = math.exp(-alpha * t)
+        ec, es = ea * c, ea * sn / b
+    elif beta2 < 0.0:
+        g = math.sqrt(-beta2)
+        gt = g * t
+        if gt > 1.0:
+            e1 = math.exp((g - alpha) * t)
+            e2 = math.exp(-(g + alpha) * t)
+            ec, es = 0.5 * (e1 + e2), 0.5 * (e1 - e2) / g
+            ecm1, es_m = ec - 1.0, es
+        else:
+            sh = math.sinh(gt)
+            ch = math.sqrt(1.0 + sh * sh)
+            em1 = math.expm1(-alpha * t)
+            ecm1, es_m = em1 * ch + sh * sh / (1.0 + ch), (em1 + 1.0) * sh / g
+            ea = math.exp(-alpha * t)
+            ec, es = ea * math.cosh(gt), ea * sh / g
+    else:
+        em1 = math.expm1(-alpha * t)
+        ecm1, es_m = em1, (em1 + 1.0) * t
+        ea = math.exp(-alpha * t)
+        ec, es = ea, ea * t
+    value = (q[0] + q[3]) + t * (q[1] + t * q[2]) + q[3] * ecm1 + q[4] * es_m
+    slope = q[1] + 2.0 * q[2] * t + (q[4] - alpha * q[3]) * ec + (-alpha * q[4] - beta2 * q[3]) * es
+    return value, slope
+
+
+@jit
 def lin_eval(t, q, alpha, beta2, deriv):
     """``E'(t)`` if ``deriv`` else ``E(t)`` (one entry point for :func:`brent_lin`)."""
     if deriv:
@@ -215,23 +253,24 @@ def first_rise(T, q, alpha, beta2, w, on_boundary):
         noise = BOUNDARY_NOISE * (
             h * (abs(q[1]) + abs(q[4]) + abs(q[3]) * (abs(alpha) + math.sqrt(abs(beta2)))) + h * h * abs(q[2])
         )
+    da = 0.0  # E'(ta), set in the first piece that needs it and carried from piece to piece
     for k in range(1, n_sub + 1):
         tb = T if k == n_sub else k * h
-        eb = lin_event(tb, q, alpha, beta2)
+        eb, db = lin_event_and_deriv(tb, q, alpha, beta2)
         first_on_bnd = on_boundary and k == 1
         thr = noise if first_on_bnd else 0.0
         if eb >= thr:
             fa = -abs(eb) if first_on_bnd else ea
             return brent_lin(q, alpha, beta2, ta, tb, fa, eb, False)
-        da = lin_event_deriv(ta, q, alpha, beta2)
-        db = lin_event_deriv(tb, q, alpha, beta2)
+        if k == 1:
+            da = lin_event_deriv(ta, q, alpha, beta2)
         if da > 0.0 and db < 0.0:
             tm = brent_lin(q, alpha, beta2, ta, tb, da, db, True)
             em = lin_event(tm, q, alpha, beta2)
             if em >= thr:
                 fa = -abs(em) if first_on_bnd else ea
                 return brent_lin(q, alpha, beta2, ta, tm, fa, em, False)
-        ta, ea = tb, eb
+        ta, ea, da = tb, eb, db
     return math.inf
 
 
