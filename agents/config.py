@@ -283,7 +283,7 @@ def resolve_wrappers(value: Any, path: str | Path, key: str) -> list[WrapperSpec
             module = importlib.import_module(module_name)
         except Exception as exc:  # noqa: BLE001 - any failure of the import is the config's error
             raise ConfigError(
-                f"{path}: key {key!r}: cannot import module {module_name!r} of {name} ({type(exc).__name__}: {exc}); "
+                f"{path}: key {key!r}: cannot import module {module_name!r} of {name} ({exc!r}); "
                 f"the value must name {allowed}"
             ) from None
         cls = getattr(module, class_name, None)
