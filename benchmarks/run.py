@@ -21,7 +21,11 @@ line per section goes to stderr (the suite runs for minutes):
 6. time to 90 % (and 93 %) eval success of PPO and SAC, read from training runs of
    ``rover-soil train`` given with ``--training-run algo=DIR`` (the EvalCallback curve in the
    run's TensorBoard log, timed from ``DIR.start`` when the launcher wrote the command's start
-   time there, else from the first log event), with the command that made each run.
+   time there, else from the first log event), with the command that made each run;
+7. the main job, ``rover-soil evaluate`` on its defaults in fresh processes
+   (:mod:`benchmarks.main_job`);
+8. (``--baseline TREE``) the batch step of this tree against an earlier source tree, measured
+   alternately in one run (:mod:`benchmarks.baseline`).
 
 Every rate is the median of several repeats after a warm-up; timings share the machine with
 whatever else runs, so read the ratios, not the bare numbers.
@@ -42,6 +46,7 @@ import gymnasium as gym
 import numpy as np
 
 import rover_soil_env  # noqa: F401
+from benchmarks.baseline import before_after_table
 from benchmarks.main_job import main_job_table
 from rover_soil_env import kernel
 from rover_soil_env.dynamics import simulate
@@ -224,8 +229,8 @@ def table_scaling(num_envs: int = 256, steps: int = 150) -> str:
     lines = [
         "Kernel only (RoverBatch.step), random actions, 150 control periods from release, 256 rovers per cell.",
         "",
-        "| n | drop [m] | us per env-step | stage+bump events per step | RK steps per step |",
-        "|---|---|---|---|---|",
+        "| n | drop [m] | us per env-step | stage+bump events per step | RK steps per step | RK steps computed per step |",
+        "|---|---|---|---|---|---|",
     ]
     rng = np.random.default_rng(3)
     for n in (0.5, 0.8, 1.1, 1.6):
@@ -246,7 +251,8 @@ def table_scaling(num_envs: int = 256, steps: int = 150) -> str:
             us = 1e6 * (time.perf_counter() - start) / (steps * num_envs)
             events = batch.event_count().sum() / (steps * num_envs)
             rk = batch.rk_step_count().sum() / (steps * num_envs)
-            lines.append(f"| {n:g} | {h:g} | {us:.2f} | {events:.3f} | {rk:.2f} |")
+            computed = batch.rk_evaluation_count().sum() / (steps * num_envs)
+            lines.append(f"| {n:g} | {h:g} | {us:.2f} | {events:.3f} | {rk:.2f} | {computed:.2f} |")
     return "\n".join(lines)
 
 
@@ -301,7 +307,7 @@ def table_training(runs: dict[str, Path], levels: Sequence[float] = (0.90, 0.93)
     return "\n".join(lines)
 
 
-def run(quick: bool = False, training_runs: dict[str, Path] | None = None) -> str:
+def run(quick: bool = False, training_runs: dict[str, Path] | None = None, baseline: Path | None = None) -> str:
     repeats = 3 if quick else 5
     sections: list[tuple[str, Callable[[], str]]] = [
         ("1. Single environment", lambda: table_single(repeats, 5_000 if quick else 20_000)),
@@ -316,6 +322,13 @@ def run(quick: bool = False, training_runs: dict[str, Path] | None = None) -> st
     ]
     if training_runs:
         sections.append(("6. Time to success in training", lambda: table_training(training_runs)))
+    if baseline is not None:
+        sections.append(
+            (
+                "8. Before and after: the batch step against a baseline tree",
+                lambda: before_after_table(baseline, 3 if quick else 5),
+            )
+        )
     parts = [
         f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python "
         f"{platform.python_version()}, numpy {np.__version__}, gymnasium {gym.__version__}; "
@@ -344,14 +357,23 @@ def main(argv: Sequence[str] | None = None) -> int:
         metavar="ALGO=DIR",
         help="a `rover-soil train` run folder to read the time to 90 %% success from (repeatable)",
     )
+    p.add_argument(
+        "--baseline",
+        type=Path,
+        default=None,
+        metavar="TREE",
+        help="source tree of an earlier version (e.g. a git worktree) to measure against (section 8)",
+    )
     args = p.parse_args(argv)
+    if args.baseline is not None and not (args.baseline / "rover_soil_env").is_dir():
+        p.error(f"--baseline expects a source tree of rover-soil-env, got {args.baseline}")
     runs: dict[str, Path] = {}
     for item in args.training_run:
         algo, sep, folder = item.partition("=")
         if not sep or not Path(folder).is_dir():
             p.error(f"--training-run expects ALGO=DIR with an existing DIR, got {item!r}")
         runs[algo] = Path(folder)
-    text = run(args.quick, runs)
+    text = run(args.quick, runs, args.baseline)
     print(text)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(text)
