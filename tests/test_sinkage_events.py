@@ -141,3 +141,18 @@ def test_locating_a_sinkage_event_takes_about_two_runge_kutta_steps():
     assert located >= 50  # enough events to average over
     # regression value (measured here: 2.0 RK steps per location, against 4.5 + 1 before the change)
     assert in_locate / located <= 2.5, (located, in_locate, steps)
+
+
+@pytest.mark.parametrize("beta2", [400.0, -400.0, 0.0])  # under-, over- and critically damped
+def test_fused_event_value_and_slope_are_bitwise_the_separate_ones(beta2):
+    """The scan's fused evaluation gives the very bits of lin_event and lin_event_deriv."""
+    from rover_soil_env.kernel import oscillator
+
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        q = rng.normal(size=5) * 10.0 ** rng.uniform(-6, 2, size=5)
+        t = 10.0 ** rng.uniform(-6, 0)  # both sides of g t = 1 in the overdamped branch
+        alpha = 10.0 ** rng.uniform(-1, 2)
+        value, slope = oscillator.lin_event_and_deriv(t, q, alpha, beta2)
+        assert value == oscillator.lin_event(t, q, alpha, beta2)
+        assert slope == oscillator.lin_event_deriv(t, q, alpha, beta2)

@@ -110,10 +110,8 @@ def lin_event_and_deriv(t, q, alpha, beta2):
     elif beta2 < 0.0:
         g = math.sqrt(-beta2)
         gt = g * t
-        if gt > 1.0:
-            e1 = math.exp((g - alpha) * t)
-            e2 = math.exp(-(g + alpha) * t)
-            ec, es = 0.5 * (e1 + e2), 0.5 * (e1 - e2) / g
+        if gt > 1.0:  # as ecs_m1: both from ecs
+            ec, es = ecs(t, alpha, beta2)
             ecm1, es_m = ec - 1.0, es
         else:
             sh = math.sinh(gt)
