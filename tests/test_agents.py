@@ -26,12 +26,12 @@ def _write(tmp_path, text, name="cfg.yml"):
     return path
 
 
-@pytest.mark.parametrize("algo", ["ppo", "sac"])
-def test_shipped_configs_load(algo):
-    cfg = load_train_config(ROOT / "configs" / f"{algo}.yml", algo)
+@pytest.mark.parametrize(("name", "algo"), [("ppo", "ppo"), ("sac", "sac"), ("ppo_fast", "ppo"), ("sac_fast", "sac")])
+def test_shipped_configs_load(name, algo):
+    cfg = load_train_config(ROOT / "configs" / f"{name}.yml", algo)
     assert cfg.n_timesteps > 0 and cfg.policy == "MlpPolicy"  # independent: a valid config
     assert not {"seed", "device", "verbose"} & set(cfg.raw)
-    text = (ROOT / "configs" / f"{algo}.yml").read_text()
+    text = (ROOT / "configs" / f"{name}.yml").read_text()
     assert "!!float" in text and "RoverSoilDrop-v0:" in text
 
 

@@ -333,7 +333,7 @@ def test_shaping_gamma_matches_the_shipped_training_configs():
 
     from rover_soil_env.envs.config import EnvConfig
 
-    for name in ("ppo.yml", "sac.yml"):
+    for name in ("ppo.yml", "sac.yml", "ppo_fast.yml", "sac_fast.yml"):
         doc = yaml.safe_load((Path(rover_soil_env.__file__).parents[1] / "agents" / "configs" / name).read_text())
         assert doc["RoverSoilDrop-v0"]["gamma"] == EnvConfig().shaping_gamma, name
 
