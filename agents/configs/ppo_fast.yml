@@ -1,16 +1,19 @@
-# configs/ppo.yml for 1 M steps instead of 2 M (same hyperparameters; its learning rate and clip
-# range are constant, so the first 1 M steps train as those of configs/ppo.yml do).
+# configs/ppo.yml for 500 k steps instead of 2 M (same hyperparameters; its learning rate and clip
+# range are constant, so the first 500 k steps train as those of configs/ppo.yml do): PPO to the
+# 93 % target in well under 3 minutes on 2 cores.
 # Command: rover-soil train --algo ppo --config ppo_fast --seed S --out DIR --no-progress
-# (default EvalCallback: every 20,000 steps, 50 training-distribution episodes). Measured
-# 2026-12-18 on 2 shared cores (load average 1.0-3.1 at the start):
-#   seed 0: 93 % on the eval curve at 50 s (159,744 steps), run 223 s, held-out 94.0 %
-#   seed 1: 93 % on the eval curve at 31 s (139,776 steps), run 179 s, held-out 94.0 %
-#   seed 2: 93 % on the eval curve at 50 s (219,648 steps), run 190 s, held-out 94.0 %
-# (held-out: rover-soil evaluate --controllers ppo:DIR --suspension damped, 200 scenarios,
-# seed 2024; 94.0 % is the oracle's ceiling).
+# (default EvalCallback: every 20,000 steps, 50 episodes of the training distribution).
+# Measured 2026-12-18 with scripts/timed_run.sh on this project's 2-core machine (load average
+# 0.7-1.0 at the start; the runs passed --timesteps 500000 to the 1 M version of this file):
+#   seed 0: eval curve 93 % at 28 s (159,744 steps), run 74.5 s, held-out 93.5 %
+#   seed 1: eval curve 93 % at 28 s (139,776 steps), run 78.2 s, held-out 94.0 %
+#   seed 2: eval curve 93 % at 39 s (219,648 steps), run 85.0 s, held-out 94.0 %
+# (held-out: rover-soil evaluate --controllers ppo:DIR --suspension damped, 200 scenarios, seed
+# 2024; 94.0 % is the oracle's ceiling). With 1 M steps (under load 1-3): runs of 179-223 s,
+# held-out 94.0 % on seeds 0-2.
 RoverSoilDrop-v0:
   n_envs: 64
-  n_timesteps: !!float 1e6
+  n_timesteps: !!float 5e5
   policy: 'MlpPolicy'
   normalize: true
   n_steps: 64
