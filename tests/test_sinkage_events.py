@@ -74,7 +74,7 @@ def test_newton_location_is_the_root_of_the_runge_kutta_map(fraction):
     g0, g1 = st.y[V_US], y1[V_US]
     assert g0 > 0.0 >= g1
     x0 = stages.dense_event_fraction(st.y, h, prm, st.zone, st.K, st.V, stages.EV_WHEEL_STOPS, g0, g1)
-    c, n_steps = stages.locate_sink_event(st.y, h, 0.0, st.zone, prm, st.K, st.V, stages.EV_WHEEL_STOPS, g0, x0)
+    c, n_steps = stages.locate_sink_event(st.y, h, 0.0, st.zone, prm, st.K, st.V, stages.EV_WHEEL_STOPS, x0)
     assert 1 <= n_steps <= 3  # regression value (measured here: 2)
     left = st.V[V_YNEW, :4].copy()
     slope = st.K[K_END, V_US]

@@ -382,23 +382,21 @@ def dense_event_fraction(y, h, prm, zone, K, V, which, g0, g1):
 
 
 @jit
-def locate_sink_event(y, h, u, zone, prm, K, V, which, g0, x0):
+def locate_sink_event(y, h, u, zone, prm, K, V, which, x0):
     """Smallest RK step length in (0, h] that brings event ``which`` to zero, and the number of
     Runge-Kutta steps it took; leaves that step in ``V[V_YNEW]`` and ``K``.
 
-    ``g0`` is the event value at the start of the trial step of length ``h`` and ``x0`` the first
-    guess as a fraction of it (:func:`dense_event_fraction`). The root is that of the Runge-Kutta
+    ``x0`` is the first guess as a fraction of the trial step of length ``h``
+    (:func:`dense_event_fraction`; 0.5 for an event that starts on its boundary). The root is that of the Runge-Kutta
     map itself, found by Newton's method on the step length with the event's slope at the step's
     end, each iteration one Runge-Kutta step (from the dense-output guess, one or two), aimed
     half a tolerance past the root; it is kept inside the bracket ``[a, b]`` (event value > 0 at
     ``a``, <= 0 at ``b``) and falls back to bisection. The result has event value <= 0 and lies
-    within ``LOCATE_RTOL`` of the step (plus ``LOCATE_ATOL``) past the root. An event that
-    starts on its boundary (``g0 <= 0``: it was just left) has no dense guess and starts from
-    half the step.
+    within ``LOCATE_RTOL`` of the step (plus ``LOCATE_ATOL``) past the root.
     """
     a, b = 0.0, h
     tol = LOCATE_RTOL * h + LOCATE_ATOL
-    c = x0 * h if g0 > 0.0 else 0.5 * h
+    c = x0 * h
     last = -1.0  # step length of the state in V[V_YNEW]
     n_steps = 0
     for _ in range(LOCATE_MAX_ITER):
@@ -507,13 +505,15 @@ def advance_sinkage(y, fs, js, t_end, u, prm, K, V):
                 G[n_hits, 1] = sink_event_value(y, prm, zone, which)
                 G[n_hits, 2] = g_new
                 n_hits += 1
-        for m in range(n_hits):  # the dense guesses need the trial step's stages: before any search
+        # the dense guesses need the trial step's stages: before any search. An event that starts
+        # on its boundary (value <= 0 at the start: it was just left) has none: half the step
+        for m in range(n_hits):
             G[m, 3] = (
                 dense_event_fraction(y, h, prm, zone, K, V, int(G[m, 0]), G[m, 1], G[m, 2]) if G[m, 1] > 0.0 else 0.5
             )
         for m in range(n_hits):
             which = int(G[m, 0])
-            h_w, n_steps = locate_sink_event(y, h, u, zone, prm, K, V, which, G[m, 1], G[m, 3])
+            h_w, n_steps = locate_sink_event(y, h, u, zone, prm, K, V, which, G[m, 3])
             js[J_RKE] += n_steps
             if hit < 0 or h_w < h_hit:
                 hit, h_hit = which, h_w
