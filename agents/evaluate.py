@@ -49,7 +49,7 @@ import numpy as np
 
 import rover_soil_env  # noqa: F401  (registers the env)
 from rover_soil_env.envs.config import EnvConfig, Scenarios, resolve_soil, sample_scenarios
-from rover_soil_env.envs.spec import observation_index
+from rover_soil_env.envs.spec import ENV_ID, observation_index
 
 from .config import ConfigError, load_project_config, tuned_controller_params
 from .controllers import Controller, make_controller
@@ -59,11 +59,18 @@ from .feasibility import (
     SUSPENSION_TITLES,
     SUSPENSIONS,
     Labels,
+    Recipe,
+    ReplayCheck,
+    StaleLabels,
+    cache_dir,
+    cache_name,
+    check_replay,
     check_suspension,
     load_labels,
     oracle_labels,
     save_labels,
 )
+from .oracle import OracleSettings
 from .scores import bootstrap_interval, normalized_scores, sample_mean, score_summary
 
 BODY_ACCELERATION = observation_index("body_acceleration")
@@ -105,6 +112,15 @@ def scenario_set(count: int, seed: int, env_kwargs: dict[str, Any] | None = None
     return [Scenario(float(a), float(b), float(c), float(d)) for a, b, c, d in zip(n, k1, k2, h)]
 
 
+def scenario_recipe(count: int, seed: int, env_kwargs: dict[str, Any] | None = None, soil: Any = None) -> Recipe:
+    """The :class:`agents.feasibility.Recipe` of :func:`scenario_set` with the same arguments."""
+    fixed = None
+    if soil is not None:
+        s = resolve_soil(soil, EnvConfig(**(env_kwargs or {})).rover.width)
+        fixed = {"n": float(s.n), "k1": float(s.k1), "k2": float(s.k2)}
+    return Recipe(ENV_ID, int(seed), int(count), fixed)
+
+
 def suspension_for(env_kwargs: dict[str, Any] | None) -> str:
     """The suspension setting whose damping ``env_kwargs`` has (``undamped`` for a damping ratio of 0)."""
     zeta = (env_kwargs or {}).get("damping_ratio", SUSPENSIONS["damped"]["damping_ratio"])
@@ -118,7 +134,10 @@ def scenario_arrays(scenarios: Sequence[Scenario]) -> Scenarios:
 
 @dataclass
 class EpisodeResult:
+    """One episode's outcome: ``steps`` control periods to its end, ``time`` [s] to it, energy [J], ..."""
+
     success: bool
+    steps: int
     time: float
     impact_sinkage: float
     peak_accel: float
@@ -217,6 +236,7 @@ def run_batch(
         for i in np.nonzero(ending)[0]:
             results[i] = EpisodeResult(
                 success=bool(info["pulled_out"][i]),
+                steps=t + 1,
                 time=float(info["t"][i]),
                 impact_sinkage=float(impact_sinkage[i]),
                 peak_accel=float(metrics.peak_accel[i]),
@@ -305,6 +325,7 @@ class Evaluation:
         env_kwargs: Env arguments of the setting (controllers may override some).
         passive_returns: Return of zero force per scenario on this setting's rover.
         oracle: The oracle's labels used for the scores (None when not available).
+        oracle_replay: How its plans replayed on this machine (None when the oracle was not run).
         scores: ``{label: normalised score per scenario}`` (NaN: no headroom; empty without oracle).
         common: Scenarios every actuated controller and the oracle solve, shape (S,).
     """
@@ -320,11 +341,13 @@ class Evaluation:
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     passive_returns: np.ndarray = field(default_factory=lambda: np.zeros(0))
     oracle: Labels | None = None
+    oracle_replay: ReplayCheck | None = None
     scores: dict[str, np.ndarray] = field(default_factory=dict)
     common: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
 
 
 def find_oracle(
+    recipe: Recipe,
     scenarios: Sequence[Scenario],
     env_kwargs: dict[str, Any],
     labels_name: str,
@@ -332,20 +355,44 @@ def find_oracle(
     progress: bool,
     labels_dir: Path = SHIPPED_LABELS,
     save: bool = False,
+    replan: bool = False,
 ) -> Labels | None:
-    """The labels ``labels_dir/<labels_name>`` when they are for exactly this set, else new plans.
+    """The oracle's labels for this set: shipped, else cached, else planned now.
 
-    New plans are made only if ``plan`` (else None), and written back to ``labels_dir`` if ``save``.
+    ``labels_dir/<labels_name>`` (the shipped labels) is used when it matches
+    (:meth:`agents.feasibility.Labels.mismatch`), then the user's cache (:func:`agents.feasibility.cache_dir`).
+    Otherwise plans are made only if ``plan`` (else None) and kept in the cache, or written to
+    ``labels_dir`` if ``save``. ``replan`` skips the cache (its plans replayed stale).
     """
     arrays = scenario_arrays(scenarios)
     stored = load_labels(labels_dir, labels_name)
-    if stored is not None and stored.matches(arrays, env_kwargs):
+    if stored is not None and stored.matches(recipe, arrays, env_kwargs):
         return stored
+    settings = OracleSettings()
+    folder = cache_dir() / "oracle"
+    stem = cache_name(labels_name, recipe, env_kwargs, settings)
+
+    def cached() -> Labels | None:
+        try:
+            found = load_labels(folder, stem, origin="cached plans")
+        except (OSError, ValueError):
+            return None  # an unreadable cache entry is planned again
+        return found if found is not None and found.matches(recipe, arrays, env_kwargs) else None
+
+    if not save and not replan and (hit := cached()) is not None:
+        return hit
     if not plan:
         return None
-    labels = oracle_labels(arrays, env_kwargs, progress=progress, meta={"labels": labels_name})
-    if save:
-        save_labels(labels, labels_dir, labels_name)
+    from filelock import FileLock
+
+    folder.mkdir(parents=True, exist_ok=True)
+    with FileLock(str(folder / f"{stem}.lock")):  # one process plans, another waiting replays its plans
+        if not save and not replan and (hit := cached()) is not None:
+            return hit
+        labels = oracle_labels(
+            recipe, arrays, env_kwargs, settings=settings, progress=progress, meta={"labels": labels_name}
+        )
+        save_labels(labels, labels_dir if save else folder, labels_name if save else stem)
     return labels
 
 
@@ -395,27 +442,37 @@ def run_evaluation(
     arrays = scenario_arrays(scen)
     zero = np.zeros((len(scen), 1))
     result.passive_returns = rollout(cfg, arrays, zero).ret
-    result.oracle = find_oracle(
-        scen, env_kwargs, labels_name or suspension, ORACLE in controllers, progress, labels_dir, save_labels
-    )
+    recipe = scenario_recipe(scenarios, seed, env_kwargs, soil)
+    name = labels_name or suspension
+
+    def oracle(replan: bool = False) -> Labels | None:
+        return find_oracle(
+            recipe, scen, env_kwargs, name, ORACLE in controllers, progress, labels_dir, save_labels, replan
+        )
+
+    result.oracle = oracle()
     for spec in resolve_specs(controllers, suspension):
-        ctl: Controller
+        label = controller_label(spec)
         if spec == ORACLE:
             assert result.oracle is not None
-            meta = result.oracle.meta
-            where = "shipped plans" if meta.get("command") else "planned now"
-            ctl = PlanReplay(result.oracle, f"oracle (knows the soil; {where})")
+            try:
+                results, result.oracle_replay = _replay(result.oracle, scen, env_kwargs, showcase, progress)
+            except StaleLabels:
+                if result.oracle.origin != "cached plans":
+                    raise
+                result.oracle = oracle(replan=True)  # cached plans of an older physics: plan them again
+                assert result.oracle is not None
+                results, result.oracle_replay = _replay(result.oracle, scen, env_kwargs, showcase, progress)
+            result.descriptions[label] = f"oracle (knows the soil; {result.oracle.origin})"
         else:
             ctl = make_controller(spec, params, trust_pickle=trust_pickle)
-        label = controller_label(spec)
-        result.descriptions[label] = ctl.describe() if ":" not in spec else label
+            result.descriptions[label] = ctl.describe() if ":" not in spec else label
 
-        def make(spec: str = spec) -> Controller:
-            return make_controller(spec, params, trust_pickle=trust_pickle)
+            def make(spec: str = spec) -> Controller:
+                return make_controller(spec, params, trust_pickle=trust_pickle)
 
-        results = run_batch(ctl, make, scen, {**env_kwargs, **ctl.env_overrides}, showcase, label if progress else None)
-        if spec == ORACLE:
-            check_replay(result.oracle, results)  # type: ignore[arg-type]
+            overrides = {**env_kwargs, **ctl.env_overrides}
+            results = run_batch(ctl, make, scen, overrides, showcase, label if progress else None)
         trace = results[showcase].trace
         assert trace is not None
         result.traces[label] = trace
@@ -425,15 +482,13 @@ def run_evaluation(
     return result
 
 
-def check_replay(labels: Labels, results: Sequence[EpisodeResult]) -> None:
-    """The replayed plans must give the labelled episodes (else the labels are stale)."""
-    for i, (lab, res) in enumerate(zip(labels.results, results)):
-        if bool(lab["success"]) != res.success or not math.isclose(lab["ret"], res.ret, rel_tol=1e-9, abs_tol=1e-9):
-            raise ValueError(
-                f"oracle labels are stale: scenario {i} replays to success={res.success}, return {res.ret:.6f}, "
-                f"labelled success={lab['success']}, return {lab['ret']:.6f}; regenerate them "
-                "(rover-soil oracle --help, agents/feasibility.py)"
-            )
+def _replay(
+    labels: Labels, scen: Sequence[Scenario], env_kwargs: dict[str, Any], showcase: int, progress: bool
+) -> tuple[list[EpisodeResult], ReplayCheck]:
+    """The oracle's plans replayed open loop, and how they compare with their labels."""
+    ctl = PlanReplay(labels, f"oracle (knows the soil; {labels.origin})")
+    results = run_batch(ctl, lambda: ctl, scen, env_kwargs, showcase, ORACLE if progress else None)
+    return results, check_replay(labels, results)
 
 
 def _score(result: Evaluation) -> None:
@@ -557,9 +612,10 @@ def report_markdown(results: Sequence[Evaluation]) -> str:
             "every actuated controller and the oracle solve (* a zero-force row: over those of them it solves).",
         ]
         if ev.oracle is not None:
+            replay = f" ({ev.oracle.origin}: {ev.oracle_replay.summary()})" if ev.oracle_replay is not None else ""
             notes.append(
                 f"Oracle: {ev.summary.get(ORACLE, {}).get('success_rate', float('nan')):.1%} success; "
-                f"{int(ev.oracle.success.sum())}/{n} scenarios feasible."
+                f"{int(ev.oracle.success.sum())}/{n} scenarios feasible{replay}."
             )
         parts.append("\n" + "\n".join(f"- {x}" for x in notes) + "\n")
         if ORACLE in ev.summary:

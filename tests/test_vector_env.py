@@ -1,5 +1,7 @@
 """The natively vectorised RoverSoilDrop-v0 (gym.make_vec)."""
 
+from pathlib import Path
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -108,44 +110,101 @@ def test_random_actions_on_4096_default_scenarios_never_fail():
     assert np.all(np.isfinite(batch.y))
 
 
-def _rollout_hash(num_envs: int, steps: int, seed: int, rewards: bool = True, **kwargs) -> str:
-    """SHA-256 of observations, rewards (unless not ``rewards``), flags and kernel info over a seeded random-action rollout."""
-    import hashlib
+REFERENCE_ROLLOUT = Path(__file__).parent / "data" / "reference_rollout_32x250_seed123.npz"
+#: The fields of a rollout record, and the tolerance of each against the stored reference.
+#: Bounds: another CPU changes the last bits of the sampler's k1, k2 (numpy's exp) and of the
+#: compiled kernel (numba's code generation). Measured here (AMD EPYC, AVX2, no AVX-512), the
+#: reference having been recorded under NPY_DISABLE_CPU_FEATURES=X86_V3 NUMBA_CPU_NAME=generic:
+#: the native run differs by at most 6.4e-14 J of actuator work, 9.1e-15 of reward and 2.2e-16 m
+#: of z_us; k1 and k2 one ulp up everywhere give at most 7.1e-14 J, 1.0e-14 and 3.2e-16 m; the
+#: float32 observations, the times and the flags were identical in both. 1e-9 leaves four orders
+#: of magnitude and is still 1e-6 of the smallest physical scale (1 mm of rut); flags must be equal.
+ROLLOUT_TOLERANCES = {
+    "obs": 1e-5,  # float32 observations: 1 ulp of float32 at the largest (about 40 m/s^2) is 4e-6
+    "reward": 1e-9,
+    "z_us": 1e-9,
+    "rut_depth": 1e-9,
+    "actuator_work": 1e-9,
+    "t": 1e-9,
+    "terminated": 0,
+    "truncated": 0,
+}
 
+
+def _rollout(num_envs: int, steps: int, seed: int, **kwargs) -> dict[str, np.ndarray]:
+    """A seeded random-action rollout: every field of :data:`ROLLOUT_TOLERANCES`, shape (steps, num_envs[, 7])."""
     venv = gym.make_vec(ENV_ID, num_envs=num_envs, **kwargs)
-    obs, _ = venv.reset(seed=seed)
+    venv.reset(seed=seed)
     rng = np.random.default_rng(seed)
-    digest = hashlib.sha256(obs.tobytes())
+    out: dict[str, list[np.ndarray]] = {k: [] for k in ROLLOUT_TOLERANCES}
     for _ in range(steps):
         a = rng.uniform(-1, 1, size=(num_envs, 1)).astype(np.float32)
         obs, rew, term, trunc, info = venv.step(a)
-        for x in (obs, rew, term, trunc, info["z_us"], info["rut_depth"], info["actuator_work"], info["t"]):
-            if x is rew and not rewards:
-                continue
-            digest.update(np.ascontiguousarray(x).tobytes())
+        for k, x in (("obs", obs), ("reward", rew), ("terminated", term), ("truncated", trunc)):
+            out[k].append(np.array(x))
+        for k in ("z_us", "rut_depth", "actuator_work", "t"):
+            out[k].append(np.array(info[k], dtype=float))
+    venv.close()
+    return {k: np.stack(v) for k, v in out.items()}
+
+
+def _digest(record: dict[str, np.ndarray]) -> str:
+    import hashlib
+
+    digest = hashlib.sha256()
+    for k in sorted(record):
+        digest.update(np.ascontiguousarray(record[k]).tobytes())
     return digest.hexdigest()
 
 
-# regression value (measured here: the serial kernel of commit 5cff87a, before the multi-core step,
-# was f61f5236...; the reward revision of issue 12 changed only the rewards: the same rollout
-# without them hashed to 81e5abaf... before (d74b36d) and after the revision; the Newton event
-# location of issue 11 changed the bits at round-off level only: against 1fdd2f9 the float32
-# observations and the termination flags of this rollout are identical, z_us differs by at most
-# 5.8e-16 m, rewards by 5.5e-14 and actuator work by 5.2e-12 J)
-ROLLOUT_512x250_SEED_123 = "401324d9b32451da62d992c6c155ce5ffe5b393ad92076767fdea6cfb7facccc"
-PHYSICS_512x250_SEED_123 = "c3f9d1194a63393c66ed5ba406fa5420bb055be9475cb92dd6f013bdcee63e72"
-
-
 def test_rollouts_bitwise_identical_for_any_thread_count():
-    """512 envs x 250 random-action steps: the same bits with 1 and with every thread, and as before."""
+    """512 envs x 250 random-action steps: the same bits with 1 and with every thread, on this machine."""
     from rover_soil_env.kernel import available_threads
 
     counts = sorted({1, 2, available_threads()} & set(range(1, available_threads() + 1)))
-    hashes = {t: _rollout_hash(512, 250, 123, num_threads=t) for t in counts}
-    assert hashes[1] == ROLLOUT_512x250_SEED_123  # independent: the pre-change code's value
-    assert set(hashes.values()) == {ROLLOUT_512x250_SEED_123}, hashes
-    assert _rollout_hash(512, 250, 123) == ROLLOUT_512x250_SEED_123  # default num_threads
-    assert _rollout_hash(512, 250, 123, rewards=False, num_threads=1) == PHYSICS_512x250_SEED_123
+    digests = {t: _digest(_rollout(512, 250, 123, num_threads=t)) for t in counts}
+    digests[0] = _digest(_rollout(512, 250, 123))  # the default num_threads
+    assert len(set(digests.values())) == 1, digests
+
+
+def test_rollouts_bitwise_identical_in_another_process():
+    """Same machine, another interpreter (fresh numba load, hash seed, allocator): the same bits."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; sys.path.insert(0, sys.argv[1]); import test_vector_env as t; "
+        "print(t._digest(t._rollout(64, 250, 123, num_threads=1)))"
+    )
+    here = _digest(_rollout(64, 250, 123, num_threads=1))
+    other = subprocess.run(
+        [sys.executable, "-c", code, str(Path(__file__).parent)], capture_output=True, text=True, check=True
+    )
+    assert other.stdout.strip() == here
+
+
+def test_rollout_matches_the_stored_reference_within_tolerance():
+    """32 envs x 250 steps against the stored reference (made on another CPU), to stated tolerances.
+
+    Never bit for bit: the reference was recorded on one machine and must hold on any other.
+    """
+    ref = dict(np.load(REFERENCE_ROLLOUT, allow_pickle=False))
+    now = _rollout(32, 250, 123)
+    assert set(ref) == set(now) == set(ROLLOUT_TOLERANCES)
+    for key, tol in ROLLOUT_TOLERANCES.items():
+        assert ref[key].shape == now[key].shape, key
+        if tol == 0:
+            assert np.array_equal(ref[key], now[key]), f"{key}: flags differ at {np.argwhere(ref[key] != now[key])[:5]}"
+        else:
+            err = float(np.max(np.abs(ref[key].astype(float) - now[key].astype(float))))
+            assert err <= tol, f"{key}: largest difference {err:.3g} > {tol:g}"
+    assert int(now["terminated"].sum()) >= 10  # independent: the rollout covers episode ends (16 when recorded)
+
+
+def write_reference_rollout() -> None:
+    """Record :data:`REFERENCE_ROLLOUT` (``python tests/test_vector_env.py``); only after a deliberate physics change."""
+    np.savez_compressed(REFERENCE_ROLLOUT, **_rollout(32, 250, 123))
+    print(f"wrote {REFERENCE_ROLLOUT}")
 
 
 def test_num_threads_argument():
@@ -157,3 +216,7 @@ def test_num_threads_argument():
     for bad in (0, available_threads() + 1, 1.5, True):
         with pytest.raises(ValueError, match="num_threads"):
             RoverSoilDropVectorEnv(num_envs=4, num_threads=bad)
+
+
+if __name__ == "__main__":
+    write_reference_rollout()
