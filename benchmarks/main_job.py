@@ -1,54 +1,115 @@
 """Wall time of the main job, ``rover-soil evaluate`` on its defaults, as a user runs it.
 
-    python -m benchmarks.main_job
+    python -m benchmarks.main_job [--repeats 3] [--cold-repeats 1]
 
-Runs the installed command in a fresh process (imports, the numba cache, the policies and the
-evaluation of 7 controllers, the oracle replayed, on 200 scenarios and both suspensions included) and reports its wall time next to the
-same process doing only its imports, measured in the same run.
+Runs the command in a fresh process in a fresh directory (imports, the numba cache, the
+policies and the evaluation of 7 controllers, the oracle replayed, on 200 scenarios and both
+suspensions), twice over:
+
+- **cold**: an empty numba cache (``NUMBA_CACHE_DIR`` a new folder), so the kernel is compiled
+  first, as on a user's first run after ``pip install``;
+- **warm**: the cache that the cold run filled, as on every later run.
+
+The oracle-label cache (``ROVER_SOIL_CACHE_DIR``) is a new, empty folder too, so the oracle row
+must come from the shipped plans: the benchmark reads each run's ``results.md`` and says whether
+both suspensions replayed them. Beside it, the same process doing only its imports, measured in
+the same run (these machines are noisy: read the ratio).
 """
 
 from __future__ import annotations
 
+import argparse
+import os
+import resource
 import shutil
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
-TARGET_S = 20.0
+TARGET_WARM_S = 20.0
 
 
-def _wall(args: list[str], cwd: Path) -> float:
+def _run(args: list[str], cwd: Path, env: dict[str, str]) -> tuple[float, float]:
+    """Wall time and CPU time (user + system, the child's) [s] of one command."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
-    subprocess.run(args, cwd=cwd, check=True, capture_output=True, text=True)
-    return time.perf_counter() - start
+    done = subprocess.run(args, cwd=cwd, env=env, capture_output=True, text=True)
+    elapsed = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if done.returncode != 0:
+        raise RuntimeError(f"{' '.join(args)} failed ({done.returncode}):\n{done.stderr[-2000:]}")
+    return elapsed, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
-def main_job_table(repeats: int = 3) -> str:
-    """Markdown table: median wall time of ``rover-soil evaluate`` (defaults) and of the bare imports."""
+def _origins(out: Path) -> list[str]:
+    """Where each suspension's oracle came from, read from the run's results.md."""
+    lines = [line for line in (out / "results.md").read_text().splitlines() if line.startswith("- Oracle:")]
+    return [next((o for o in ("shipped plans", "cached plans") if f"({o}" in line), "planned now") for line in lines]
+
+
+def main_job_table(repeats: int = 3, cold_repeats: int = 1) -> str:
+    """Markdown table: wall time of ``rover-soil evaluate`` (defaults) with a cold and a warm numba cache."""
     tmp = Path(tempfile.mkdtemp(prefix="rover-soil-bench-"))
     try:
+        env = dict(os.environ, ROVER_SOIL_CACHE_DIR=str(tmp / "labels-cache"))
         cli = [sys.executable, "-m", "agents.cli", "evaluate", "--no-progress"]
         imports = [sys.executable, "-c", "import agents.evaluate, agents.loading, torch, stable_baselines3"]
-        _wall(imports, tmp)  # warm the file cache
-        evaluate = [_wall([*cli, "--out", str(tmp / f"ev{k}")], tmp) for k in range(repeats)]
-        bare = [_wall(imports, tmp) for _ in range(repeats)]
+        _run(imports, tmp, env)  # warm the file cache
+        cold: list[tuple[float, float]] = []
+        origins: list[str] = []
+        for k in range(cold_repeats):
+            cold_env = dict(env, NUMBA_CACHE_DIR=str(tmp / f"numba-cold-{k}"))
+            cold.append(_run([*cli, "--out", str(tmp / f"cold{k}")], tmp, cold_env))
+            origins += _origins(tmp / f"cold{k}")
+        warm_env = dict(env, NUMBA_CACHE_DIR=str(tmp / "numba-cold-0"))
+        warm = []
+        for k in range(repeats):
+            warm.append(_run([*cli, "--out", str(tmp / f"warm{k}")], tmp, warm_env))
+            origins += _origins(tmp / f"warm{k}")
+        bare = [_run(imports, tmp, warm_env) for _ in range(repeats)]
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    ev, imp = statistics.median(evaluate), statistics.median(bare)
+
+    def median(runs: list[tuple[float, float]]) -> tuple[float, float]:
+        return statistics.median(r[0] for r in runs), statistics.median(r[1] for r in runs)
+
+    (c, c_cpu), (w, w_cpu), (imp, imp_cpu) = median(cold), median(warm), median(bare)
+    shipped = sum(o == "shipped plans" for o in origins)
+    verdict = "met" if w <= TARGET_WARM_S else "missed"
     return "\n".join(
         [
-            f"`rover-soil evaluate` on defaults (both suspensions, 7 controllers with the oracle x 200 scenarios), fresh process, median of {repeats}.",
+            "`rover-soil evaluate` on defaults (both suspensions, 7 controllers with the oracle x 200 scenarios), "
+            f"fresh process in a fresh directory; cold: empty numba cache (median of {cold_repeats}), "
+            f"warm: the cache the cold run filled (median of {repeats}).",
             "",
-            "| case | wall time [s] | / imports only | target |",
-            "|---|---|---|---|",
-            f"| rover-soil evaluate | {ev:.1f} | {ev / imp:.1f} | <= {TARGET_S:g} s: {'met' if ev <= TARGET_S else 'missed'} |",
-            f"| the same imports only | {imp:.1f} | 1.0 | |",
+            "| case | wall time [s] | CPU time [s] | wall / imports only | target |",
+            "|---|---|---|---|---|",
+            f"| rover-soil evaluate, cold numba cache | {c:.1f} | {c_cpu:.1f} | {c / imp:.1f} | |",
+            f"| rover-soil evaluate, warm numba cache | {w:.1f} | {w_cpu:.1f} | {w / imp:.1f} "
+            f"| <= {TARGET_WARM_S:g} s (wall): {verdict} |",
+            f"| the same imports only | {imp:.1f} | {imp_cpu:.1f} | 1.0 | |",
+            "",
+            f"Load average at the end: {os.getloadavg()[0]:.2f}.",
+            "",
+            f"Oracle rows replayed from the shipped plans: {shipped} of {len(origins)} (both suspensions, every run).",
         ]
     )
 
 
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description="Wall time of `rover-soil evaluate` on defaults, cold and warm.")
+    parser.add_argument("--repeats", type=int, default=3, help="warm-cache runs (the median is reported)")
+    parser.add_argument("--cold-repeats", type=int, default=1, help="cold-cache runs, each with a new empty cache")
+    args = parser.parse_args(argv)
+    if args.repeats < 1 or args.cold_repeats < 1:
+        parser.error("--repeats and --cold-repeats must be >= 1")
+    print(main_job_table(args.repeats, args.cold_repeats))
+    return 0
+
+
 if __name__ == "__main__":
-    print(main_job_table())
+    raise SystemExit(main())

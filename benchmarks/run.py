@@ -318,7 +318,7 @@ def run(quick: bool = False, training_runs: dict[str, Path] | None = None, basel
             lambda: table_ppo(4096 if quick else 16_384, repeats=1 if quick else 3),
         ),
         ("5. Physics cost across soils and drop heights", table_scaling),
-        ("7. The main job: rover-soil evaluate on defaults", lambda: main_job_table(1 if quick else 3)),
+        ("7. The main job: rover-soil evaluate on defaults", lambda: main_job_table(1 if quick else 3, 1)),
     ]
     if training_runs:
         sections.append(("6. Time to success in training", lambda: table_training(training_runs)))

@@ -18,6 +18,7 @@ from rover_soil_env.dynamics import (
 )
 from rover_soil_env.soil import SoilParameters, soil_preset
 from rover_soil_env.validation.reference import simulate_reference
+from rover_soil_env.validation.report import EVENT_TIME_BOUND, PEAK_SINKAGE_BOUND
 
 ROVER = RoverParameters()
 SAND = soil_preset("dry_sand", ROVER.width)
@@ -103,9 +104,9 @@ def _compare(rover, soil, **kw):
     ref = simulate_reference(rover, soil, **kw)
     assert [(a, b) for _, a, b in traj.events] == [(a, b) for _, a, b in ref.events]
     # independent: solve_ivp DOP853 reference (rtol 1e-10); measured here: <= 1.3e-8 relative and 4.6e-10 s
-    assert traj.peak_sinkage == pytest.approx(ref.peak_sinkage, rel=1e-7)
+    assert traj.peak_sinkage == pytest.approx(ref.peak_sinkage, rel=PEAK_SINKAGE_BOUND)
     for (t1, _, _), (t2, _, _) in zip(traj.events, ref.events):
-        assert abs(t1 - t2) < 1e-7
+        assert abs(t1 - t2) < EVENT_TIME_BOUND
     return traj, ref
 
 

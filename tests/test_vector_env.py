@@ -113,11 +113,12 @@ def test_random_actions_on_4096_default_scenarios_never_fail():
 REFERENCE_ROLLOUT = Path(__file__).parent / "data" / "reference_rollout_32x250_seed123.npz"
 #: The fields of a rollout record, and the tolerance of each against the stored reference.
 #: Bounds: another CPU changes the last bits of the sampler's k1, k2 (numpy's exp) and of the
-#: compiled kernel (numba's code generation). Measured here (AMD EPYC, AVX2, no AVX-512), the
-#: reference having been recorded under NPY_DISABLE_CPU_FEATURES=X86_V3 NUMBA_CPU_NAME=generic:
-#: the native run differs by at most 6.4e-14 J of actuator work, 9.1e-15 of reward and 2.2e-16 m
-#: of z_us; k1 and k2 one ulp up everywhere give at most 7.1e-14 J, 1.0e-14 and 3.2e-16 m; the
-#: float32 observations, the times and the flags were identical in both. 1e-9 leaves four orders
+#: compiled kernel (numba's code generation). The reference was recorded on a 2-core AMD EPYC
+#: (AVX2, no AVX-512). Measured on an Intel Xeon with AVX-512: the native run differs from it by at
+#: most 6.4e-14 J of actuator work, 9.1e-15 of reward and 2.2e-16 m of z_us; under the foreign-CPU
+#: settings of `.ci/foreign-cpu` it reproduces the reference bit for bit; k1 and k2 one ulp up
+#: everywhere give at most 7.1e-14 J, 1.0e-14 and 3.2e-16 m. In each case the
+#: float32 observations, the times and the flags were identical. 1e-9 leaves four orders
 #: of magnitude and is still 1e-6 of the smallest physical scale (1 mm of rut); flags must be equal.
 ROLLOUT_TOLERANCES = {
     "obs": 1e-5,  # float32 observations: 1 ulp of float32 at the largest (about 40 m/s^2) is 4e-6

@@ -96,8 +96,29 @@ def _integrator_cases(
     return cases
 
 
-def integrator_table(drop_height: float = 0.3, duration: float = 1.5) -> str:
-    """Event-exact integrator against solve_ivp (DOP853, rtol 1e-10): stage sequence, event times, peak sinkage."""
+#: The accuracy the integrator table shows and ``test_matches_solve_ivp_dop853`` asserts: every
+#: stage change within this many seconds of the reference, and the peak sinkage within this
+#: relative error. The errors themselves live at round-off (measured on an Intel Xeon with
+#: AVX-512: at most 4.6e-10 s and 1.3e-8; an AMD EPYC with AVX2 gave 3.5e-12 s at damping 0.7
+#: where the Xeon gave 4.6e-10 s), so the table states the bound, which holds on any machine.
+EVENT_TIME_BOUND = 1e-7  # [s]
+PEAK_SINKAGE_BOUND = 1e-7  # relative
+
+
+def _bounded(value: float, bound: float, digits: bool) -> str:
+    """``"< bound"`` when ``abs(value)`` is within it (or the value, with ``digits``), else the value, flagged."""
+    limit = f"{bound:.0e}".replace("e-0", "e-")
+    if abs(value) >= bound:
+        return f"{value:+.1e} (EXCEEDS {limit})"
+    return f"{value:+.1e}" if digits else f"< {limit}"
+
+
+def integrator_table(drop_height: float = 0.3, duration: float = 1.5, digits: bool = False) -> str:
+    """Event-exact integrator against solve_ivp (DOP853, rtol 1e-10): stage sequence, event times, peak sinkage.
+
+    The stage-change counts are exact; the errors are shown against :data:`EVENT_TIME_BOUND`
+    and :data:`PEAK_SINKAGE_BOUND`, or as digits with ``digits`` (which depend on the CPU).
+    """
     lines = [
         "| damping ratio | n | stage changes | max event-time error [s] | peak-sinkage rel. error |",
         "|---|---|---|---|---|",
@@ -107,7 +128,9 @@ def integrator_table(drop_height: float = 0.3, duration: float = 1.5) -> str:
         dt = max((abs(a[0] - b[0]) for a, b in zip(traj.events, ref.events)), default=0.0)
         rel = traj.peak_sinkage / ref.peak_sinkage - 1
         count = f"{len(traj.events)}" + ("" if same else f" (reference {len(ref.events)}: MISMATCH)")
-        lines.append(f"| {zeta:g} | {n:g} | {count} | {dt:.1e} | {rel:+.1e} |")
+        lines.append(
+            f"| {zeta:g} | {n:g} | {count} | {_bounded(dt, EVENT_TIME_BOUND, digits)} | {_bounded(rel, PEAK_SINKAGE_BOUND, digits)} |"
+        )
     return "\n".join(lines)
 
 
@@ -122,6 +145,9 @@ def integrator_timing_table(drop_height: float = 0.3, duration: float = 1.5) -> 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description="Print the physics accuracy tables as Markdown.")
     parser.add_argument("--quick", action="store_true", help="skip the integrator comparison")
+    parser.add_argument(
+        "--bounds", action="store_true", help="show the integrator errors as the asserted bounds (as in the README)"
+    )
     args = parser.parse_args(argv)
     print("### Clamped wheel: closed forms against Eq. (17), worst over z/r in [0.01, 0.5]\n")
     print(clamped_table())
@@ -129,7 +155,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(triangular_table())
     if not args.quick:
         print("\n### Integrator against solve_ivp (DOP853, rtol 1e-10), drop 0.3 m from rest, 1.5 s\n")
-        print(integrator_table())
+        if not args.bounds:
+            print("(errors at round-off: their digits depend on the CPU)\n")
+        print(integrator_table(digits=not args.bounds))
         print("\n### Time per simulated second (output every 1 ms; machine-dependent)\n")
         print(integrator_timing_table())
     return 0
