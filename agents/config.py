@@ -65,9 +65,50 @@ WRAPPER_KEYS = {
     "env_wrapper": ("gymnasium", "Wrapper"),
     "vec_env_wrapper": ("stable_baselines3.common.vec_env", "VecEnvWrapper"),
 }
-#: Packages whose modules a config may name as wrappers; importing a module runs its top-level
-#: code, so any other module needs the user's explicit consent (:data:`TRUST_WRAPPER_MODULES_ENV`).
-TRUSTED_WRAPPER_PACKAGES = ("gymnasium", "stable_baselines3", "sb3_contrib", "rl_zoo3", "rover_soil_env", "agents")
+#: The wrapper classes a config may name without :data:`TRUST_WRAPPER_MODULES_ENV`, per key, as
+#: ``{module: classes}``: the zoo's, Gymnasium's and SB3's wrappers that take plain keyword
+#: arguments (no callables) and fit a Box observation and action. Only these exact names are
+#: resolved: importing a module runs its top-level code, and some modules of allowed packages
+#: are scripts (``rl_zoo3.benchmark`` parses ``sys.argv`` and reads YAML unsafely), so a config
+#: handed to you can never make the project import anything else.
+KNOWN_WRAPPERS: dict[str, dict[str, tuple[str, ...]]] = {
+    "env_wrapper": {
+        "gymnasium.wrappers": (
+            "TimeLimit",
+            "RecordEpisodeStatistics",
+            "OrderEnforcing",
+            "PassiveEnvChecker",
+            "ClipAction",
+            "RescaleAction",
+            "StickyAction",
+            "RepeatAction",
+            "ClipReward",
+            "NormalizeReward",
+            "NormalizeObservation",
+            "RescaleObservation",
+            "DtypeObservation",
+            "FlattenObservation",
+            "ReshapeObservation",
+            "FrameStackObservation",
+            "DelayObservation",
+            "TimeAwareObservation",
+            "MaxAndSkipObservation",
+        ),
+        "gymnasium.wrappers.common": ("TimeLimit", "RecordEpisodeStatistics", "OrderEnforcing", "PassiveEnvChecker"),
+        "rl_zoo3.wrappers": (
+            "TruncatedOnSuccessWrapper",
+            "ActionNoiseWrapper",
+            "ActionSmoothingWrapper",
+            "DelayedRewardWrapper",
+            "HistoryWrapper",
+            "FrameSkip",
+        ),
+        "sb3_contrib.common.wrappers": ("TimeFeatureWrapper",),
+    },
+    "vec_env_wrapper": {
+        "stable_baselines3.common.vec_env": ("VecMonitor", "VecFrameStack", "VecCheckNan"),
+    },
+}
 #: Environment variable that, set to ``1``, lets configs name wrappers from any importable module.
 TRUST_WRAPPER_MODULES_ENV = "ROVER_SOIL_TRUST_WRAPPER_MODULES"
 #: Wrappers that change neither observations nor actions (episode bookkeeping and time limits):
@@ -248,13 +289,25 @@ def wrapper_entries(value: Any, path: str | Path, key: str) -> list[tuple[str, d
     return entries
 
 
+def known_wrapper_names(key: str) -> list[str]:
+    """The dotted names of :data:`KNOWN_WRAPPERS` for ``key`` (``env_wrapper`` or ``vec_env_wrapper``)."""
+    return [f"{module}.{cls}" for module, classes in KNOWN_WRAPPERS[key].items() for cls in classes]
+
+
+def _short(value: object, limit: int = 80) -> str:
+    """``repr``-free text of an echoed value, cut to ``limit`` characters."""
+    text = str(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def resolve_wrappers(value: Any, path: str | Path, key: str) -> list[WrapperSpec]:
     """The classes of a zoo ``env_wrapper`` / ``vec_env_wrapper`` value (``key``), checked.
 
-    Each named module is imported (as the zoo does) if it belongs to one of
-    :data:`TRUSTED_WRAPPER_PACKAGES`, or to any package when the environment variable
-    :data:`TRUST_WRAPPER_MODULES_ENV` is ``1`` (an import runs the module's top-level code, so a
-    config handed to you cannot make it import an arbitrary module). The attribute must be a class, a subclass
+    A name is resolved only if it is one of :data:`KNOWN_WRAPPERS` (its module, which is known to
+    be safe to import, is imported and the class read from it), or, when the environment variable
+    :data:`TRUST_WRAPPER_MODULES_ENV` is ``1``, from any importable module (an import runs the
+    module's top-level code, so a config handed to you cannot make it import anything else, not
+    even another module of an allowed package). The attribute must be a class, a subclass
     of the key's base (:data:`WRAPPER_KEYS`), and accept the keyword arguments (checked on its
     signature, without calling it). ``VecNormalize`` is refused: ``normalize`` sets it up, and
     its statistics are what the run folder saves.
@@ -271,13 +324,12 @@ def resolve_wrappers(value: Any, path: str | Path, key: str) -> list[WrapperSpec
     wrappers = []
     for name, kwargs in entries:
         module_name, _, class_name = name.rpartition(".")
-        if (
-            module_name.split(".")[0] not in TRUSTED_WRAPPER_PACKAGES
-            and os.environ.get(TRUST_WRAPPER_MODULES_ENV) != "1"
-        ):
+        known = class_name in KNOWN_WRAPPERS[key].get(module_name, ())
+        if not known and os.environ.get(TRUST_WRAPPER_MODULES_ENV) != "1":
             raise ConfigError(
-                f"{path}: key {key!r}: {name}: wrappers are imported only from {', '.join(TRUSTED_WRAPPER_PACKAGES)}; "
-                f"importing {module_name!r} would run its code: set {TRUST_WRAPPER_MODULES_ENV}=1 if you trust it"
+                f"{path}: key {key!r}: {_short(name)} is not a known wrapper, and only known wrappers are "
+                f"imported (importing a module runs its code); known: {', '.join(known_wrapper_names(key))}; "
+                f"set {TRUST_WRAPPER_MODULES_ENV}=1 to import a module you trust"
             )
         try:
             module = importlib.import_module(module_name)

@@ -4,6 +4,7 @@ Each training test asserts on the VecEnv the model steps (captured by a callback
 of training), not only on the run folder.
 """
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -264,7 +265,7 @@ def test_modules_outside_the_trusted_packages_are_not_imported(tmp_path, monkeyp
     monkeypatch.delenv("ROVER_SOIL_TRUST_WRAPPER_MODULES", raising=False)
     for name in ("side_effect_wrapper.Wrapper", "os.path.join", "subprocess.Popen"):
         path = _config(tmp_path, f"  env_wrapper: {name}\n")
-        with pytest.raises(ConfigError, match="imported only from gymnasium.*ROVER_SOIL_TRUST_WRAPPER_MODULES=1"):
+        with pytest.raises(ConfigError, match="not a known wrapper.*ROVER_SOIL_TRUST_WRAPPER_MODULES=1"):
             load_train_config(path, "ppo")
     assert not marker.exists()
     monkeypatch.setenv("ROVER_SOIL_TRUST_WRAPPER_MODULES", "1")
@@ -310,3 +311,106 @@ def test_rl_zoo_trains_the_same_wrapper_config(tmp_path):
     (model,) = (tmp_path / "zoo" / "ppo").glob("RoverSoilDrop-v0_*/RoverSoilDrop-v0.zip")
     with pytest.raises(ValueError, match="frame_stack: 2"):  # the zoo's run folder records the wrappers too
         load_policy(model.parent, "ppo")
+
+
+def test_every_known_wrapper_resolves_to_a_subclass_of_its_base():
+    """The table names classes that exist in the tested versions, each of the key's base."""
+    import importlib
+
+    from stable_baselines3.common.vec_env import VecEnvWrapper
+
+    from agents.config import KNOWN_WRAPPERS, known_wrapper_names
+
+    base = {"env_wrapper": gym.Wrapper, "vec_env_wrapper": VecEnvWrapper}
+    for key in KNOWN_WRAPPERS:
+        assert len(known_wrapper_names(key)) >= 3
+        for module, classes in KNOWN_WRAPPERS[key].items():
+            for name in classes:
+                cls = getattr(importlib.import_module(module), name)
+                assert isinstance(cls, type) and issubclass(cls, base[key]), f"{module}.{name}"
+
+
+_NO_IMPORT_PROBE = """
+import importlib.util, json, os, pathlib, sys
+
+marker = pathlib.Path(sys.argv[1])
+names = json.loads(pathlib.Path(sys.argv[2]).read_text())
+import gymnasium, stable_baselines3.common.vec_env  # the keys' base classes: imported in any case
+from agents.config import ConfigError, resolve_wrappers
+
+
+class Marker:
+    # a meta-path finder: any module of the four packages imported from now on leaves a marker
+    def find_spec(self, fullname, path=None, target=None):
+        if fullname.split(".")[0] in ("rl_zoo3", "gymnasium", "stable_baselines3", "sb3_contrib"):
+            with marker.open("a") as f:
+                f.write(fullname + "\\n")
+        return None
+
+
+sys.meta_path.insert(0, Marker())
+refused = 0
+for key, name in names:
+    try:
+        resolve_wrappers(name, "hostile.yml", key)
+    except ConfigError as exc:
+        assert "not a known wrapper" in str(exc), str(exc)
+        refused += 1
+print(refused)
+"""
+
+
+def _modules_of(package: str) -> list[str]:
+    """Every module of an installed package, found on disk (nothing imported)."""
+    import importlib.util
+
+    spec = importlib.util.find_spec(package)
+    assert spec is not None and spec.submodule_search_locations
+    root = Path(next(iter(spec.submodule_search_locations)))
+    found = []
+    for file in sorted(root.rglob("*.py")):
+        parts = file.relative_to(root).with_suffix("").parts
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        found.append(".".join((package, *parts)))
+    return found
+
+
+def test_no_module_of_an_allowed_package_is_imported_unless_it_is_a_known_wrapper(tmp_path):
+    """Marker test: naming any module of rl_zoo3, gymnasium, SB3 or sb3-contrib runs none of its code.
+
+    Every module of the four packages, as ``<module>.AnyName`` under both keys, is refused
+    without an import: a meta-path finder installed after the base classes are imported writes
+    a marker for any module import. And the finding of the audit, ``rl_zoo3.benchmark`` with a
+    hostile ``args.yml`` beside the config (its module-level script reads it with yaml's
+    UnsafeLoader), runs nothing either.
+    """
+    import json
+    import subprocess
+    import sys
+
+    from agents.config import KNOWN_WRAPPERS
+
+    modules = [m for p in ("rl_zoo3", "gymnasium", "stable_baselines3", "sb3_contrib") for m in _modules_of(p)]
+    assert "rl_zoo3.benchmark" in modules and len(modules) > 100
+    names = [(key, f"{m}.AnyName") for m in modules for key in KNOWN_WRAPPERS]
+    names += [(key, f"{m}.NotAWrapper") for key in KNOWN_WRAPPERS for m in KNOWN_WRAPPERS[key]]
+    (tmp_path / "names.json").write_text(json.dumps(names))
+    # the audit's exploit: rl_zoo3.benchmark reads rl-trained-agents/*/*/*/args.yml with UnsafeLoader
+    pwned = tmp_path / "pwned"
+    args = tmp_path / "rl-trained-agents" / "ppo" / "X" / "Y" / "args.yml"
+    args.parent.mkdir(parents=True)
+    args.write_text(f"!!python/object/apply:os.system ['touch {pwned}']\n")
+    (tmp_path / "probe.py").write_text(_NO_IMPORT_PROBE)
+    marker = tmp_path / "imported"
+    done = subprocess.run(
+        [sys.executable, str(tmp_path / "probe.py"), str(marker), str(tmp_path / "names.json")],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        env={**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])},
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert int(done.stdout.strip()) == len(names)
+    assert not pwned.exists()
+    assert not marker.exists(), f"imported: {marker.read_text()[:500]}"
