@@ -30,9 +30,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from rover_soil_env.envs.spec import ENV_ID
+from rover_soil_env.files import FileFormatError, parse_yaml, read_text
 
 from .schema import HYPERPARAMETERS, NORMALIZE, POLICY_KWARGS, Rule, check_mapping, check_net_arch, check_value
 
@@ -393,15 +392,23 @@ def parse_schedule(value: Any, path: Path, key: str):
     raise ConfigError(f"{path}: key {key!r}: expected a number or 'lin_<number>', got {value!r}")
 
 
+#: Largest training or project config read [bytes].
+CONFIG_MAX_BYTES = 1 * 2**20
+
+
 def load_yaml(path: str | Path) -> Any:
+    """A config file, read safely and bounded (:func:`rover_soil_env.files.load_yaml`).
+
+    Raises:
+        ConfigError: missing or not a regular file, over 1 MiB, not UTF-8, not valid YAML, YAML
+            aliases or anchors, duplicate keys, nesting deeper than 32 levels; naming the file.
+    """
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"config file {path} does not exist")
     try:
-        with path.open() as fh:
-            return yaml.safe_load(fh)
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML: {exc}") from None
+        text = read_text(path, "config file", max_bytes=CONFIG_MAX_BYTES)
+        return parse_yaml(text, str(path))
+    except FileFormatError as exc:
+        raise ConfigError(str(exc)) from None
 
 
 def load_train_config(path: str | Path, algo: str) -> TrainConfig:

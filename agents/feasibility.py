@@ -50,6 +50,7 @@ from typing import Any
 import numpy as np
 
 from rover_soil_env.envs.config import EnvConfig, Scenarios
+from rover_soil_env.files import FileFormatError, check_zip, load_json, short
 
 from .oracle import OraclePlan, OracleSettings, available_workers, plan_scenarios
 
@@ -285,22 +286,45 @@ def load_labels(folder: Path, name: str, origin: str = "shipped plans") -> Label
     jpath, npath = folder / f"{name}.json", folder / f"{name}.npz"
     if not (jpath.is_file() and npath.is_file()):
         return None
-    doc = json.loads(jpath.read_text())
+    try:
+        return _read_labels(jpath, npath, origin)
+    except FileFormatError:
+        raise
+    except (KeyError, TypeError, AttributeError, ValueError, OSError) as exc:
+        raise FileFormatError(f"labels {str(jpath)!r} / {npath.name}: malformed ({short(exc)})") from None
+
+
+#: Largest label file read [bytes]; the shipped ones are under 200 kB (json) and 1 MB (npz).
+LABELS_MAX_BYTES = 32 * 2**20
+
+
+def _read_labels(jpath: Path, npath: Path, origin: str) -> Labels:
+    doc = load_json(jpath, "labels", max_bytes=LABELS_MAX_BYTES)
     if not isinstance(doc, dict) or doc.get("format") != LABELS_FORMAT:
         got = doc.get("format") if isinstance(doc, dict) else type(doc).__name__
-        raise ValueError(f"{jpath}: labels format {got!r}, this version reads {LABELS_FORMAT}")
+        raise FileFormatError(f"labels {str(jpath)!r}: format {short(got)}, this version reads {LABELS_FORMAT}")
     recipe = Recipe.from_json(doc.get("recipe"), str(jpath))
+    entries = check_zip(npath, "labels", max_bytes=LABELS_MAX_BYTES, max_entry_bytes=LABELS_MAX_BYTES)
+    needed = [f"{f}.npy" for f in (*Scenarios._fields, "actions")]
+    missing = [e[:-4] for e in needed if e not in entries]
+    if missing:
+        raise FileFormatError(f"labels {str(npath)!r}: missing array(s) {missing}")
     with np.load(npath, allow_pickle=False) as data:
         scenarios = Scenarios(*(data[f].astype(float) for f in Scenarios._fields))
         actions = data["actions"].astype(np.float32)
+    if not isinstance(doc.get("results"), list) or not all(isinstance(r, dict) for r in doc["results"]):
+        raise FileFormatError(f"labels {str(jpath)!r}: 'results' must be a list of mappings")
     results = [{k: v for k, v in r.items() if k != "index"} for r in doc["results"]]
     skip = ("results", "env_kwargs", "format", "recipe", "successes", "count")
     meta = {k: v for k, v in doc.items() if k not in skip}
     if actions.shape[0] != len(results) or scenarios.n.shape[0] != len(results):
-        raise ValueError(
-            f"{npath}: {actions.shape[0]} plans and {scenarios.n.shape[0]} scenarios, {len(results)} labels"
+        raise FileFormatError(
+            f"labels {str(npath)!r}: {actions.shape[0]} plans and {scenarios.n.shape[0]} scenarios, {len(results)} labels"
         )
-    return Labels(recipe, scenarios, actions, results, doc.get("env_kwargs", {}), meta, origin)
+    env_kwargs = doc.get("env_kwargs", {})
+    if not isinstance(env_kwargs, dict):
+        raise FileFormatError(f"labels {str(jpath)!r}: 'env_kwargs' must be a mapping")
+    return Labels(recipe, scenarios, actions, results, env_kwargs, meta, origin)
 
 
 def shipped_labels(suspension: str) -> Labels | None:

@@ -59,6 +59,7 @@ Units are SI throughout. Only numpy and scipy are needed; matplotlib is imported
 from __future__ import annotations
 
 import csv
+import io
 import math
 import re
 from collections.abc import Iterable, Sequence
@@ -70,6 +71,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import least_squares
 
+from .files import FileFormatError, read_text, short
 from .soil import BekkerSoil, SoilParameters
 
 __all__ = [
@@ -124,6 +126,10 @@ N_BOUNDS = (0.05, 2.0)
 DEFAULT_BINS = 100
 MIN_POINTS = 5
 _DIAMETER_RE = re.compile(r"plate_(\d+(?:\.\d+)?)\s*mm", re.IGNORECASE)
+
+
+#: Largest plate-test CSV read [bytes]: a test of 10^5 rows is about 4 MB.
+PLATE_CSV_MAX_BYTES = 16 * 2**20
 
 
 class PlateDataError(ValueError):
@@ -238,7 +244,11 @@ def read_plate_csv(path: str | Path, diameter: float | None = None) -> PlateTest
     else:
         source = "--diameter"
     try:
-        with path.open(newline="", encoding="utf-8") as handle:
+        text = read_text(path, "plate test", max_bytes=PLATE_CSV_MAX_BYTES)
+    except FileFormatError as exc:
+        raise PlateDataError(str(exc)) from None
+    try:
+        with io.StringIO(text, newline="") as handle:
             reader = csv.reader(handle)
             header = next(reader, None)
             if header is None:
@@ -263,12 +273,12 @@ def read_plate_csv(path: str | Path, diameter: float | None = None) -> PlateTest
                         values.append(float(cell))
                     except ValueError:
                         raise PlateDataError(
-                            f"{where}: row {k + 1} (line {k + 2}): {names[col]} is {cell!r}, not a number"
+                            f"{where}: row {k + 1} (line {k + 2}): {names[col]} is {short(cell, 60)}, not a number"
                         ) from None
                 z_list.append(values[0])
                 f_list.append(values[1])
-    except OSError as exc:
-        raise PlateDataError(f"{where}: cannot read: {exc.strerror or exc}") from None
+    except csv.Error as exc:  # e.g. a field longer than csv.field_size_limit()
+        raise PlateDataError(f"{where}: not a readable CSV ({short(str(exc), 120)})") from None
     z, f = np.array(z_list), np.array(f_list)
     if z.size < MIN_POINTS:
         raise PlateDataError(f"{where}: {z.size} data rows; a loading curve needs at least {MIN_POINTS}")

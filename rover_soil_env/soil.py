@@ -31,7 +31,6 @@ Angles: ``phi`` is stored in **radians** (SI); :meth:`SoilParameters.phi_deg` an
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from dataclasses import asdict, dataclass, replace
@@ -389,6 +388,8 @@ def soil_preset(name: str, width: float, **extra: Any) -> SoilParameters:
 
 
 _BEKKER_KEYS = {"n", "k_c", "k_phi", "c", "phi_deg", "K", "name", "source"}
+#: Largest soil file read [bytes]: one flat mapping is a few hundred bytes.
+SOIL_FILE_MAX_BYTES = 1 * 2**20
 
 
 def load_soil(path: str | os.PathLike[str], width: float | None = None) -> SoilParameters:
@@ -398,7 +399,8 @@ def load_soil(path: str | os.PathLike[str], width: float | None = None) -> SoilP
     what :meth:`SoilParameters.from_dict` accepts; ``rover-soil identify`` writes these) or a
     Bekker-form soil with the keys of :class:`BekkerSoil` (``n``, ``k_c``, ``k_phi``, optional
     ``c``, ``phi_deg``, ``K``, ``name``, ``source``), converted at ``width``. Nothing in the file
-    is executed.
+    is executed; aliases, duplicate keys, non-regular files and files over 1 MiB are refused
+    (:mod:`rover_soil_env.files`).
 
     Args:
         path: File path.
@@ -408,29 +410,22 @@ def load_soil(path: str | os.PathLike[str], width: float | None = None) -> SoilP
     Raises:
         ValueError: unreadable file, not a mapping, unknown keys, bad values (the path is named).
     """
+    from .files import load_json, parse_yaml, read_text
+
     path = Path(path)
     suffix = path.suffix.lower()
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ValueError(f"cannot read soil file {str(path)!r}: {exc.strerror or exc}") from None
     if suffix == ".json":
-        try:
-            values = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"soil file {str(path)!r} is not valid JSON: {exc}") from None
+        values = load_json(path, "soil file", max_bytes=SOIL_FILE_MAX_BYTES)
     elif suffix in (".yml", ".yaml"):
+        text = read_text(path, "soil file", max_bytes=SOIL_FILE_MAX_BYTES)
         try:
-            import yaml
+            import yaml  # noqa: F401 - parse_yaml needs it
         except ImportError:
             raise ValueError(
                 f"reading the YAML soil file {str(path)!r} needs PyYAML (pip install pyyaml, or the 'rl' extra); "
                 "or use the JSON file written next to it"
             ) from None
-        try:
-            values = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise ValueError(f"soil file {str(path)!r} is not valid YAML: {exc}") from None
+        values = parse_yaml(text, f"soil file {str(path)!r}")
     else:
         raise ValueError(f"soil file {str(path)!r} must end in .json, .yml or .yaml")
     if not isinstance(values, dict):

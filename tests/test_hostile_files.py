@@ -1,0 +1,187 @@
+"""Hostile files (issue 20): nothing runs, hangs or eats memory, and every error is one short line naming the file."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rover_soil_env.files import FileFormatError, check_zip, parse_json, parse_yaml, read_text
+from rover_soil_env.soil import load_soil
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: The audit's 477-byte alias bomb: 9 levels of 9 aliases, 9^9 = 387 M strings once expanded.
+ALIAS_BOMB = 'a: &a ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]\n' + "".join(
+    f"{chr(98 + i)}: &{chr(98 + i)} [{','.join([f'*{chr(97 + i)}'] * 9)}]\n" for i in range(8)
+)
+SHORT = 400  # the longest error message a hostile file may cause [characters]
+
+
+def _refused_quickly(call, match: str, seconds: float = 5.0) -> str:
+    start = time.perf_counter()
+    with pytest.raises(ValueError, match=match) as info:
+        call()
+    assert time.perf_counter() - start < seconds
+    message = str(info.value)
+    assert len(message) < SHORT, message[:1000]
+    return message
+
+
+def test_the_alias_bomb_is_the_audits():
+    assert len(ALIAS_BOMB) < 600 and ALIAS_BOMB.count("*") == 72
+
+
+@pytest.mark.parametrize("name", ["soil.yml", "soil.yaml"])
+def test_alias_bomb_in_a_soil_file_is_refused_at_once(tmp_path, name):
+    path = tmp_path / name
+    path.write_text(ALIAS_BOMB)
+    message = _refused_quickly(lambda: load_soil(path), "anchors")
+    assert str(path) in message
+
+
+def test_alias_bomb_in_a_training_config_is_refused_at_once(tmp_path):
+    from agents.config import ConfigError, load_train_config
+
+    path = tmp_path / "cfg.yml"
+    path.write_text(
+        "RoverSoilDrop-v0:\n  n_envs: 2\n" + "".join("  " + line + "\n" for line in ALIAS_BOMB.splitlines())
+    )
+    message = _refused_quickly(lambda: load_train_config(path, "ppo"), "anchors")
+    assert str(path) in message
+    with pytest.raises(ConfigError):
+        load_train_config(path, "ppo")
+
+
+def test_a_plain_alias_and_duplicate_keys_are_refused(tmp_path):
+    with pytest.raises(FileFormatError, match="line 2: YAML aliases"):
+        parse_yaml("a: 1\nb: *x\n", "f.yml")
+    path = tmp_path / "soil.yml"
+    path.write_text("n: 0.8\nk1: 1000\nk1: 2000\nk2: 1.0e6\n")
+    message = _refused_quickly(lambda: load_soil(path), "line 3: duplicate key 'k1'")
+    assert str(path) in message
+    path = tmp_path / "soil.json"
+    path.write_text('{"n": 0.8, "k1": 1000, "k2": 1e6, "n": 1.1}')
+    _refused_quickly(lambda: load_soil(path), "duplicate key 'n'")
+
+
+def test_deep_nesting_is_refused_without_recursion(tmp_path):
+    deep = "[" * 100_000 + "]" * 100_000
+    _refused_quickly(lambda: parse_json(deep, "f.json"), "nested 100000 levels deep")
+    path = tmp_path / "soil.json"
+    path.write_text(deep)
+    _refused_quickly(lambda: load_soil(path), "nested")
+    path = tmp_path / "soil.yml"
+    path.write_text(deep)
+    _refused_quickly(lambda: load_soil(path), "nested deeper than 32", seconds=10)
+    assert parse_json('{"a": "[[[[[[", "b": [[1]]}', "f.json") == {"a": "[[[[[[", "b": [[1]]}  # strings skipped
+
+
+@pytest.mark.parametrize("name", ["soil.yml", "plate_60mm_x.csv"])
+def test_a_fifo_is_refused_not_read_forever(tmp_path, name):
+    """A FIFO named like a soil file or a plate test: refused at once (in a child, so a hang cannot hang the suite)."""
+    fifo = tmp_path / name
+    os.mkfifo(fifo)
+    reader = "load_soil" if name.endswith(".yml") else "read_plate_csv"
+    code = (
+        "import sys\n"
+        "from rover_soil_env.soil import load_soil\n"
+        "from rover_soil_env.identify import read_plate_csv\n"
+        f"try:\n    {reader}(sys.argv[1])\nexcept ValueError as exc:\n    print(exc)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code, str(fifo)], capture_output=True, text=True, timeout=60)
+    assert "not a regular file" in done.stdout, done.stdout + done.stderr[-2000:]
+
+
+def test_non_regular_oversize_and_non_utf8_files_name_the_file(tmp_path):
+    folder = tmp_path / "soil.yml"
+    folder.mkdir()
+    _refused_quickly(lambda: load_soil(folder), "is a folder")
+    folder.rmdir()
+    path = tmp_path / "soil.yml"
+    path.write_bytes(b"n: 0.8\nname: \xff\xfe\n")
+    assert str(path) in _refused_quickly(lambda: load_soil(path), "not UTF-8")
+    path.write_bytes(b"# " + b"x" * (2 * 2**20) + b"\n")
+    _refused_quickly(lambda: load_soil(path), "at most 1,048,576 are read")
+    _refused_quickly(lambda: read_text(path, "plate test", max_bytes=1000), "plate test")
+    _refused_quickly(lambda: load_soil(tmp_path / "missing.yml"), "does not exist")
+
+
+def test_a_zip_bomb_is_refused_before_anything_is_inflated(tmp_path):
+    """1.5 GB of zeros in a small archive: the declared size is checked, nothing is decompressed."""
+    path = tmp_path / "bomb.npz"
+    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED) as archive:
+        info = zipfile.ZipInfo("data")
+        info.compress_type = zipfile.ZIP_DEFLATED
+        with archive.open(info, "w", force_zip64=True) as entry:
+            block = bytes(2**24)
+            for _ in range(96):  # 1.5 GiB
+                entry.write(block)
+    assert path.stat().st_size < 5 * 2**20
+    _refused_quickly(lambda: check_zip(path, "labels", max_entry_bytes=2**28), "entry 'data' inflates to 1,610,612,736")
+    path.write_bytes(b"not a zip")
+    _refused_quickly(lambda: check_zip(path, "labels"), "not a valid zip archive")
+
+
+def _shipped_labels_copy(tmp_path: Path) -> Path:
+    import shutil
+
+    from agents.feasibility import SHIPPED_LABELS
+
+    for suffix in (".json", ".npz"):
+        shutil.copy(SHIPPED_LABELS / f"undamped{suffix}", tmp_path / f"undamped{suffix}")
+    return tmp_path / "undamped.json"
+
+
+@pytest.mark.parametrize(
+    "corrupt, match",
+    [
+        (lambda doc: [doc], "format 'list'"),
+        (lambda doc: {k: v for k, v in doc.items() if k != "results"}, "'results' must be a list"),
+        (lambda doc: {**doc, "results": "x" * 200_000}, "'results' must be a list"),
+        (lambda doc: {k: v for k, v in doc.items() if k != "recipe"}, "recipe"),
+        (lambda doc: {**doc, "env_kwargs": [1]}, "'env_kwargs' must be a mapping"),
+    ],
+)
+def test_malformed_label_files_name_the_file(tmp_path, corrupt, match):
+    from agents.feasibility import load_labels
+
+    jpath = _shipped_labels_copy(tmp_path)
+    jpath.write_text(json.dumps(corrupt(json.loads(jpath.read_text()))))
+    message = _refused_quickly(lambda: load_labels(tmp_path, "undamped"), match)
+    assert str(jpath) in message
+
+
+def test_deep_label_json_and_labels_without_actions_name_the_file(tmp_path):
+    from agents.feasibility import load_labels
+
+    jpath = _shipped_labels_copy(tmp_path)
+    npath = jpath.with_suffix(".npz")
+    with np.load(npath) as data:
+        arrays = {k: data[k] for k in data.files if k != "actions"}
+    np.savez(npath, **arrays)
+    assert str(npath) in _refused_quickly(
+        lambda: load_labels(tmp_path, "undamped"), r"missing array\(s\) \['actions'\]"
+    )
+    jpath.write_text("[" * 50_000 + "]" * 50_000)
+    assert str(jpath) in _refused_quickly(lambda: load_labels(tmp_path, "undamped"), "nested 50000 levels deep")
+
+
+def test_the_shipped_files_still_load():
+    """The limits refuse nothing the project ships: every soil file, config and label file."""
+    from agents.config import load_yaml
+    from agents.feasibility import SHIPPED_LABELS, load_labels
+
+    for path in sorted((ROOT / "configs").glob("*.yml")) + sorted((ROOT / "agents" / "configs").glob("*.yml")):
+        assert load_yaml(path) is not None, path
+    names = sorted({p.stem for p in SHIPPED_LABELS.glob("*.json")})
+    assert len(names) >= 15
+    for name in names:
+        assert load_labels(SHIPPED_LABELS, name) is not None, name
