@@ -1,8 +1,19 @@
 """``rover-soil`` command line: one entry point for every job of the project.
 
 Each subcommand checks up front that its optional dependencies are installed and, if not, says
-which extra to install, before any work. Output piped into a command that closes early (``|
-head``) ends quietly.
+which extra to install, before any work. Every subcommand (and ``rover-soil-figures``) takes
+``--help`` and ``--version``.
+
+Exit status, the same for every subcommand:
+
+* 0: done.
+* 2 (:data:`rover_soil_env.extras.BAD_INPUT`): bad input -- bad or missing arguments, a bad config
+  file, values out of range, a missing input file -- or a missing extra. The command prints one
+  line ``error: ...`` on stderr (no traceback, no usage text; progress lines may precede it) and
+  stops before writing results. Subcommands report it with :func:`rover_soil_env.extras.bad_input`;
+  their parsers (:func:`command_parser`) print argparse's errors the same way.
+* Anything else (a traceback, status 1) is a bug, not bad input, except that output piped into a
+  command that closes early (``| head``) ends quietly.
 """
 
 from __future__ import annotations
@@ -13,9 +24,10 @@ import importlib.util
 import sys
 from collections.abc import Sequence
 
-from rover_soil_env.extras import quiet_broken_pipe
+from rover_soil_env import extras
+from rover_soil_env.extras import BAD_INPUT, quiet_broken_pipe
 
-#: subcommand -> (module, help, extra, modules it needs)
+#: subcommand -> (module, help, extra, modules it needs before it starts)
 COMMANDS: dict[str, tuple[str, str, str, tuple[str, ...]]] = {
     "train": ("agents.train", "train PPO or SAC from a config", "rl", ("stable_baselines3", "torch", "yaml", "tqdm")),
     "evaluate": (
@@ -48,16 +60,14 @@ COMMANDS: dict[str, tuple[str, str, str, tuple[str, ...]]] = {
         "agents.identify",
         "fit soil parameters to plate-sinkage tests, with uncertainty",
         "plot",
-        ("matplotlib",),
+        (),  # matplotlib only for the figures: agents.identify checks it unless --no-plots
     ),
 }
 
 
-def command_parser(command: str, description: str) -> argparse.ArgumentParser:
-    """The argument parser of ``rover-soil COMMAND`` (defaults shown in ``--help``)."""
-    return argparse.ArgumentParser(
-        prog=f"rover-soil {command}", description=description, formatter_class=argparse.ArgumentDefaultsHelpFormatter
-    )
+def command_parser(command: str, description: str | None = None) -> argparse.ArgumentParser:
+    """The argument parser of ``rover-soil COMMAND``: defaults shown in ``--help``, ``--version``."""
+    return extras.command_parser(f"rover-soil {command}", description)
 
 
 def missing_modules(modules: Sequence[str]) -> list[str]:
@@ -70,9 +80,11 @@ def require_extra(command: str) -> None:
     _, _, extra, modules = COMMANDS[command]
     missing = missing_modules(modules)
     if missing:
-        raise SystemExit(
-            f'error: `rover-soil {command}` needs: pip install "rover-soil-env[{extra}]" (missing: {", ".join(missing)})'
+        print(
+            f'error: `rover-soil {command}` needs: pip install "rover-soil-env[{extra}]" (missing: {", ".join(missing)})',
+            file=sys.stderr,
         )
+        raise SystemExit(BAD_INPUT)
 
 
 def _usage() -> str:
@@ -98,7 +110,7 @@ def _main(argv: list[str]) -> int:
         print(_usage())
         if argv and argv[0] not in ("-h", "--help"):
             print(f"\nerror: unknown command {argv[0]!r}", file=sys.stderr)
-        return 0 if argv and argv[0] in ("-h", "--help") else 2
+        return 0 if argv and argv[0] in ("-h", "--help") else BAD_INPUT
     require_extra(argv[0])
     module = importlib.import_module(COMMANDS[argv[0]][0])
     return int(module.main(argv[1:]) or 0)

@@ -40,6 +40,7 @@ from __future__ import annotations
 import argparse
 import csv
 import math
+import sys
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -50,6 +51,7 @@ import numpy as np
 import rover_soil_env  # noqa: F401  (registers the env)
 from rover_soil_env.envs.config import EnvConfig, Scenarios, resolve_soil, sample_scenarios
 from rover_soil_env.envs.spec import observation_index
+from rover_soil_env.extras import BAD_INPUT
 
 from .config import ConfigError, load_project_config, tuned_controller_params
 from .controllers import Controller, make_controller
@@ -753,11 +755,9 @@ def _write(out: Path, results: Sequence[Evaluation]) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="rover-soil evaluate",
-        description=__doc__.split("\n\n")[0],
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
-    )
+    from .cli import command_parser
+
+    p = command_parser("evaluate", __doc__.split("\n\n")[0])
     p.add_argument(
         "--controllers",
         nargs="+",
@@ -812,7 +812,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             suspensions=list(dict.fromkeys(args.suspension)),
         )
     except (ConfigError, ValueError) as exc:
-        raise SystemExit(f"error: {exc}") from None
+        print(f"error: {exc}", file=sys.stderr)
+        return BAD_INPUT
     print((out / "results.md").read_text())
     print(f"written to {out}")
     return 0

@@ -170,16 +170,16 @@ def oracle_labels(
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="rover-soil oracle",
-        description="Plan the oracle (an upper bound that knows the soil) on an evaluation set and write its labels.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    from .cli import command_parser
+
+    p = command_parser(
+        "oracle", "Plan the oracle (an upper bound that knows the soil) on an evaluation set and write its labels."
     )
     p.add_argument("--suspension", default="damped", choices=list(SUSPENSIONS), help="damped: damping 0.3; undamped: 0")
     p.add_argument("--scenarios", type=int, default=200, help="size of the evaluation set")
     p.add_argument("--seed", type=int, default=2024, help="evaluation seed (the set of rover-soil evaluate)")
-    p.add_argument("--workers", type=int, help="processes (None: every core)")
-    p.add_argument("--out", help="folder of the labels (None: a new results/oracle-<time>)")
+    p.add_argument("--workers", type=int, help="processes (default: every core)")
+    p.add_argument("--out", help="folder of the labels (default: a new results/oracle-<time>)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     defaults = OracleSettings()
     for name in ("population", "rounds", "hard_rounds", "refine_passes"):

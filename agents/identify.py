@@ -10,7 +10,8 @@ without it, from the file name (``plate_60mm_...`` is 0.060 m). Writes ``fit.jso
 ``report.md``, ``fits.png``, soil files (``soil.yml``/``soil.json`` for the model with the
 smallest cross-diameter error, ``soil_<model>.*`` for each) and, with ``--predict-wheel``,
 ``wheel_prediction.csv``/``.png``. The methods are documented in :mod:`rover_soil_env.identify`.
-Bad input exits with ``error: ...`` (naming the file and row) and status 2.
+Bad input exits with ``error: ...`` (naming the file and row) and status 2; so does a missing
+``plot`` extra (matplotlib), except with ``--no-plots``, which never imports it.
 """
 
 from __future__ import annotations
@@ -21,11 +22,14 @@ import sys
 from collections.abc import Sequence
 
 from rover_soil_env.dynamics import RoverParameters
+from rover_soil_env.extras import MissingExtraError, bad_input, require
 from rover_soil_env.identify import MODELS, identify, read_plate_tests, write_outputs
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="rover-soil identify", description=__doc__.split("\n\n")[0])
+    from .cli import command_parser
+
+    p = command_parser("identify", __doc__.split("\n\n")[0])
     p.add_argument("csv", nargs="+", metavar="PLATE_CSV", help="plate test CSVs (sinkage_m, force_N)")
     p.add_argument(
         "--diameter",
@@ -74,13 +78,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--name", default="identified", help="soil name in the soil files")
     p.add_argument("--source", default="", help="data source text for the report and the soil files")
     p.add_argument("--out", default="results/identify", help="output folder (default results/identify)")
-    p.add_argument("--no-plots", action="store_true", help="skip the figures")
+    p.add_argument("--no-plots", action="store_true", help="skip the figures (matplotlib is then not needed)")
     return p
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
+    if not args.no_plots:
+        try:  # before any work: the figures need the plot extra
+            require("matplotlib", "plot", "rover-soil identify (its figures; --no-plots skips them)")
+        except MissingExtraError as exc:
+            return bad_input(str(exc))
     try:
         if args.bootstrap < 1:
             raise ValueError(f"--bootstrap must be >= 1, got {args.bootstrap}")
@@ -122,8 +131,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             plots=not args.no_plots,
         )
     except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+        return bad_input(str(exc))
     for warning in result.warnings:
         print(f"warning: {warning}")
     print((written["report.md"]).read_text())

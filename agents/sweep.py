@@ -51,6 +51,8 @@ from typing import Any
 import numpy as np
 import yaml
 
+from rover_soil_env.extras import BAD_INPUT
+
 from .config import ConfigError
 from .loading import atomic_write_text
 from .sweep_config import METRIC, SweepConfig, grid_points, load_sweep_config, merged_zoo_config
@@ -595,7 +597,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         study = sweep(args.config, args.out, args.resume, args.address, args.cpus, report=not args.no_report)
     except (ConfigError, ValueError) as exc:
-        raise SystemExit(f"error: {exc}") from None
+        print(f"error: {exc}", file=sys.stderr)
+        return BAD_INPUT
     print((study / "results.md").read_text())
     unfinished = [r for r in csv.DictReader((study / "results.csv").open()) if r["status"] == "UNFINISHED"]
     if unfinished:

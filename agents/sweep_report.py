@@ -25,12 +25,15 @@ from __future__ import annotations
 import csv
 import json
 import math
+import sys
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from rover_soil_env.extras import BAD_INPUT
 
 from .config import ConfigError
 
@@ -437,7 +440,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         out = write_report(args.study, args.reps, args.seed, baselines=not args.no_baselines)
     except ConfigError as exc:
-        raise SystemExit(f"error: {exc}") from None
+        print(f"error: {exc}", file=sys.stderr)
+        return BAD_INPUT
     print(f"{(out / 'report.md').read_text()}\nwritten to {out}")
     return 0
 

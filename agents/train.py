@@ -37,6 +37,7 @@ import yaml
 
 from rover_soil_env.envs.config import EnvConfig
 from rover_soil_env.envs.spec import ENV_ID, observation_signature
+from rover_soil_env.extras import BAD_INPUT
 
 from .config import ConfigError, TrainConfig, algo_class, apply_wrappers, load_train_config
 
@@ -389,15 +390,13 @@ def train(
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="rover-soil train",
-        description="Train PPO or SAC on RoverSoilDrop-v0.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
-    )
-    p.add_argument("--algo", required=True, choices=["ppo", "sac"])
+    from .cli import command_parser
+
+    p = command_parser("train", "Train PPO or SAC on RoverSoilDrop-v0.")
+    p.add_argument("--algo", required=True, choices=["ppo", "sac"], help="algorithm (Stable-Baselines3)")
     p.add_argument("--config", help="RL Zoo config: a path or a packaged name (ppo, sac); required unless --resume")
     p.add_argument("--timesteps", type=int, help="total timesteps (default: n_timesteps of the config)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="seed of the training envs, the model and the evaluation envs")
     p.add_argument("--n-envs", type=int, help="override n_envs of the config")
     p.add_argument("--out", help="run folder (default runs/<algo>-<time>)")
     p.add_argument("--resume", help="continue the run in this folder (its model, else its latest checkpoint)")
@@ -405,9 +404,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--save-replay-buffer", action="store_true", help="SAC: keep the replay buffer for --resume")
     p.add_argument("--trust-pickle", action="store_true", help="allow pickled files of old runs (runs their code)")
     p.add_argument("--eval-freq", type=int, default=20_000, help="timesteps between evaluations")
-    p.add_argument("--eval-episodes", type=int, default=50)
-    p.add_argument("--checkpoint-freq", type=int, default=100_000)
-    p.add_argument("--torch-threads", type=int, default=1)
+    p.add_argument("--eval-episodes", type=int, default=50, help="episodes per evaluation")
+    p.add_argument("--checkpoint-freq", type=int, default=100_000, help="timesteps between checkpoints")
+    p.add_argument("--torch-threads", type=int, default=1, help="torch intra-op threads (torch.set_num_threads)")
     p.add_argument(
         "--vec-env",
         choices=list(VEC_ENV_KINDS),
@@ -446,7 +445,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             vec_env=args.vec_env,
         )
     except (ConfigError, ValueError) as exc:
-        raise SystemExit(f"error: {exc}") from None
+        print(f"error: {exc}", file=sys.stderr)
+        return BAD_INPUT
     status = json.loads((run / "status.json").read_text())
     resolved = yaml.safe_load((run / "config.yml").read_text())
     summary: dict[str, Any] = {

@@ -10,7 +10,6 @@ parameters in ``agents/data/controllers.yml`` (package data read by the evaluato
 
 from __future__ import annotations
 
-import argparse
 import itertools
 import math
 from collections.abc import Sequence
@@ -23,8 +22,9 @@ import yaml
 
 import rover_soil_env  # noqa: F401
 from rover_soil_env.envs.spec import ENV_ID
+from rover_soil_env.extras import bad_input
 
-from .config import PACKAGE_DATA, load_project_config
+from .config import PACKAGE_DATA, ConfigError, load_project_config
 from .controllers import CLASSICAL
 
 DEFAULT_GRID: dict[str, dict[str, list[float]]] = {
@@ -78,11 +78,9 @@ def tune(
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    p = argparse.ArgumentParser(
-        prog="rover-soil tune",
-        description=__doc__.split("\n\n")[0],
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
-    )
+    from .cli import command_parser
+
+    p = command_parser("tune", __doc__.split("\n\n")[0])
     p.add_argument("--episodes", type=int, default=200, help="training scenarios per parameter set (>= 1)")
     p.add_argument("--seed", type=int, default=1000, help="env seed of the first training scenario (>= 0)")
     p.add_argument("--project-config", help="project config with the grid (default: the packaged project.yml)")
@@ -92,10 +90,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         p.error(f"--episodes must be >= 1, got {args.episodes}")
     if args.seed < 0:
         p.error(f"--seed must be >= 0, got {args.seed}")
-    project = load_project_config(args.project_config)
-    tuning = project.get("tuning", {})
-    env_kwargs = dict(project.get("evaluation", {}).get("env_kwargs", {}))
-    best = tune(args.episodes, args.seed, tuning.get("grid"), env_kwargs)
+    try:
+        project = load_project_config(args.project_config)
+        tuning = project.get("tuning", {})
+        env_kwargs = dict(project.get("evaluation", {}).get("env_kwargs", {}))
+        best = tune(args.episodes, args.seed, tuning.get("grid"), env_kwargs)
+    except (ConfigError, ValueError) as exc:
+        return bad_input(str(exc))
     doc = {
         "source": f"rover-soil tune --episodes {args.episodes} --seed {args.seed} (training env seeds only)",
         "controllers": {name: b["params"] for name, b in best.items()},

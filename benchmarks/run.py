@@ -33,7 +33,6 @@ whatever else runs, so read the ratios, not the bare numbers.
 
 from __future__ import annotations
 
-import argparse
 import os
 import platform
 import statistics
@@ -345,7 +344,9 @@ def run(quick: bool = False, training_runs: dict[str, Path] | None = None, basel
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="rover-soil benchmark", description="Speed and accuracy benchmarks.")
+    from agents.cli import command_parser
+
+    p = command_parser("benchmark", "Speed and accuracy benchmarks.")
     p.add_argument("--quick", action="store_true", help="fewer repeats and scenarios")
     p.add_argument(
         "--out", default="results/benchmark.md", help="Markdown file (the README's copy is benchmarks/results.md)"

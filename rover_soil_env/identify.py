@@ -223,11 +223,13 @@ def read_plate_csv(path: str | Path, diameter: float | None = None) -> PlateTest
         diameter: Plate diameter [m]; None parses it from the file name (``plate_<D>mm_...``).
 
     Raises:
-        PlateDataError: missing columns, unparsable/NaN/negative/decreasing values (naming the
+        PlateDataError: a missing file, missing columns, unparsable/NaN/negative/decreasing values (naming the
             file, the data row and the file line), no diameter, or a diameter <= 0.
     """
     path = Path(path)
     where = str(path)
+    if not path.exists():  # before the diameter: a missing file is the first thing to fix
+        raise PlateDataError(f"file not found: {where}")
     if diameter is None:
         diameter = parse_diameter(path)
         if diameter is None:

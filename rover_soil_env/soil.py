@@ -358,8 +358,8 @@ SOIL_PRESETS: dict[str, BekkerSoil] = {
         K=0.010,
         name="cmu_sandbox_sand",
         source="Bekker fit of the nine CMU sandbox plate tests (60, 80, 100 mm; C. Pavlov, Carnegie Mellon "
-        "University, 2022, robomechanics/3d-terramechanics, MIT licence; shared/data/cmu-sandbox-plates/README.md) "
-        "by `rover-soil identify ../shared/data/cmu-sandbox-plates/*.csv --out results/identify` (b = plate radius, "
+        "University, 2022, robomechanics/3d-terramechanics, MIT licence; tests/data/cmu-sandbox-plates/README.md) "
+        "by `rover-soil identify tests/data/cmu-sandbox-plates/*.csv --out results/identify` (b = plate radius, "
         "per-test offsets; 95 % CI n 1.30-1.47, k_c -3.3e5 to -1.7e5, k_phi 8.9e6-1.6e7). c, phi, K not "
         "measured: defaults. Negative k_c: needs b > 0.020 m. Measured, and outside the env's default "
         "sampling ranges (n 1.37 > 1.1, k1 < 0): an out-of-distribution soil. Outside the plate sizes the "

@@ -13,7 +13,6 @@ figures in shape and stage sequence, not in numbers.
 
 from __future__ import annotations
 
-import argparse
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -21,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..dynamics import RoverParameters, Trajectory, simulate
-from ..extras import pyplot, quiet_broken_pipe
+from ..extras import MissingExtraError, bad_input, command_parser, pyplot, quiet_broken_pipe, require
 from ..soil import SoilParameters, soil_preset
 from ..terramechanics import ClampedMethod, clamped_wheel_force
 
@@ -170,12 +169,23 @@ def make_all(out: Path) -> list[Path]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    """``rover-soil-figures``: bad input and a missing ``plot`` extra end with one line ``error: ...`` and status 2."""
+    parser = command_parser("rover-soil-figures", __doc__.split("\n\n")[0])
     parser.add_argument(
         "--out", type=Path, default=Path("results/figures"), help="output folder (the README uses docs/figures)"
     )
     args = parser.parse_args(argv)
-    for path in make_all(args.out):
+    try:
+        require("matplotlib", "plot", "rover-soil-figures")
+    except MissingExtraError as exc:
+        return bad_input(str(exc))
+    if args.out.exists() and not args.out.is_dir():
+        return bad_input(f"--out must be a folder: {args.out} is a file")
+    try:
+        written = make_all(args.out)
+    except OSError as exc:
+        return bad_input(f"cannot write the figures to {args.out}: {exc.strerror or exc}")
+    for path in written:
         print(path)
     return 0
 
