@@ -320,8 +320,11 @@ def timeseries_figure(
             stage ribbon, a vertical line in the controller's colour and style on the other panels).
         title: First title line (default: "Evaluation time series").
 
-    The time axis is zoomed on the event (:func:`event_window`); a controller still stuck when
-    the axis ends is labelled with the time its episode ended.
+    The time axis is zoomed on the event (:func:`event_window`). The outcome of each controller
+    ("pulled out at ..." or, for one still stuck when the axis ends, the time its episode ended)
+    is written right of its stage ribbon, outside the time axis, so no label covers a ribbon or a
+    legend. The actions are small multiples, one panel per controller that acts (a controller
+    whose action is 0 throughout, such as the passive ones, is named in the first panel instead).
     """
     plt = pyplot()
     from matplotlib.patches import Patch
@@ -329,15 +332,21 @@ def timeseries_figure(
     names = list(traces)
     pullout = dict(pullout or {})
     t_end = event_window(traces)
+    window = {n: np.asarray(traces[n]["t"], dtype=float) <= t_end + 1e-9 for n in names}
+    acting = [n for n in names if np.any(np.asarray(traces[n]["action"], dtype=float)[window[n]] != 0.0)]
+    idle = [n for n in names if n not in acting]
+    action_rows = max(len(acting), 1)
     fig, axes = plt.subplots(
-        5,
+        4 + action_rows,
         1,
-        figsize=(10, 12),
+        figsize=(10, 10.5 + 0.7 * action_rows),
         sharex=True,
-        gridspec_kw={"height_ratios": [0.32 * max(len(names), 1), 1, 1, 1, 1]},
+        gridspec_kw={"height_ratios": [0.32 * max(len(names), 1), 1, 1, 1] + [0.5] * action_rows},
     )
-    ax_stage, ax_zs, ax_zus, ax_f, ax_u = axes
+    ax_stage, ax_zs, ax_zus, ax_f, *ax_actions = axes
+    action_axes = dict(zip(acting, ax_actions))
     rows = len(names)
+    outcomes = []
     for row, name in enumerate(names):
         tr = traces[name]
         t = np.asarray(tr["t"], dtype=float)
@@ -345,7 +354,7 @@ def timeseries_figure(
         for a, b, stage in _stage_runs(t, tr["stage"]):
             ax_stage.axvspan(a, b, ymin=y0 + 0.08 / rows, ymax=y1 - 0.08 / rows, color=STAGE_COLOURS[stage], lw=0)
         kw = style(row)
-        every = max(1, int(np.sum(t <= t_end)) // 12)  # about 12 markers in the window, staggered per controller
+        every = max(1, int(np.sum(window[name])) // 12)  # about 12 markers in the window, staggered per controller
         line = {
             "color": kw["color"],
             "ls": kw["ls"],
@@ -357,55 +366,60 @@ def timeseries_figure(
         ax_zs.plot(t, 1e3 * np.asarray(tr["z_s"], dtype=float), label=pretty_label(name), **line)
         ax_zus.plot(t, 1e3 * np.asarray(tr["z_us"], dtype=float), **line)
         ax_f.plot(t, np.asarray(tr["soil_force"], dtype=float), **line)
-        ax_u.step(t, np.asarray(tr["action"], dtype=float), where="post", **{**line, "marker": None})
+        if name in action_axes:
+            ax_u = action_axes[name]
+            ax_u.step(t, np.asarray(tr["action"], dtype=float), where="post", **{**line, "marker": None})
+            ax_u.set_ylabel(pretty_label(name), rotation=0, ha="right", va="center", fontsize=8, color=kw["color"])
         t_out = pullout.get(name)
         yc = 0.5 * (y0 + y1)
         if t_out is not None and math.isfinite(t_out):
             ax_stage.plot([t_out], [yc], marker="*", ms=13, color="black", mec="white", zorder=5)
-            ax_stage.annotate(
-                f"pulled out {t_out:.2f} s",
-                (t_out, yc),
-                xytext=(8, 0),
-                textcoords="offset points",
-                va="center",
-                fontsize=8,
-            )
-            for ax in axes[1:]:
-                ax.axvline(t_out, color=kw["color"], ls=kw["ls"], lw=0.9, alpha=0.8)
+            outcomes.append(f"pulled out {t_out:.2f} s")
+            for ax in [ax_zs, ax_zus, ax_f, action_axes.get(name)]:
+                if ax is not None:
+                    ax.axvline(t_out, color=kw["color"], ls=kw["ls"], lw=0.9, alpha=0.8)
         elif float(t[-1]) > t_end:
-            ax_stage.annotate(
-                f"{tr['stage'][-1]} until {t[-1]:.1f} s (no pull-out)",
-                (t_end, yc),
-                xytext=(-4, 0),
-                textcoords="offset points",
-                ha="right",
-                va="center",
-                fontsize=8,
-                bbox={"fc": "white", "ec": "none", "alpha": 0.8, "pad": 1},
-            )
-    ax_stage.set_yticks([(rows - 0.5 - r) / rows for r in range(rows)], [pretty_label(n) for n in names], fontsize=8)
+            outcomes.append(f"{tr['stage'][-1]} until {t[-1]:.1f} s\n(no pull-out)")
+        else:
+            outcomes.append(f"{tr['stage'][-1]} at {t[-1]:.2f} s (no pull-out)")
+    ticks = [(rows - 0.5 - r) / rows for r in range(rows)]
+    ax_stage.set_yticks(ticks, [pretty_label(n) for n in names], fontsize=8)
     ax_stage.set_ylim(0, 1)
-    ax_stage.set_title("contact stage per controller (star: pull-out)", fontsize=9)
+    ax_out = ax_stage.twinx()  # the outcome of each controller, right of its ribbon
+    ax_out.set_ylim(0, 1)
+    ax_out.set_yticks(ticks, outcomes, fontsize=8)
+    ax_out.tick_params(axis="y", length=0)
+    ax_out.set_label("outcomes")
+    ax_stage.set_title("contact stage per controller (star: pull-out)", fontsize=9, loc="left")
     ax_stage.legend(
         handles=[Patch(color=c, label=s) for s, c in STAGE_COLOURS.items()],
-        loc="upper left",
+        loc="lower right",
         bbox_to_anchor=(1.0, 1.0),
+        ncol=len(STAGE_COLOURS),
         fontsize=8,
-        title="stage",
-        title_fontsize=8,
+        frameon=False,
+        borderaxespad=0.2,
     )
-    ax_zs.set_ylabel("body $z_s$, down [mm]")
-    ax_zus.set_ylabel("wheel depth $z_{us}$, down [mm]")
+    ax_zs.set_ylabel("body $z_s$\ndown [mm]")
+    ax_zus.set_ylabel("wheel depth $z_{us}$\ndown [mm]")
     ax_zus.axhline(0.0, color="0.3", lw=0.8)
     ax_zus.annotate("soil surface", (0.005, 0.0), xycoords=("axes fraction", "data"), fontsize=7, va="bottom")
-    ax_f.set_ylabel("soil force [N]")
-    ax_u.set_ylabel("action [-]\n(force / force limit)")
-    ax_u.set_ylim(-1.1, 1.1)
-    ax_u.set_xlabel("time since release [s]")
-    ax_u.set_xlim(0.0, t_end)
+    ax_f.set_ylabel("soil force\n[N]")
+    for ax_u in ax_actions:
+        ax_u.set_ylim(-1.15, 1.15)
+        ax_u.set_yticks([-1, 0, 1])
+        ax_u.grid(alpha=0.3)
+    ax_actions[0].set_title(
+        "action [-] (force / force limit), one panel per controller"
+        + (f"; action 0 throughout: {', '.join(pretty_label(n) for n in idle)}" if idle else ""),
+        fontsize=9,
+        loc="left",
+    )
+    ax_actions[-1].set_xlabel("time since release [s]")
+    ax_actions[-1].set_xlim(0.0, t_end)
     for ax in (ax_zs, ax_zus):
         ax.invert_yaxis()
-    for ax in axes[1:]:
+    for ax in (ax_zs, ax_zus, ax_f):
         ax.grid(alpha=0.3)
     ax_zs.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0), title="controller", title_fontsize=8)
     fig.suptitle(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import gymnasium as gym
@@ -141,7 +142,9 @@ def test_timeseries_zooms_on_the_event_and_marks_pullouts(tmp_path):
     fig = plots.timeseries_figure(traces, scen, {"passive": None, "ppo (shipped)": 0.7})
     ax_stage, *others = fig.axes[:5]
     assert others[-1].get_xlim() == pytest.approx((0.0, 0.8))  # the last event (0.7 s) + 0.1 s, not 5 s
-    texts = [t.get_text() for t in ax_stage.texts]
+    from matplotlib.text import Text
+
+    texts = [t.get_text() for t in fig.findobj(Text)]  # the outcome of each controller
     assert any("pulled out 0.70 s" in t for t in texts) and any("no pull-out" in t for t in texts)
     assert any(line.get_marker() == "*" for line in ax_stage.get_lines())
     legend = [t.get_text() for t in ax_stage.get_legend().get_texts()]
@@ -278,3 +281,112 @@ def test_paper_figures_name_the_scenario_and_fit_the_data(tmp_path, monkeypatch)
         text = fig._suptitle.get_text()
         # independent: dry sand's published n = 1.1, the Mars free-fall speed sqrt(2 * 3.71 * 0.3) = 1.49 m/s
         assert number in text and "dry_sand" in text and "n = 1.1" in text and "1.49 m/s" in text
+
+
+def _bbox_overlap(a, b) -> bool:
+    return a.x0 < b.x1 and b.x0 < a.x1 and a.y0 < b.y1 and b.y0 < a.y1
+
+
+def _seven_controllers():
+    """The traces of an evaluation: 7 controllers, two passive (action 0), one stuck to the time limit."""
+
+    def stuck(x):
+        return "air" if x < 0.4 else ("sinkage" if x < 0.5 else "stuck")
+
+    def pulled(x):
+        return "air" if x < 0.4 else ("sinkage" if x < 0.5 else ("stuck" if x < 0.6 else "air"))
+
+    names = ["passive-undamped", "passive", "pump", "capacity-pump", "ppo (shipped)", "sac (shipped)", "oracle"]
+    traces, pullout = {}, {}
+    for j, name in enumerate(names):
+        tr = _trace(5.0, stuck) if name == "passive" else _trace(0.66 + 0.02 * j, pulled)
+        if not name.startswith("passive"):
+            t = np.asarray(tr["t"])
+            tr["action"] = list(np.clip(np.sin(8 * t + j), -1, 1) * (t > 0.05 * j))
+        traces[name] = tr
+        pullout[name] = None if name == "passive" else float(tr["t"][-1])
+    return traces, pullout
+
+
+def test_timeseries_outcome_labels_cover_no_ribbon_and_no_legend(tmp_path):
+    from matplotlib.text import Text
+    from matplotlib.transforms import Bbox
+
+    traces, pullout = _seven_controllers()
+    fig = plots.timeseries_figure(traces, _Scenario(0.9, 1e4, 1e6, 0.3), pullout)
+    fig.savefig(tmp_path / "t.png")  # lays the figure out as written
+    renderer = fig.canvas.get_renderer()
+    ax_stage = fig.axes[0]
+    stage_box = ax_stage.get_window_extent(renderer)
+    ribbons = [Bbox.intersection(p.get_window_extent(renderer), stage_box) for p in ax_stage.patches]
+    ribbons = [r for r in ribbons if r is not None]  # the visible part of each ribbon
+    assert len(ribbons) >= 7
+    legends = [lg.get_window_extent(renderer) for lg in fig.legends] + [
+        ax.get_legend().get_window_extent(renderer) for ax in fig.axes if ax.get_legend() is not None
+    ]
+    figure_box = fig.bbox
+
+    labels = [
+        t
+        for t in fig.findobj(Text)
+        if t.get_visible() and ("no pull-out" in t.get_text() or "pulled out" in t.get_text())
+    ]
+    assert len(labels) == 7, [t.get_text() for t in labels]  # one outcome per controller
+    assert any("stuck until 5.0 s" in t.get_text() for t in labels)
+    boxes = [t.get_window_extent(renderer) for t in labels]
+    for text, box in zip(labels, boxes):
+        name = text.get_text()
+        assert not any(_bbox_overlap(box, r) for r in ribbons), f"{name!r} covers a stage ribbon"
+        assert not any(_bbox_overlap(box, lg) for lg in legends), f"{name!r} overlaps a legend"
+        assert figure_box.x0 <= box.x0 and box.x1 <= figure_box.x1, f"{name!r} is cut off"
+    for i, a in enumerate(boxes):
+        assert not any(_bbox_overlap(a, b) for b in boxes[i + 1 :]), "outcome labels overlap each other"
+    # the legends stay clear of the panels and of each other
+    for i, lg in enumerate(legends):
+        assert not any(_bbox_overlap(lg, other) for other in legends[i + 1 :])
+        for ax in fig.axes[:5]:
+            assert not _bbox_overlap(lg, ax.get_window_extent(renderer)), "a legend covers a panel"
+
+
+def test_timeseries_actions_are_small_multiples_of_at_most_three_lines():
+    traces, pullout = _seven_controllers()
+    fig = plots.timeseries_figure(traces, _Scenario(0.9, 1e4, 1e6, 0.3), pullout)
+    action_axes = [ax for ax in fig.axes if any(ln.get_drawstyle() == "steps-post" for ln in ax.get_lines())]
+    acting = [n for n in traces if np.any(np.asarray(traces[n]["action"]) != 0)]
+    assert len(acting) == 5
+    drawn = []
+    for ax in action_axes:
+        assert len(ax.get_lines()) <= 3, f"{len(ax.get_lines())} lines in one action panel"
+        steps = [ln for ln in ax.get_lines() if ln.get_drawstyle() == "steps-post"]
+        assert len(steps) == 1
+        drawn.append(steps[0].get_color())
+    assert len(action_axes) == len(acting) and len(set(drawn)) == len(acting)
+    named = " ".join(ax.get_ylabel() + " " + ax.get_title(loc="left") for ax in action_axes)
+    for name in traces:  # every controller is named: its panel, or "action 0 throughout" for the passive ones
+        assert plots.pretty_label(name) in named
+
+
+def test_identify_fit_legends_are_readable(tmp_path, monkeypatch):
+    import matplotlib.pyplot as plt
+
+    from rover_soil_env import identify as idf
+
+    tests = idf.synthetic_plate_tests(
+        "size-power", {"n": 1.3, "k": 1.0e8, "m": -1.2}, (0.06, 0.08, 0.10), repeats=3, points=80, seed=1
+    )
+    # names as in the CMU data set
+    tests = [
+        dataclasses.replace(t, name=f"plate_{t.diameter * 1000:.0f}mm_force-displacement_{j + 1}.csv")
+        for j, t in enumerate(tests)
+    ]
+    result = idf.identify(tests, ["bekker", "size-power"], resamples=4, seed=0)
+    monkeypatch.setattr(plt, "close", lambda *a, **k: None)  # keep the figure to inspect it
+    idf.plot_fits(result, tmp_path / "fits.png")
+    fig = plt.gcf()
+    legends = [ax.get_legend() for ax in fig.axes if ax.get_legend() is not None]
+    assert len(legends) == 3  # one per plate diameter, not one per panel
+    for legend in legends:
+        sizes = [t.get_fontsize() for t in legend.get_texts()]
+        assert min(sizes) >= 8, sizes
+        labels = [t.get_text() for t in legend.get_texts()]
+        assert all(len(label) <= 12 for label in labels), labels  # short: "test 1", "95 % band", "fit"
