@@ -128,6 +128,10 @@ MIN_POINTS = 5
 _DIAMETER_RE = re.compile(r"plate_(\d+(?:\.\d+)?)\s*mm", re.IGNORECASE)
 
 
+#: Plate diameters accepted [m]: bevameter plates are 25-300 mm; a value outside is a unit slip.
+PLATE_DIAMETER_RANGE = (0.005, 2.0)
+#: Largest sinkage accepted in a plate test [m]: tests stop at a few cm to dm of sinkage.
+PLATE_SINKAGE_MAX = 1.0
 #: Largest plate-test CSV read [bytes]: a test of 10^5 rows is about 4 MB.
 PLATE_CSV_MAX_BYTES = 16 * 2**20
 
@@ -174,6 +178,18 @@ class PlateTest:
             raise PlateDataError(f"{where}: plate diameter must be a number [m], got {self.diameter!r}") from None
         if not (math.isfinite(d) and d > 0.0):
             raise PlateDataError(f"{where}: plate diameter must be > 0 m, got {d!r} (from {self.diameter_source})")
+        lo, hi = PLATE_DIAMETER_RANGE
+        if not lo <= d <= hi:
+            hint = f"; in mm? {d:g} mm is {d / 1000:g} m" if d > hi and lo <= d / 1000 <= hi else ""
+            raise PlateDataError(
+                f"{where}: plate diameter {d:g} m (from {self.diameter_source}) is outside [{lo:g}, {hi:g}] m{hint}"
+            )
+        if float(z.max()) > PLATE_SINKAGE_MAX:
+            zmax = float(z.max())
+            hint = f"; in mm? {zmax:g} mm is {zmax / 1000:g} m" if zmax / 1000 <= PLATE_SINKAGE_MAX else ""
+            raise PlateDataError(
+                f"{where}: sinkage_m reaches {zmax:g} m, more than a plate test sinks ({PLATE_SINKAGE_MAX:g} m){hint}"
+            )
         z.setflags(write=False)
         f.setflags(write=False)
         object.__setattr__(self, "sinkage", z)
@@ -307,7 +323,8 @@ def check_tests(tests: Sequence[PlateTest]) -> list[str]:
     """Validate a set of tests for identification; returns warnings (for the report).
 
     Raises:
-        PlateDataError: fewer than two tests (the uncertainty over tests cannot be estimated).
+        PlateDataError: fewer than two tests (the uncertainty over tests cannot be estimated), or
+            the same test twice (same diameter, sinkage and force: a file given twice).
     """
     if len(tests) == 0:
         raise PlateDataError("no plate tests given")
@@ -316,6 +333,15 @@ def check_tests(tests: Sequence[PlateTest]) -> list[str]:
             f"{tests[0].name}: only one plate test: the uncertainty over tests (and the size dependence) cannot be "
             "estimated; give at least two tests, ideally several per diameter and three or more diameters"
         )
+    seen: dict[bytes, str] = {}
+    for t in tests:
+        key = np.concatenate([t.sinkage, t.force, [t.diameter]]).tobytes()
+        if key in seen:
+            raise PlateDataError(
+                f"{t.name}: the same test as {seen[key]} (same diameter, sinkage and force); each test counts once, "
+                "so give every file once (repeats would make the bootstrap intervals falsely narrow)"
+            )
+        seen[key] = t.name
     warnings: list[str] = []
     diam = _diameters(tests)
     if diam.size == 1:

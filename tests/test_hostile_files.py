@@ -185,3 +185,33 @@ def test_the_shipped_files_still_load():
     assert len(names) >= 15
     for name in names:
         assert load_labels(SHIPPED_LABELS, name) is not None, name
+
+
+PLATES = ROOT / "tests" / "data" / "cmu-sandbox-plates"
+
+
+def test_identify_refuses_sinkage_in_mm_and_diameters_in_mm_naming_the_unit(tmp_path):
+    from rover_soil_env.identify import PlateDataError, read_plate_csv
+
+    source = sorted(PLATES.glob("plate_60mm_*.csv"))[0]
+    with pytest.raises(PlateDataError, match=r"plate diameter 60 m \(from --diameter\).*in mm\? 60 mm is 0.06 m"):
+        read_plate_csv(source, diameter=60)
+    lines = source.read_text().splitlines()
+    header, rows = lines[0].split(","), [r.split(",") for r in lines[1:] if r.strip()]
+    iz = header.index("sinkage_m")
+    for r in rows:
+        r[iz] = repr(float(r[iz]) * 1000)  # the same curve, sinkage written in mm
+    mm = tmp_path / source.name
+    mm.write_text("\n".join([",".join(header), *(",".join(r) for r in rows)]) + "\n")
+    with pytest.raises(PlateDataError, match=r"sinkage_m reaches .* m, more than a plate test sinks.*in mm\?"):
+        read_plate_csv(mm)
+    assert read_plate_csv(source).diameter == pytest.approx(0.06)  # the real file still reads
+
+
+def test_identify_refuses_the_same_test_given_twice():
+    from rover_soil_env.identify import PlateDataError, check_tests, read_plate_tests
+
+    one = sorted(PLATES.glob("plate_*.csv"))[0]
+    with pytest.raises(PlateDataError, match="the same test as"):
+        check_tests(read_plate_tests([one] * 9))
+    assert check_tests(read_plate_tests(sorted(PLATES.glob("plate_*.csv")))) == []  # the nine distinct tests

@@ -378,7 +378,7 @@ def test_soil_files_round_trip_and_bekker_form(tmp_path):
     (tmp_path / "list.yml").write_text("- 1\n- 2\n")
     with pytest.raises(ValueError, match="must hold one mapping"):
         load_soil(tmp_path / "list.yml")
-    with pytest.raises(ValueError, match="cannot read soil file"):
+    with pytest.raises(ValueError, match=r"soil file .*missing\.yml. does not exist"):
         resolve_soil(str(tmp_path / "missing.yml"), 0.16)
     (tmp_path / "evil.yml").write_text("n: !!python/object/apply:os.system ['echo hi']\nk1: 1\nk2: 1\n")
     with pytest.raises(ValueError, match="not valid YAML"):
