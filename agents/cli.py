@@ -12,6 +12,12 @@ Exit status, the same for every subcommand:
   line ``error: ...`` on stderr (no traceback, no usage text; progress lines may precede it) and
   stops before writing results. Subcommands report it with :func:`rover_soil_env.extras.bad_input`;
   their parsers (:func:`command_parser`) print argparse's errors the same way.
+* The errors that bad input files raise below the subcommands' own checks (the project's
+  ``ValueError`` subclasses, ``OSError``, YAML, JSON, zip and pickle errors, and a
+  ``RecursionError`` or ``MemoryError`` while parsing) are caught here too and reported the same
+  way, in one line cut to :data:`MAX_MESSAGE` characters; ``--debug`` anywhere on the command
+  line shows the traceback instead.
+* 130: interrupted (Ctrl-C), with one line and no traceback.
 * Anything else (a traceback, status 1) is a bug, not bad input, except that output piped into a
   command that closes early (``| head``) ends quietly.
 """
@@ -92,7 +98,11 @@ def _usage() -> str:
 
     lines = [f"rover-soil {__version__}", "usage: rover-soil {" + ",".join(COMMANDS) + "} [options]", ""]
     lines += [f"  {name:10s} {help_}   [extra: {extra}]" for name, (_, help_, extra, _) in COMMANDS.items()]
-    lines += ["", "rover-soil COMMAND --help shows the options of COMMAND; rover-soil --version the version."]
+    lines += [
+        "",
+        "rover-soil COMMAND --help shows the options of COMMAND; rover-soil --version the version;",
+        "--debug (anywhere) shows the traceback of an error instead of its one-line message.",
+    ]
     return "\n".join(lines)
 
 
@@ -100,7 +110,57 @@ def main(argv: Sequence[str] | None = None) -> int:
     return quiet_broken_pipe(lambda: _main(list(sys.argv[1:] if argv is None else argv)))
 
 
+#: Longest error line printed [characters].
+MAX_MESSAGE = 500
+#: Exit status after Ctrl-C (128 + SIGINT, as shells report it).
+INTERRUPTED = 130
+
+
+def input_errors() -> tuple[type[BaseException], ...]:
+    """The exception types that mean bad input when they reach the command line (see the module doc)."""
+    import pickle
+    import zipfile
+
+    types: list[type[BaseException]] = [
+        ValueError,
+        OSError,
+        EOFError,
+        RecursionError,
+        MemoryError,
+        zipfile.BadZipFile,
+        pickle.UnpicklingError,
+    ]
+    if "yaml" in sys.modules:
+        types.append(sys.modules["yaml"].YAMLError)
+    return tuple(types)
+
+
+def error_line(exc: BaseException) -> str:
+    """One line for ``exc``: its message (with its type unless a ``ValueError``), cut to :data:`MAX_MESSAGE`."""
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    if not isinstance(exc, ValueError) or type(exc).__module__.startswith(("yaml", "json")):
+        text = f"{type(exc).__name__}: {text}"
+    return text if len(text) <= MAX_MESSAGE else text[: MAX_MESSAGE - 3] + "..."
+
+
 def _main(argv: list[str]) -> int:
+    debug = "--debug" in argv
+    argv = [a for a in argv if a != "--debug"]
+    try:
+        return _dispatch(argv)
+    except KeyboardInterrupt:
+        if debug:
+            raise
+        print("interrupted", file=sys.stderr)
+        return INTERRUPTED
+    except Exception as exc:
+        if debug or not isinstance(exc, input_errors()):
+            raise
+        print(f"error: {error_line(exc)} (--debug shows the traceback)", file=sys.stderr)
+        return BAD_INPUT
+
+
+def _dispatch(argv: list[str]) -> int:
     if argv and argv[0] in ("-V", "--version"):
         from rover_soil_env import __version__
 

@@ -24,8 +24,20 @@ def check_real(name: str, value: Any) -> float:
     if isinstance(value, np.ndarray) and value.ndim == 0:
         value = value[()]
     if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.integer | np.floating):
-        raise ParameterTypeError(f"{name} must be a real number, got {type(value).__name__} {value!r}")
+        shown = repr(value) if len(repr(value)) <= 80 else repr(value)[:77] + "..."
+        raise ParameterTypeError(f"{name} must be a real number, got {type(value).__name__} {shown}{_yaml_hint(value)}")
     return float(value)
+
+
+def _yaml_hint(value: Any) -> str:
+    """A hint for a number that YAML 1.1 (PyYAML) reads as a string: ``1e3`` needs a point, ``1.0e3``."""
+    if not isinstance(value, str) or len(value) > 40:
+        return ""
+    try:
+        float(value)
+    except ValueError:
+        return ""
+    return f" (YAML 1.1, which PyYAML reads, takes {value} for a string: write it with a decimal point and a signed exponent, e.g. 1.0e+3)"
 
 
 def check_finite(name: str, value: Any) -> float:

@@ -215,3 +215,39 @@ def test_identify_refuses_the_same_test_given_twice():
     with pytest.raises(PlateDataError, match="the same test as"):
         check_tests(read_plate_tests([one] * 9))
     assert check_tests(read_plate_tests(sorted(PLATES.glob("plate_*.csv")))) == []  # the nine distinct tests
+
+
+def test_a_yaml_11_string_number_gets_a_hint(tmp_path):
+    path = tmp_path / "soil.yml"
+    path.write_text("n: 0.8\nk1: 1e3\nk2: 1.0e+6\n")
+    message = _refused_quickly(lambda: load_soil(path), "k1 must be a real number, got str '1e3'")
+    assert "YAML 1.1" in message and "1.0e+3" in message and str(path) in message
+    path.write_text("n: 0.8\nk1: 1.0e+3\nk2: 1.0e+6\n")
+    assert load_soil(path).k1 == 1000.0
+
+
+def test_the_command_line_reports_parse_errors_in_one_line_and_debug_shows_the_traceback(monkeypatch, capsys):
+    """A RecursionError, MemoryError or OSError reaching the CLI is one line, exit 2; --debug re-raises."""
+    import types
+
+    from agents import cli
+
+    errors = (
+        RecursionError("maximum recursion depth exceeded"),
+        MemoryError("Unable to allocate 25.5 TiB"),
+        OSError(5, "I/O error", "x.zip"),
+    )
+    for exc in errors:
+
+        def main(argv, exc=exc):
+            raise exc
+
+        monkeypatch.setitem(sys.modules, "fake_command", types.SimpleNamespace(main=main))
+        monkeypatch.setitem(cli.COMMANDS, "fake", ("fake_command", "a test command", "rl", ()))
+        assert cli.main(["fake"]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and type(exc).__name__ in err and "Traceback" not in err
+        with pytest.raises(type(exc)):
+            cli.main(["fake", "--debug"])
+    line = cli.error_line(MemoryError("Unable to allocate " + "x" * 5000))
+    assert line.startswith("MemoryError: Unable to allocate") and len(line) <= cli.MAX_MESSAGE
