@@ -147,7 +147,9 @@ class RoverParameters:
         c_s: Suspension damping [N s/m], >= 0.
         radius: Wheel radius [m], > 0.
         width: Wheel width [m], > 0.
-        gravity: Gravitational acceleration [m/s^2], in :data:`GRAVITY_RANGE` (presets in :data:`GRAVITY`).
+        gravity: Gravitational acceleration [m/s^2], in :data:`GRAVITY_RANGE` (presets in :data:`GRAVITY`),
+            and at most ``stroke_max k_s / m_s`` (the static compression within the stroke; the
+            default rover: 28.4 m/s^2).
         stroke_min: Extension limit of the spring compression ``d`` [m] (``-inf``: none).
         stroke_max: Compression limit of ``d`` [m] (``inf``: none). The static compression
             ``m_s g / k_s`` must lie inside ``[stroke_min, stroke_max]``.
@@ -194,9 +196,11 @@ class RoverParameters:
             raise ValueError(f"stroke_min must be < stroke_max, got {vals['stroke_min']} >= {vals['stroke_max']} m")
         d_static = vals["m_s"] * vals["gravity"] / vals["k_s"]
         if not vals["stroke_min"] <= d_static <= vals["stroke_max"]:
+            g_max = vals["stroke_max"] * vals["k_s"] / vals["m_s"]
             raise ValueError(
-                f"the static compression m_s g / k_s = {d_static:.4g} m must lie in "
-                f"[stroke_min, stroke_max] = [{vals['stroke_min']:g}, {vals['stroke_max']:g}] m"
+                f"the static compression m_s g / k_s = {d_static:.4g} m (m_s {vals['m_s']:g} kg, gravity "
+                f"{vals['gravity']:g} m/s^2, k_s {vals['k_s']:g} N/m) must lie in [stroke_min, stroke_max] = "
+                f"[{vals['stroke_min']:g}, {vals['stroke_max']:g}] m: this rover takes gravity up to {g_max:.4g} m/s^2"
             )
         for key, v in vals.items():
             object.__setattr__(self, key, v)

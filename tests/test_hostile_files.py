@@ -251,3 +251,21 @@ def test_the_command_line_reports_parse_errors_in_one_line_and_debug_shows_the_t
             cli.main(["fake", "--debug"])
     line = cli.error_line(MemoryError("Unable to allocate " + "x" * 5000))
     assert line.startswith("MemoryError: Unable to allocate") and len(line) <= cli.MAX_MESSAGE
+
+
+def test_a_rover_dict_is_checked_at_the_envs_gravity_and_the_gravity_bound_is_stated():
+    import gymnasium as gym
+
+    from rover_soil_env.dynamics import RoverParameters
+
+    default = RoverParameters()
+    m_s = 0.08 * default.k_s / 2.0  # static compression within the stroke up to 2 m/s^2 only
+    env = gym.make("RoverSoilDrop-v0", gravity="moon", rover={"m_s": m_s})
+    assert env.unwrapped.config.rover.gravity == 1.62
+    with pytest.raises(ValueError, match="gravity 3.71 m/s.2.*this rover takes gravity up to 2 m/s"):
+        gym.make("RoverSoilDrop-v0", gravity="mars", rover={"m_s": m_s})
+    with pytest.raises(ValueError, match="not inside the rover dict"):
+        gym.make("RoverSoilDrop-v0", rover={"gravity": 1.62})
+    with pytest.raises(ValueError, match=r"gravity 100 m/s\^2.*up to 28.42 m/s\^2"):
+        gym.make("RoverSoilDrop-v0", gravity=100)
+    gym.make("RoverSoilDrop-v0", gravity=28.0).close()  # the README's bound for the default rover holds

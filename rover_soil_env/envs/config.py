@@ -86,19 +86,21 @@ class EnvConfig:
 
     def __post_init__(self) -> None:
         rover = self.rover
-        if isinstance(rover, dict):
-            try:
-                rover = RoverParameters(**rover)
-            except TypeError as exc:
-                raise ValueError(f"rover: {exc}") from None
-        if not isinstance(rover, RoverParameters):
-            raise ValueError(f"rover must be a RoverParameters or a dict of its fields, got {type(rover).__name__}")
         g = self.gravity
         if isinstance(g, str):
             if g.lower() not in GRAVITY:
                 raise ValueError(f"gravity must be a number [m/s^2] or one of {sorted(GRAVITY)}, got {g!r}")
             g = GRAVITY[g.lower()]
         g = check_range("gravity", g, *GRAVITY_RANGE, unit="m/s^2")
+        if isinstance(rover, dict):
+            if "gravity" in rover:
+                raise ValueError("rover: give gravity as the env's gravity argument, not inside the rover dict")
+            try:  # checked at the env's gravity, not at the dataclass default (Mars)
+                rover = RoverParameters(**rover, gravity=g)
+            except TypeError as exc:
+                raise ValueError(f"rover: {exc}") from None
+        if not isinstance(rover, RoverParameters):
+            raise ValueError(f"rover must be a RoverParameters or a dict of its fields, got {type(rover).__name__}")
         zeta = check_range("damping_ratio", self.damping_ratio, 0.0, math.inf, high_open=True)
         fmax = check_range("force_limit", self.force_limit, 0.0, FORCE_LIMIT_MAX, low_open=True, unit="N")
         rover = rover.with_(gravity=g, force_limit=fmax).with_damping_ratio(zeta)

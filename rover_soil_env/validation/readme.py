@@ -61,7 +61,12 @@ def ranges_markdown() -> str:
 
     rover = RoverParameters()
     rows = [
-        ("gravity", f"[{GRAVITY_RANGE[0]:g}, {GRAVITY_RANGE[1]:g}] m/s^2", "Deimos (0.003) to Jupiter (24.8)"),
+        (
+            "gravity",
+            f"[{GRAVITY_RANGE[0]:g}, {GRAVITY_RANGE[1]:g}] m/s^2, and at most stroke_max k_s / m_s",
+            "Deimos (0.003) to Jupiter (24.8); the static compression m_s g / k_s must fit the stroke "
+            f"(default rover: up to {rover.stroke_max * rover.k_s / rover.m_s:.1f} m/s^2)",
+        ),
         (
             "suspension rate sqrt((k_s + bump_stiffness)/mu) + c_s/mu",
             f"<= {MAX_SUSPENSION_RATE:g} 1/s",
