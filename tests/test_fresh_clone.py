@@ -1,0 +1,74 @@
+"""Findings of the fresh-clone audit (training, resuming, loading, the zoo): each has a test."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+from pathlib import Path
+
+import pytest
+import yaml
+
+import rover_soil_env  # noqa: F401
+
+pytest.importorskip("stable_baselines3")
+
+from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+ENV_ID = rover_soil_env.ENV_ID
+QUIET = {"eval_freq": 10_000, "checkpoint_freq": 10_000, "progress_bar": False}
+
+
+def _tiny_ppo(tmp_path: Path, n_timesteps: int = 1024) -> Path:
+    """PPO on 2 envs with rollouts of 2 x 16 = 32 steps: every budget below is a multiple of 32."""
+    path = tmp_path / "ppo.yml"
+    path.write_text(
+        f"{ENV_ID}:\n  n_envs: 2\n  n_timesteps: {n_timesteps}\n  policy: MlpPolicy\n  normalize: true\n"
+        '  n_steps: 16\n  batch_size: 16\n  n_epochs: 1\n  policy_kwargs: "dict(net_arch=[8])"\n'
+    )
+    return path
+
+
+class _InterruptAt(BaseCallback):
+    """Sends SIGINT to this process once ``steps`` timesteps are done (as Ctrl-C would)."""
+
+    def __init__(self, steps: int) -> None:
+        super().__init__()
+        self.steps, self.sent = steps, False
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps >= self.steps and not self.sent:
+            self.sent = True
+            os.kill(os.getpid(), signal.SIGINT)
+        return True
+
+
+def _interrupted_run(tmp_path: Path) -> Path:
+    """A PPO run of 256 timesteps (the config says 1024) interrupted by SIGINT at 64."""
+    from agents.train import train
+
+    run = train(
+        "ppo", _tiny_ppo(tmp_path), timesteps=256, out=tmp_path / "run", extra_callbacks=[_InterruptAt(64)], **QUIET
+    )
+    assert json.loads((run / "status.json").read_text())["state"] == "interrupted"
+    # independent: SIGINT sent at 64 steps; rollouts of 32 steps end at the next step
+    assert yaml.safe_load((run / "config.yml").read_text())["total_timesteps"] == 64
+    return run
+
+
+# --------------------------------------------------------------------------------------
+# 6. the zoo's output folder is git-ignored
+# --------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("path", [f"logs/ppo/{ENV_ID}_1/{ENV_ID}.zip", "runs/ppo-1/model.zip", "videos/a.mp4"])
+def test_output_folders_are_git_ignored(path):
+    git = shutil.which("git")
+    if git is None or not (ROOT / ".gitignore").is_file():
+        pytest.skip("not a git checkout")
+    proc = subprocess.run([git, "check-ignore", "-q", "--no-index", path], cwd=ROOT, capture_output=True, text=True)
+    assert proc.returncode == 0, f"{path} is not ignored by .gitignore ({proc.stderr.strip()})"
