@@ -1,8 +1,8 @@
 """Controllers, training, evaluation and the shipped policies of ``RoverSoilDrop-v0``.
 
-``from agents import load_policy`` loads a shipped policy (``"ppo"``, ``"sac"``) or a run folder
-safely (:mod:`agents.loading`); the rest lives in :mod:`agents.controllers`,
-:mod:`agents.train`, :mod:`agents.evaluate` and :mod:`agents.tune`.
+``from agents import load_policy`` loads a shipped policy (``"ppo"``, ``"sac"``, ``"ppo-undamped"``,
+``"sac-undamped"``) or a run folder safely (:mod:`agents.loading`); the rest lives in
+:mod:`agents.controllers`, :mod:`agents.train`, :mod:`agents.evaluate` and :mod:`agents.tune`.
 """
 
 from __future__ import annotations

@@ -56,6 +56,7 @@ __all__ = [
     "read_run_config",
     "read_status",
     "save_normalization",
+    "shipped_policies",
     "verify_checksums",
     "write_checksums",
 ]
@@ -535,8 +536,17 @@ def model_path(run: Path) -> Path:
 # a policy one call away
 # --------------------------------------------------------------------------------------
 
-#: The policies shipped in the package, ``agents/policies/<algo>/``.
+#: The policies shipped in the package, ``agents/policies/<name>/``.
 POLICY_DIR = Path(__file__).resolve().parent / "policies"
+
+
+def shipped_policies() -> tuple[str, ...]:
+    """Names of the policies shipped in :data:`POLICY_DIR` (``ppo``, ``ppo-undamped``, ``sac``,
+    ``sac-undamped``): every folder of it with a ``model.zip`` (``zoo/`` is the RL-Zoo layout of
+    ``ppo`` and ``sac``, loaded by path)."""
+    if not POLICY_DIR.is_dir():
+        return ()
+    return tuple(sorted(p.name for p in POLICY_DIR.iterdir() if p.is_dir() and (p / "model.zip").is_file()))
 
 
 @dataclass
@@ -623,10 +633,13 @@ def check_evaluable(run: str | Path, run_config: dict[str, Any]) -> None:
 
 
 def load_policy(name_or_dir: str | Path, algo: str | None = None, *, trust_pickle: bool = False) -> Policy:
-    """Load a shipped policy (``"ppo"``, ``"sac"``) or a run folder, safely (see the module docstring).
+    """Load a shipped policy (``"ppo"``, ``"sac"``, ``"ppo-undamped"``, ``"sac-undamped"``) or a run folder, safely.
+
+    See the module docstring. A name of :func:`shipped_policies` that is not also a folder of the
+    current directory is the shipped policy; its checksums are required, by name or by path.
 
     Args:
-        name_or_dir: ``"ppo"`` or ``"sac"`` for the shipped policies, or a run folder.
+        name_or_dir: A shipped policy's name (:func:`shipped_policies`), or a run folder.
         algo: The algorithm of a run folder (default: its ``config.yml``).
         trust_pickle: Allow pickled statistics or archive entries (warns).
 
@@ -636,11 +649,12 @@ def load_policy(name_or_dir: str | Path, algo: str | None = None, *, trust_pickl
         policy = load_policy("sac")
         action = policy.predict(obs)
     """
-    named = str(name_or_dir) in ALGOS and not Path(str(name_or_dir)).exists()
+    names = shipped_policies()
+    named = str(name_or_dir) in names and not Path(str(name_or_dir)).exists()
     run = POLICY_DIR / str(name_or_dir) if named else Path(name_or_dir)
-    shipped = named or any(run.resolve() == (POLICY_DIR / a).resolve() for a in ALGOS)
+    shipped = named or any(run.resolve() == (POLICY_DIR / n).resolve() for n in names)
     if not run.is_dir():
-        raise ValueError(f"no trained model at {run}: not a run folder (nor a shipped policy name: {list(ALGOS)})")
+        raise ValueError(f"no trained model at {run}: not a run folder (nor a shipped policy name: {list(names)})")
     verify_checksums(run, required=shipped)
     status = read_status(run).get("state")
     if status in ("failed", "running"):
@@ -649,7 +663,7 @@ def load_policy(name_or_dir: str | Path, algo: str | None = None, *, trust_pickl
             f"see {run / 'status.json'}, resume it with `rover-soil train --resume {run}` or use a checkpoint"
         )
     run_config = read_run_config(run)
-    algo = algo or (str(name_or_dir) if named else run_config.get("algo"))
+    algo = algo or run_config.get("algo")
     if algo not in ALGOS:
         raise ValueError(f"{run}: algorithm {algo!r} unknown; give one of {list(ALGOS)}")
     if run_config and run_config.get("algo") not in (None, algo):

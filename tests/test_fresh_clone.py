@@ -9,6 +9,7 @@ import signal
 import subprocess
 from pathlib import Path
 
+import gymnasium as gym
 import pytest
 import yaml
 
@@ -17,6 +18,8 @@ import rover_soil_env  # noqa: F401
 pytest.importorskip("stable_baselines3")
 
 from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
+
+from agents.loading import POLICY_DIR, load_policy  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV_ID = rover_soil_env.ENV_ID
@@ -58,6 +61,32 @@ def _interrupted_run(tmp_path: Path) -> Path:
     # independent: SIGINT sent at 64 steps; rollouts of 32 steps end at the next step
     assert yaml.safe_load((run / "config.yml").read_text())["total_timesteps"] == 64
     return run
+
+
+# --------------------------------------------------------------------------------------
+# 4. every shipped policy loads by name
+# --------------------------------------------------------------------------------------
+
+SHIPPED = sorted(p.name for p in POLICY_DIR.iterdir() if (p / "model.zip").is_file())
+
+
+def test_the_readmes_shipped_policies_are_all_in_the_package():
+    assert {"ppo", "sac", "ppo-undamped", "sac-undamped"} <= set(SHIPPED)  # independent: README "Training"
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_every_shipped_policy_loads_by_name(name):
+    policy = load_policy(name)
+    assert policy.shipped and policy.run_dir == POLICY_DIR / name
+    assert policy.algo == yaml.safe_load((POLICY_DIR / name / "config.yml").read_text())["algo"]
+    assert policy.normalization is not None  # every shipped config normalises
+    damping = 0.0 if name.endswith("-undamped") else 0.3  # independent: README "Training" (damping 0 / 0.3)
+    assert policy.config.damping_ratio == damping
+    env = gym.make(ENV_ID, damping_ratio=damping)
+    obs, _ = env.reset(seed=0)
+    policy.check_env(env.unwrapped.config)
+    assert policy.predict(obs).shape == (1,)
+    assert load_policy(POLICY_DIR / name).shipped  # by path too: its checksums are then required
 
 
 # --------------------------------------------------------------------------------------
