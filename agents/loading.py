@@ -522,14 +522,29 @@ def load_model(
 
 
 def model_path(run: Path) -> Path:
-    """``run/model.zip``, or the single ``*.zip`` of an RL-Zoo run folder."""
-    path = run / "model.zip"
-    if path.is_file():
-        return path
+    """The model archive of a run folder, by this rule: ``model.zip`` (``rover-soil train``), else
+    ``<env id>.zip`` (the final model of an RL-Zoo run folder, ``logs/<algo>/<env id>_<n>/``, which
+    may also hold ``best_model.zip`` and checkpoints ``rl_model_<steps>_steps.zip``: never picked),
+    else the folder's only ``*.zip`` (``best/`` of a run: ``best_model.zip``).
+
+    Raises:
+        ValueError: none of these, or several ``*.zip`` and neither of the first two (naming them
+            and the rule).
+    """
+    from rover_soil_env.envs.spec import ENV_ID
+
+    for name in ("model.zip", f"{ENV_ID}.zip"):
+        if (run / name).is_file():
+            return run / name
     zips = sorted(p for p in run.glob("*.zip") if not p.name.startswith("."))
     if len(zips) == 1:
         return zips[0]
-    raise ValueError(f"no trained model at {path} (expected a run folder of `rover-soil train` or an RL-Zoo run)")
+    found = f"it holds {len(zips)}: {', '.join(p.name for p in zips)}" if zips else "it holds none"
+    raise ValueError(
+        f"no trained model at {run}: a run folder's model is model.zip (rover-soil train), else {ENV_ID}.zip "
+        f"(an RL-Zoo run's final model), else its only *.zip; {found}"
+        + ("; pass the folder of one model or rename the one to use model.zip" if zips else "")
+    )
 
 
 # --------------------------------------------------------------------------------------

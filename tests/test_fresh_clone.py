@@ -19,7 +19,8 @@ pytest.importorskip("stable_baselines3")
 
 from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
 
-from agents.loading import POLICY_DIR, load_policy  # noqa: E402
+from agents.controllers import make_controller  # noqa: E402
+from agents.loading import POLICY_DIR, load_policy, model_path  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV_ID = rover_soil_env.ENV_ID
@@ -61,6 +62,30 @@ def _interrupted_run(tmp_path: Path) -> Path:
     # independent: SIGINT sent at 64 steps; rollouts of 32 steps end at the next step
     assert yaml.safe_load((run / "config.yml").read_text())["total_timesteps"] == 64
     return run
+
+
+# --------------------------------------------------------------------------------------
+# 2. an RL-Zoo run folder with its best model
+# --------------------------------------------------------------------------------------
+
+
+def test_zoo_run_folder_with_a_best_model_loads_the_final_model(tmp_path):
+    run = tmp_path / "logs" / "ppo" / f"{ENV_ID}_1"
+    shutil.copytree(POLICY_DIR / "zoo" / "ppo" / f"{ENV_ID}_1", run)
+    shutil.copy2(run / f"{ENV_ID}.zip", run / "best_model.zip")  # as rl_zoo3.train leaves it with evaluations on
+    assert model_path(run) == run / f"{ENV_ID}.zip"
+    with pytest.warns(UserWarning, match="trust_pickle"):
+        ctl = make_controller(f"ppo:{run}", trust_pickle=True)
+    env = gym.make(ENV_ID)
+    obs, _ = env.reset(seed=0)
+    ctl.reset(env.unwrapped.config)
+    assert ctl.act(obs).shape == (1,)
+    other = tmp_path / "two"
+    other.mkdir()
+    for name in ("a.zip", "b.zip"):
+        shutil.copy2(run / f"{ENV_ID}.zip", other / name)
+    with pytest.raises(ValueError, match=rf"model.zip.*{ENV_ID}.zip.*a.zip.*b.zip"):
+        model_path(other)
 
 
 # --------------------------------------------------------------------------------------
