@@ -217,10 +217,16 @@ def read_zoo_config(run: str | Path) -> dict[str, Any]:
 
 
 def read_run_config(run: str | Path) -> dict[str, Any]:
-    """The run's ``config.yml`` (``yaml.safe_load``), an RL-Zoo run's config, or ``{}``."""
+    """The run's ``config.yml`` (``yaml.safe_load``), an RL-Zoo run's config, or ``{}``.
+
+    ``best/`` of a run that has no ``config.yml`` of its own (runs trained before ``best/`` got
+    one) has its run's: the same training.
+    """
     import yaml
 
     path = Path(run) / "config.yml"
+    if not path.is_file() and Path(run).name == "best" and (Path(run).parent / "config.yml").is_file():
+        path = Path(run).parent / "config.yml"
     if not path.is_file():
         return read_zoo_config(run)
     try:
@@ -688,11 +694,19 @@ def load_policy(name_or_dir: str | Path, algo: str | None = None, *, trust_pickl
         raise ValueError(f"{run / 'config.yml'}: env_kwargs must be a mapping")
     check_evaluable(run, run_config)
     config = EnvConfig(**env_kwargs)
-    model = load_model(algo, run, config, trust_pickle=trust_pickle, device="cpu")
     normalize = run_config.get("normalize")
     wants_norm = bool(normalize.get("norm_obs", True)) if isinstance(normalize, dict) else bool(normalize)
+    stats_dir = zoo_stats_dir(run) or run
+    if wants_norm and not any((stats_dir / name).is_file() for name in (NORM_FILE, PICKLE_NORM_FILE)):
+        raise ValueError(
+            f"{run}: the policy was trained with observation normalisation (normalize: {normalize!r} in its "
+            f"config.yml) but the folder has no {NORM_FILE}; acting on unnormalised observations it would not be "
+            "the trained policy, so loading it is refused. A best/ of a run trained before best/ kept its "
+            f"statistics lacks it: use the run folder or one of its checkpoints/<steps>/ (each has its {NORM_FILE})"
+        )
+    model = load_model(algo, run, config, trust_pickle=trust_pickle, device="cpu")
     dim = int(model.observation_space.shape[0])
-    stats = load_normalization(zoo_stats_dir(run) or run, dim, trust_pickle=trust_pickle, required=wants_norm)
+    stats = load_normalization(stats_dir, dim, trust_pickle=trust_pickle, required=wants_norm)
     if stats is not None and not stats.norm_obs:
         stats = None
     return Policy(algo, run, model, stats, config, shipped)

@@ -30,7 +30,14 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 
-from .loading import atomic_save, atomic_write_text, read_status, save_normalization, write_checksums
+from .loading import (
+    NORM_FILE,
+    atomic_save,
+    atomic_write_text,
+    read_status,
+    save_normalization,
+    write_checksums,
+)
 
 __all__ = [
     "RUN_FILES",
@@ -50,6 +57,8 @@ __all__ = [
 ]
 
 STATUS = "status.json"
+#: The best model of a run, ``best/best_model.zip`` (as SB3's ``EvalCallback`` names it).
+BEST_MODEL = "best_model.zip"
 #: Files and folders a run consists of (``--force`` removes these, nothing else).
 RUN_FILES = (
     "model.zip",
@@ -167,10 +176,17 @@ def save_state(run: Path, model: Any, config_doc: dict[str, Any], replay_buffer:
 
 
 class EvalHistory(EvalCallback):
-    """``EvalCallback`` that continues an existing ``evaluations.npz`` and writes it atomically."""
+    """``EvalCallback`` that continues an existing ``evaluations.npz`` and writes it atomically.
 
-    def __init__(self, eval_env: Any, run: Path, **kwargs: Any) -> None:
+    Whenever it saves a new best model (``best_model_save_path``, ``best/``), it saves next to
+    ``best_model.zip`` what loading it needs: the training env's normalisation statistics of that
+    moment (``vecnormalize.npz``, the statistics the evaluation used), ``config.yml``
+    (``config_doc(steps)``) and ``checksums.json``, so ``best/`` is a model folder of its own.
+    """
+
+    def __init__(self, eval_env: Any, run: Path, config_doc: Any = None, **kwargs: Any) -> None:
         self.run = run
+        self.config_doc = config_doc
         super().__init__(eval_env, log_path=str(run / ".evaluations"), **kwargs)
         self.staged = run / ".evaluations.npz"  # np.savez writes here; renamed when complete
         self.log_path = str(self.staged)
@@ -184,10 +200,26 @@ class EvalHistory(EvalCallback):
                     self.evaluations_successes = [list(s) for s in ev["successes"]]
 
     def _on_step(self) -> bool:
+        best = self.best_mean_reward
         keep_going = bool(super()._on_step())
+        if self.best_model_save_path is not None and self.best_mean_reward > best:  # best_model.zip just saved
+            self._save_with_best(Path(self.best_model_save_path))
         if self.staged.is_file():
             self.staged.replace(self.run / "evaluations.npz")
         return keep_going
+
+    def _save_with_best(self, folder: Path) -> None:
+        import yaml
+
+        vn = self.model.get_vec_normalize_env()
+        if vn is not None:
+            save_normalization(folder / NORM_FILE, vn)
+        else:
+            (folder / NORM_FILE).unlink(missing_ok=True)
+        if self.config_doc is not None:
+            doc = self.config_doc(self.num_timesteps)
+            atomic_write_text(folder / "config.yml", yaml.safe_dump(doc, sort_keys=False))
+        write_checksums(folder, (BEST_MODEL, NORM_FILE, "config.yml"))
 
 
 class RunCheckpoint(BaseCallback):

@@ -16,7 +16,8 @@ A run folder gets ``model.zip``, ``vecnormalize.npz`` (when the config normalise
 arrays, no pickle), ``config.yml`` (the resolved configuration, command line, timing and the
 observation spec), ``checksums.json``, ``status.json``, ``evaluations.npz`` (the whole history,
 continued by ``--resume``) and ``best/``, ``checkpoints/<steps>/`` (each a complete resumable run
-folder), ``tb/`` (TensorBoard) and ``training_curves.png``. SIGINT or SIGTERM saves a resumable
+folder), ``tb/`` (TensorBoard) and ``training_curves.png``. ``best/`` holds the best evaluated model
+(``best_model.zip``) with the normalisation statistics of its time, its ``config.yml`` and checksums. SIGINT or SIGTERM saves a resumable
 state (see :mod:`agents.runs`); every file is written atomically.
 """
 
@@ -345,6 +346,7 @@ def train(
         runs.EvalHistory(
             eval_env,
             run,
+            config_doc=config_doc,
             best_model_save_path=str(run / "best"),
             eval_freq=max(eval_freq // cfg.n_envs, 1),
             n_eval_episodes=eval_episodes,

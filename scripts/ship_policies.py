@@ -6,8 +6,8 @@
 
 ``ppo`` and ``sac`` are the policies of the damped evaluation setting (damping 0.3),
 ``ppo-undamped`` and ``sac-undamped`` those of the undamped one (damping 0 with the actuator).
-The final model of each run is shipped (``best/`` holds a model without the normalisation
-statistics of its time). Files are copied as the run wrote them (``model.zip``,
+The final model of each run is shipped (not ``best/``; runs trained before ``best/`` kept its
+normalisation statistics lack them there). Files are copied as the run wrote them (``model.zip``,
 ``vecnormalize.npz``, ``config.yml``, ``evaluations.npz``) and the checksums are rewritten.
 """
 

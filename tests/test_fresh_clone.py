@@ -10,6 +10,7 @@ import subprocess
 from pathlib import Path
 
 import gymnasium as gym
+import numpy as np
 import pytest
 import yaml
 
@@ -86,6 +87,48 @@ def test_zoo_run_folder_with_a_best_model_loads_the_final_model(tmp_path):
         shutil.copy2(run / f"{ENV_ID}.zip", other / name)
     with pytest.raises(ValueError, match=rf"model.zip.*{ENV_ID}.zip.*a.zip.*b.zip"):
         model_path(other)
+
+
+# --------------------------------------------------------------------------------------
+# 3. best/ carries its normalisation
+# --------------------------------------------------------------------------------------
+
+
+def test_best_model_is_saved_with_its_normalisation(tmp_path):
+    from agents.loading import load_normalization
+    from agents.train import train
+
+    run = train(
+        "ppo",
+        _tiny_ppo(tmp_path),
+        timesteps=256,
+        out=tmp_path / "run",
+        eval_freq=64,
+        eval_episodes=2,
+        checkpoint_freq=64,
+        progress_bar=False,
+    )
+    best = run / "best"
+    assert (best / "best_model.zip").is_file() and (best / "vecnormalize.npz").is_file()
+    with np.load(run / "evaluations.npz") as ev:
+        step = int(ev["timesteps"][int(np.argmax(ev["results"].mean(axis=1)))])  # EvalCallback keeps the first best
+    saved = load_normalization(best, 7, required=True)
+    at_that_step = load_normalization(run / "checkpoints" / str(step), 7, required=True)
+    final = load_normalization(run, 7, required=True)
+    assert saved is not None and at_that_step is not None and final is not None
+    # independent: the training env's statistics at the step of the best evaluation (its checkpoint's)
+    np.testing.assert_array_equal(saved.obs_mean, at_that_step.obs_mean)
+    np.testing.assert_array_equal(saved.obs_var, at_that_step.obs_var)
+    assert saved.obs_count == at_that_step.obs_count
+    if step != 256:
+        assert saved.obs_count < final.obs_count  # independent: fewer observations seen than at the end
+    policy = load_policy(best)
+    assert policy.normalization is not None and policy.normalization.obs_count == saved.obs_count
+    assert policy.predict(np.zeros(7, dtype=np.float32)).shape == (1,)
+    for name in ("vecnormalize.npz", "config.yml", "checksums.json"):  # best/ of a run trained before the fix
+        (best / name).unlink(missing_ok=True)
+    with pytest.raises(ValueError, match="normalis.*vecnormalize.npz"):
+        load_policy(best)
 
 
 # --------------------------------------------------------------------------------------
