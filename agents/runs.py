@@ -49,6 +49,7 @@ __all__ = [
     "looks_like_run",
     "read_status",
     "resume_source",
+    "run_budget",
     "save_replay_buffer",
     "load_replay_buffer",
     "save_state",
@@ -104,6 +105,17 @@ def latest_checkpoint(run: Path) -> Path | None:
         return None
     done = [p for p in folder.iterdir() if p.is_dir() and p.name.isdigit() and (p / "model.zip").is_file()]
     return max(done, key=lambda p: int(p.name)) if done else None
+
+
+def run_budget(config_doc: dict[str, Any]) -> int | None:
+    """The total timesteps a run was started (or last resumed) with: the ``timesteps`` of the last
+    session in its ``config.yml`` ``history``; None for a document without one."""
+    history = config_doc.get("history")
+    if isinstance(history, list) and history and isinstance(history[-1], dict):
+        total = history[-1].get("timesteps")
+        if isinstance(total, int) and not isinstance(total, bool) and total > 0:
+            return total
+    return None
 
 
 def resume_source(run: Path) -> Path | None:

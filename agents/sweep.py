@@ -251,7 +251,7 @@ def _train_and_evaluate(settings: TrialSettings, cfg: SweepConfig, study: Path, 
             "extra_callbacks": [_tune_callback(run, max(spec.eval_freq // train_cfg.n_envs, 1), name, report)],
         }
         if source is not None and remaining > 0:
-            train(settings.algo, timesteps=remaining, resume=run, **common)  # type: ignore[arg-type]
+            train(settings.algo, timesteps=spec.timesteps, resume=run, **common)  # type: ignore[arg-type]
         elif source is None:
             train(settings.algo, timesteps=spec.timesteps, seed=settings.seed, out=run, force=True, **common)  # type: ignore[arg-type]
         state = runs.read_status(run).get("state")

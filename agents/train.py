@@ -2,6 +2,7 @@
 
     rover-soil train --algo ppo --config configs/ppo.yml [--timesteps N] [--seed S]
                      [--n-envs K] [--out DIR] [--resume DIR] [--vec-env native|subproc|dummy]
+    rover-soil train --resume DIR [--timesteps N]   (the run's algorithm, config and budget)
     python -m agents.train ...   (same arguments)
 
 The training and evaluation VecEnvs are built as RL Baselines3 Zoo builds them
@@ -186,7 +187,7 @@ def _resolved(cfg: TrainConfig, args: dict[str, Any]) -> dict[str, Any]:
 
 
 def train(
-    algo: str,
+    algo: str | None,
     config: str | Path | None = None,
     timesteps: int | None = None,
     seed: int = 0,
@@ -208,7 +209,13 @@ def train(
 ) -> Path:
     """Train and return the run folder (see the module docstring).
 
-    ``resume`` continues a run (its model, or its latest checkpoint when the model is missing);
+    ``timesteps`` is the run's total (default: ``n_timesteps`` of the config). ``resume``
+    continues a run (its model, or its latest checkpoint when the model is missing) up to its
+    total: the total it was started with (its ``config.yml``), or ``timesteps`` as the new total;
+    only the remaining timesteps (total minus those done) are trained. With ``resume``, ``algo``
+    (None: the run's) and ``config`` (None: the run's) may be omitted; an ``algo`` other than the
+    run's is an error. ``status.json`` records ``resumed_from`` (the folder resumed from, the run
+    or one of its checkpoints) and ``resumed_from_timesteps`` (its steps).
     ``out`` must not hold another run unless ``force`` (which removes that run's files).
     SIGINT or SIGTERM saves a resumable state and returns; an exception marks the run failed.
     ``vec_env`` is the VecEnv kind (:data:`VEC_ENV_KINDS`; None: :func:`resolve_vec_env`);
@@ -232,7 +239,6 @@ def train(
         if isinstance(value, bool) or not isinstance(value, int) or value < low:
             raise ConfigError(f"{name} must be an integer >= {low}, got {value!r}")
     torch.set_num_threads(int(torch_threads))
-    cls = algo_class(algo)
     source: Path | None = None
     previous: dict[str, Any] = {}
     if resume is not None:
@@ -245,9 +251,18 @@ def train(
                 f"--resume {resume}: neither a model.zip with its config.yml nor a checkpoint to resume from"
             )
         previous = yaml.safe_load((source / "config.yml").read_text()) or {}
-        if previous.get("algo") != algo:
-            raise ConfigError(f"--resume {resume}: the run was trained with {previous.get('algo')!r}, not {algo!r}")
+        trained_with = previous.get("algo")
+        if algo is None:
+            algo = trained_with
+        elif trained_with != algo:
+            raise ConfigError(
+                f"--resume {resume}: --algo {algo!r} conflicts with the run, which was trained with {trained_with!r} "
+                f"({source / 'config.yml'}); omit --algo to resume it with {trained_with!r}"
+            )
         config = config or previous["config_file"]
+    if algo is None:
+        raise ConfigError("--algo is required (ppo or sac) unless --resume DIR, which reads the run's")
+    cls = algo_class(algo)
     if config is None:
         raise ConfigError("--config is required (for example configs/ppo.yml)")
     cfg = load_train_config(config, algo)
@@ -255,9 +270,22 @@ def train(
         if isinstance(n_envs, bool) or not isinstance(n_envs, int) or n_envs < 1:
             raise ConfigError(f"--n-envs must be an integer >= 1, got {n_envs!r}")
         cfg.n_envs = int(n_envs)
-    total = int(timesteps) if timesteps is not None else cfg.n_timesteps
+    done = int(previous.get("total_timesteps") or 0)  # the steps of the folder resumed from
+    if timesteps is not None:
+        total = int(timesteps)
+    else:
+        total = runs.run_budget(previous) or cfg.n_timesteps
     if total < 1:
         raise ConfigError(f"--timesteps must be >= 1, got {total}")
+    if source is not None and total <= done:
+        given = (
+            f"--timesteps {total} is the run's new total and it has done {done} already"
+            if timesteps is not None
+            else f"the run has done {done} of its {total} timesteps"
+        )
+        raise ConfigError(
+            f"--resume {resume}: {given}; pass --timesteps N, a new total above {done}, to train it further"
+        )
     kind = resolve_vec_env(vec_env, cfg)
     run = Path(out) if out is not None else (resume or Path("runs") / f"{algo}-{time.strftime('%Y%m%d-%H%M%S')}")
     if run.exists() and not run.is_dir():
@@ -329,6 +357,9 @@ def train(
             "resumed": source is not None,
             "state": state,
         }
+        if source is not None:
+            entry["resumed_from"] = str(source)
+            entry["resumed_from_timesteps"] = done
         return _resolved(
             cfg,
             {
@@ -357,11 +388,14 @@ def train(
         *extra_callbacks,
         stopper,
     ]
-    runs.write_status(run, "running", resumed_from=str(source) if source else None)
+    resumed = {"resumed_from": str(source), "resumed_from_timesteps": done} if source is not None else {}
+    runs.write_status(run, "running", **resumed)
+    # a resumed model counts on from its steps: learn() trains this many more, up to the run's total
+    to_train = total - int(model.num_timesteps) if source is not None else total
     try:
         with runs.stop_on_signals(stopper):
             model.learn(
-                total_timesteps=total,
+                total_timesteps=max(to_train, 1),
                 callback=callbacks,
                 progress_bar=progress_bar,
                 reset_num_timesteps=source is None,
@@ -377,7 +411,7 @@ def train(
         # a signal also stops subprocess workers: their pipes break; the model itself is intact
     state = "interrupted" if stopper.signal is not None else "completed"
     runs.save_state(run, model, config_doc(model.num_timesteps, state), save_replay_buffer)
-    runs.write_status(run, state, timesteps=int(model.num_timesteps))
+    runs.write_status(run, state, timesteps=int(model.num_timesteps), **resumed)
     for env in (venv, eval_env):
         try:
             env.close()
@@ -396,9 +430,14 @@ def build_parser() -> argparse.ArgumentParser:
         description="Train PPO or SAC on RoverSoilDrop-v0.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    p.add_argument("--algo", required=True, choices=["ppo", "sac"])
+    p.add_argument("--algo", choices=["ppo", "sac"], help="required unless --resume (then the run's; must agree)")
     p.add_argument("--config", help="RL Zoo config: a path or a packaged name (ppo, sac); required unless --resume")
-    p.add_argument("--timesteps", type=int, help="total timesteps (default: n_timesteps of the config)")
+    p.add_argument(
+        "--timesteps",
+        type=int,
+        help="total timesteps (default: n_timesteps of the config; with --resume the run's total, of which "
+        "only the remaining steps are trained)",
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--n-envs", type=int, help="override n_envs of the config")
     p.add_argument("--out", help="run folder (default runs/<algo>-<time>)")
@@ -423,11 +462,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    if args.algo is None and not args.resume:
+        raise SystemExit("error: --algo is required (ppo or sac) unless --resume DIR, which reads the run's")
     from rover_soil_env.kernel.jit import cache_ready
 
-    stage = "resuming" if args.resume else "starting"
+    stage = f"resuming {args.resume}" if args.resume else f"starting {args.algo}"
     note = "" if cache_ready() else "; compiling the kernel (first run only, about 10 s)"
-    print(f"rover-soil train: {stage} {args.algo}{note}", file=sys.stderr, flush=True)
+    print(f"rover-soil train: {stage}{note}", file=sys.stderr, flush=True)
     try:
         run = train(
             args.algo,
@@ -455,7 +496,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         "run": str(run),
         "state": status.get("state"),
         "timesteps": resolved.get("total_timesteps"),
-        "resumed_from": (status.get("resumed_from") if args.resume else None),
+        "resumed_from": status.get("resumed_from"),
+        "resumed_from_timesteps": status.get("resumed_from_timesteps"),
     }
     if (run / "evaluations.npz").is_file():
         ev = np.load(run / "evaluations.npz")

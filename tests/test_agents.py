@@ -164,9 +164,9 @@ def test_resume_continues_the_run(tmp_path):
     cfg = _small_config(tmp_path, "ppo")
     run = train("ppo", cfg, timesteps=128, out=tmp_path / "run", eval_freq=10_000, progress_bar=False)
     first = yaml.safe_load((run / "config.yml").read_text())["total_timesteps"]
-    train("ppo", None, timesteps=128, resume=run, eval_freq=10_000, progress_bar=False)
+    train("ppo", None, timesteps=first + 128, resume=run, eval_freq=10_000, progress_bar=False)  # the new total
     resolved = yaml.safe_load((run / "config.yml").read_text())
-    assert resolved["total_timesteps"] >= first + 128  # independent: the requested timesteps
+    assert resolved["total_timesteps"] >= first + 128  # independent: the requested total
     assert [h["resumed"] for h in resolved["history"]] == [False, True]
 
 

@@ -20,6 +20,7 @@ pytest.importorskip("stable_baselines3")
 
 from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
 
+from agents.config import ConfigError  # noqa: E402
 from agents.controllers import make_controller  # noqa: E402
 from agents.loading import POLICY_DIR, load_policy, model_path  # noqa: E402
 
@@ -63,6 +64,46 @@ def _interrupted_run(tmp_path: Path) -> Path:
     # independent: SIGINT sent at 64 steps; rollouts of 32 steps end at the next step
     assert yaml.safe_load((run / "config.yml").read_text())["total_timesteps"] == 64
     return run
+
+
+# --------------------------------------------------------------------------------------
+# 1. --resume reads the algorithm and the remaining budget from the run
+# --------------------------------------------------------------------------------------
+
+
+def test_resume_trains_on_to_the_runs_total_not_that_many_more(tmp_path):
+    from agents.train import train
+
+    run = _interrupted_run(tmp_path)
+    train("ppo", None, resume=run, **QUIET)
+    resolved = yaml.safe_load((run / "config.yml").read_text())
+    # independent: the run's own total (--timesteps 256), not 64 + 256 nor 64 + n_timesteps 1024 of the config
+    assert resolved["total_timesteps"] == 256
+    assert [h["state"] for h in resolved["history"]] == ["interrupted", "completed"]
+    with pytest.raises(ConfigError, match="256 of its 256 timesteps.*--timesteps"):
+        train("ppo", None, resume=run, **QUIET)
+    train("ppo", None, timesteps=320, resume=run, **QUIET)  # --timesteps on resume: the new total
+    # independent: the requested total of 320 (a multiple of the 32-step rollout)
+    assert yaml.safe_load((run / "config.yml").read_text())["total_timesteps"] == 320
+
+
+def test_resume_cli_reads_the_algorithm_and_records_resumed_from(tmp_path, capsys):
+    from agents.train import main
+
+    run = _interrupted_run(tmp_path)
+    quiet = ["--eval-freq", "10000", "--checkpoint-freq", "10000", "--no-progress"]
+    with pytest.raises(SystemExit, match="'ppo'.*'sac'|'sac'.*'ppo'"):
+        main(["--algo", "sac", "--resume", str(run), *quiet])
+    capsys.readouterr()
+    assert main(["--resume", str(run), *quiet]) == 0  # no --algo: the run's
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert summary["state"] == "completed" and summary["resumed_from"] == str(run)
+    assert summary["timesteps"] == 256  # independent: the run's total (--timesteps 256 of the first session)
+    assert json.loads((run / "status.json").read_text())["resumed_from"] == str(run)
+    assert main(["--algo", "ppo", "--resume", str(run), "--timesteps", "288", *quiet]) == 0  # --algo that agrees
+    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["timesteps"] == 288  # independent: requested
+    with pytest.raises(SystemExit, match="--algo"):
+        main(["--config", str(tmp_path / "ppo.yml"), "--out", str(tmp_path / "new"), *quiet])
 
 
 # --------------------------------------------------------------------------------------

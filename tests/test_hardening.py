@@ -238,7 +238,7 @@ def test_sigint_saves_a_resumable_state_and_resume_appends_history(tmp_path):
     before = np.load(run / "evaluations.npz")["timesteps"].tolist()
     steps = yaml.safe_load((run / "config.yml").read_text())["total_timesteps"]
     assert before and steps > 0
-    cmd = [sys.executable, "-m", "agents.train", "--algo", "ppo", "--resume", str(run), "--timesteps", "512"]
+    cmd = [sys.executable, "-m", "agents.train", "--algo", "ppo", "--resume", str(run), "--timesteps", str(steps + 512)]
     cmd += ["--eval-freq", "256", "--eval-episodes", "2", "--no-progress"]
     proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
@@ -279,7 +279,7 @@ def test_resume_from_the_latest_checkpoint_and_failed_runs_marked(tmp_path, monk
     monkeypatch.setattr(runs.RunCheckpoint, "_on_step", original)
     with pytest.raises(ConfigError, match="already holds a run"):
         train("ppo", cfg, timesteps=256, out=run, progress_bar=False)
-    train("ppo", None, timesteps=256, resume=run, eval_freq=256, eval_episodes=2, progress_bar=False)
+    train("ppo", None, timesteps=512, resume=run, eval_freq=256, eval_episodes=2, progress_bar=False)  # new total
     assert json.loads((run / "status.json").read_text())["state"] == "completed"
     assert (run / "model.zip").is_file()
     train("ppo", cfg, timesteps=128, out=run, eval_freq=10_000, progress_bar=False, force=True)

@@ -178,7 +178,7 @@ def test_frame_stack_on_native_resumes_and_is_refused_by_evaluation(tmp_path):
     assert cap.obs_shape == (2 * N_OBS,) and cap.norm_shape == (N_OBS,)  # statistics of single frames
     assert doc["vec_env"] == "native" and doc["wrappers"]["frame_stack"] == 2
     assert np.load(run / "vecnormalize.npz")["obs_mean"].shape == (N_OBS,)
-    _, cap2, doc2 = _train(tmp_path, None, resume=run, name="run", timesteps=64)
+    _, cap2, doc2 = _train(tmp_path, None, resume=run, name="run", timesteps=doc["total_timesteps"] + 64)
     assert cap2.chain == cap.chain and doc2["total_timesteps"] > doc["total_timesteps"]
     for load in (lambda: load_policy(run), lambda: make_controller(f"ppo:{run}")):
         with pytest.raises(ValueError, match="trained with frame_stack: 2.*evaluating it is refused"):
