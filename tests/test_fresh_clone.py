@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import shutil
 import signal
 import subprocess
+import sys
 from pathlib import Path
 
 import gymnasium as gym
@@ -196,6 +198,57 @@ def test_every_shipped_policy_loads_by_name(name):
     policy.check_env(env.unwrapped.config)
     assert policy.predict(obs).shape == (1,)
     assert load_policy(POLICY_DIR / name).shipped  # by path too: its checksums are then required
+
+
+# --------------------------------------------------------------------------------------
+# 5. the zoo's videos are written under the current directory, never into the package
+# --------------------------------------------------------------------------------------
+
+
+def _output_folder(argv: list[str]) -> str | None:
+    parser = argparse.ArgumentParser(add_help=False)
+    parser.add_argument("-o", "--output-folder")
+    return parser.parse_known_args(argv)[0].output_folder
+
+
+@pytest.mark.parametrize("script", ["record_video", "record_training"])
+def test_zoo_video_scripts_write_under_the_current_directory(tmp_path, monkeypatch, script):
+    pytest.importorskip("rl_zoo3")
+    from rover_soil_env import zoo
+
+    runs: list[list[str]] = []
+    monkeypatch.setattr(zoo.runpy, "run_module", lambda name, **kwargs: runs.append(list(sys.argv)))
+    monkeypatch.setattr(sys, "argv", list(sys.argv))  # main() sets sys.argv for the zoo script
+    monkeypatch.chdir(tmp_path)
+    args = [script, "--algo", "sac", "--env", ENV_ID, "-f", str(POLICY_DIR / "zoo"), "-n", "50"]
+    assert zoo.main(args) == 0
+    out = _output_folder(runs[-1])
+    assert out is not None and Path(out).resolve().is_relative_to(tmp_path.resolve())
+    assert zoo.main([*args, "-o", str(tmp_path / "mine")]) == 0  # a given folder is kept
+    assert _output_folder(runs[-1]) == str(tmp_path / "mine")
+    for inside in (POLICY_DIR / "zoo" / "videos", Path(rover_soil_env.__file__).parent / "videos"):
+        with pytest.raises(SystemExit, match="inside the installed package"):
+            zoo.main([*args, "--output-folder", str(inside)])
+    assert len(runs) == 2
+
+
+@pytest.mark.slow
+def test_zoo_record_video_leaves_the_package_untouched(tmp_path):
+    pytest.importorskip("rl_zoo3")
+    zoo = POLICY_DIR / "zoo"
+    before = set(zoo.rglob("*"))
+    video = [sys.executable, "-m", "rover_soil_env.zoo", "record_video", "--algo", "sac", "--env", ENV_ID]
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}  # this tree
+    try:
+        proc = subprocess.run(
+            [*video, "-f", str(zoo), "-n", "50"], capture_output=True, text=True, cwd=tmp_path, timeout=600, env=env
+        )
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        assert list((tmp_path / "videos").rglob("*.mp4"))
+        assert set(zoo.rglob("*")) == before
+    finally:  # a failing run must not leave its videos in the package
+        for path in sorted(set(zoo.rglob("*")) - before, reverse=True):
+            shutil.rmtree(path) if path.is_dir() else path.unlink()
 
 
 # --------------------------------------------------------------------------------------
