@@ -16,10 +16,10 @@ The native adapter steps every rover in one batch and has no per-env gym env, so
 A run folder gets ``model.zip``, ``vecnormalize.npz`` (when the config normalises; plain
 arrays, no pickle), ``config.yml`` (the resolved configuration, command line, timing and the
 observation spec), ``checksums.json``, ``status.json``, ``evaluations.npz`` (the whole history,
-continued by ``--resume``) and ``best/``, ``checkpoints/<steps>/`` (each a complete resumable run
-folder), ``tb/`` (TensorBoard) and ``training_curves.png``. ``best/`` holds the best evaluated model
-(``best_model.zip``) with the normalisation statistics of its time, its ``config.yml`` and checksums. SIGINT or SIGTERM saves a resumable
-state (see :mod:`agents.runs`); every file is written atomically.
+continued by ``--resume``), ``best/`` (the best evaluated model, ``best_model.zip``, with the
+normalisation statistics of its time, its ``config.yml`` and checksums), ``checkpoints/<steps>/``
+(each a complete resumable run folder), ``tb/`` (TensorBoard) and ``training_curves.png``. SIGINT
+or SIGTERM saves a resumable state (see :mod:`agents.runs`); every file is written atomically.
 """
 
 from __future__ import annotations
