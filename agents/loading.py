@@ -56,6 +56,7 @@ __all__ = [
     "read_run_config",
     "read_status",
     "save_normalization",
+    "shipped_policies",
     "verify_checksums",
     "write_checksums",
 ]
@@ -216,10 +217,16 @@ def read_zoo_config(run: str | Path) -> dict[str, Any]:
 
 
 def read_run_config(run: str | Path) -> dict[str, Any]:
-    """The run's ``config.yml`` (``yaml.safe_load``), an RL-Zoo run's config, or ``{}``."""
+    """The run's ``config.yml`` (``yaml.safe_load``), an RL-Zoo run's config, or ``{}``.
+
+    ``best/`` of a run that has no ``config.yml`` of its own (runs trained before ``best/`` got
+    one) has its run's: the same training.
+    """
     import yaml
 
     path = Path(run) / "config.yml"
+    if not path.is_file() and Path(run).name == "best" and (Path(run).parent / "config.yml").is_file():
+        path = Path(run).parent / "config.yml"
     if not path.is_file():
         return read_zoo_config(run)
     try:
@@ -521,22 +528,46 @@ def load_model(
 
 
 def model_path(run: Path) -> Path:
-    """``run/model.zip``, or the single ``*.zip`` of an RL-Zoo run folder."""
-    path = run / "model.zip"
-    if path.is_file():
-        return path
+    """The model archive of a run folder, by this rule: ``model.zip`` (``rover-soil train``), else
+    ``<env id>.zip`` (the final model of an RL-Zoo run folder, ``logs/<algo>/<env id>_<n>/``, which
+    may also hold ``best_model.zip`` and checkpoints ``rl_model_<steps>_steps.zip``: never picked),
+    else the folder's only ``*.zip`` (``best/`` of a run: ``best_model.zip``).
+
+    Raises:
+        ValueError: none of these, or several ``*.zip`` and neither of the first two (naming them
+            and the rule).
+    """
+    from rover_soil_env.envs.spec import ENV_ID
+
+    for name in ("model.zip", f"{ENV_ID}.zip"):
+        if (run / name).is_file():
+            return run / name
     zips = sorted(p for p in run.glob("*.zip") if not p.name.startswith("."))
     if len(zips) == 1:
         return zips[0]
-    raise ValueError(f"no trained model at {path} (expected a run folder of `rover-soil train` or an RL-Zoo run)")
+    found = f"it holds {len(zips)}: {', '.join(p.name for p in zips)}" if zips else "it holds none"
+    raise ValueError(
+        f"no trained model at {run}: a run folder's model is model.zip (rover-soil train), else {ENV_ID}.zip "
+        f"(an RL-Zoo run's final model), else its only *.zip; {found}"
+        + ("; pass the folder of one model or rename the one to use model.zip" if zips else "")
+    )
 
 
 # --------------------------------------------------------------------------------------
 # a policy one call away
 # --------------------------------------------------------------------------------------
 
-#: The policies shipped in the package, ``agents/policies/<algo>/``.
+#: The policies shipped in the package, ``agents/policies/<name>/``.
 POLICY_DIR = Path(__file__).resolve().parent / "policies"
+
+
+def shipped_policies() -> tuple[str, ...]:
+    """Names of the policies shipped in :data:`POLICY_DIR` (``ppo``, ``ppo-undamped``, ``sac``,
+    ``sac-undamped``): every folder of it with a ``model.zip`` (``zoo/`` is the RL-Zoo layout of
+    ``ppo`` and ``sac``, loaded by path)."""
+    if not POLICY_DIR.is_dir():
+        return ()
+    return tuple(sorted(p.name for p in POLICY_DIR.iterdir() if p.is_dir() and (p / "model.zip").is_file()))
 
 
 @dataclass
@@ -623,10 +654,13 @@ def check_evaluable(run: str | Path, run_config: dict[str, Any]) -> None:
 
 
 def load_policy(name_or_dir: str | Path, algo: str | None = None, *, trust_pickle: bool = False) -> Policy:
-    """Load a shipped policy (``"ppo"``, ``"sac"``) or a run folder, safely (see the module docstring).
+    """Load a shipped policy (``"ppo"``, ``"sac"``, ``"ppo-undamped"``, ``"sac-undamped"``) or a run folder, safely.
+
+    See the module docstring. A name of :func:`shipped_policies` that is not also a folder of the
+    current directory is the shipped policy; its checksums are required, by name or by path.
 
     Args:
-        name_or_dir: ``"ppo"`` or ``"sac"`` for the shipped policies, or a run folder.
+        name_or_dir: A shipped policy's name (:func:`shipped_policies`), or a run folder.
         algo: The algorithm of a run folder (default: its ``config.yml``).
         trust_pickle: Allow pickled statistics or archive entries (warns).
 
@@ -636,11 +670,12 @@ def load_policy(name_or_dir: str | Path, algo: str | None = None, *, trust_pickl
         policy = load_policy("sac")
         action = policy.predict(obs)
     """
-    named = str(name_or_dir) in ALGOS and not Path(str(name_or_dir)).exists()
+    names = shipped_policies()
+    named = str(name_or_dir) in names and not Path(str(name_or_dir)).exists()
     run = POLICY_DIR / str(name_or_dir) if named else Path(name_or_dir)
-    shipped = named or any(run.resolve() == (POLICY_DIR / a).resolve() for a in ALGOS)
+    shipped = named or any(run.resolve() == (POLICY_DIR / n).resolve() for n in names)
     if not run.is_dir():
-        raise ValueError(f"no trained model at {run}: not a run folder (nor a shipped policy name: {list(ALGOS)})")
+        raise ValueError(f"no trained model at {run}: not a run folder (nor a shipped policy name: {list(names)})")
     verify_checksums(run, required=shipped)
     status = read_status(run).get("state")
     if status in ("failed", "running"):
@@ -649,7 +684,7 @@ def load_policy(name_or_dir: str | Path, algo: str | None = None, *, trust_pickl
             f"see {run / 'status.json'}, resume it with `rover-soil train --resume {run}` or use a checkpoint"
         )
     run_config = read_run_config(run)
-    algo = algo or (str(name_or_dir) if named else run_config.get("algo"))
+    algo = algo or run_config.get("algo")
     if algo not in ALGOS:
         raise ValueError(f"{run}: algorithm {algo!r} unknown; give one of {list(ALGOS)}")
     if run_config and run_config.get("algo") not in (None, algo):
@@ -659,11 +694,19 @@ def load_policy(name_or_dir: str | Path, algo: str | None = None, *, trust_pickl
         raise ValueError(f"{run / 'config.yml'}: env_kwargs must be a mapping")
     check_evaluable(run, run_config)
     config = EnvConfig(**env_kwargs)
-    model = load_model(algo, run, config, trust_pickle=trust_pickle, device="cpu")
     normalize = run_config.get("normalize")
     wants_norm = bool(normalize.get("norm_obs", True)) if isinstance(normalize, dict) else bool(normalize)
+    stats_dir = zoo_stats_dir(run) or run
+    if wants_norm and not any((stats_dir / name).is_file() for name in (NORM_FILE, PICKLE_NORM_FILE)):
+        raise ValueError(
+            f"{run}: the policy was trained with observation normalisation (normalize: {normalize!r} in its "
+            f"config.yml) but the folder has no {NORM_FILE}; acting on unnormalised observations it would not be "
+            "the trained policy, so loading it is refused. A best/ of a run trained before best/ kept its "
+            f"statistics lacks it: use the run folder or one of its checkpoints/<steps>/ (each has its {NORM_FILE})"
+        )
+    model = load_model(algo, run, config, trust_pickle=trust_pickle, device="cpu")
     dim = int(model.observation_space.shape[0])
-    stats = load_normalization(zoo_stats_dir(run) or run, dim, trust_pickle=trust_pickle, required=wants_norm)
+    stats = load_normalization(stats_dir, dim, trust_pickle=trust_pickle, required=wants_norm)
     if stats is not None and not stats.norm_obs:
         stats = None
     return Policy(algo, run, model, stats, config, shipped)
