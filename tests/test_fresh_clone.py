@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -94,9 +95,9 @@ def test_resume_cli_reads_the_algorithm_and_records_resumed_from(tmp_path, capsy
 
     run = _interrupted_run(tmp_path)
     quiet = ["--eval-freq", "10000", "--checkpoint-freq", "10000", "--no-progress"]
-    with pytest.raises(SystemExit, match="'ppo'.*'sac'|'sac'.*'ppo'"):
-        main(["--algo", "sac", "--resume", str(run), *quiet])
-    capsys.readouterr()
+    assert main(["--algo", "sac", "--resume", str(run), *quiet]) == 2  # bad input: one line, exit 2
+    err = capsys.readouterr().err
+    assert re.search("^error: .*'sac' conflicts .* 'ppo'", err, re.M), err  # progress lines may precede it
     assert main(["--resume", str(run), *quiet]) == 0  # no --algo: the run's
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert summary["state"] == "completed" and summary["resumed_from"] == str(run)
@@ -104,8 +105,12 @@ def test_resume_cli_reads_the_algorithm_and_records_resumed_from(tmp_path, capsy
     assert json.loads((run / "status.json").read_text())["resumed_from"] == str(run)
     assert main(["--algo", "ppo", "--resume", str(run), "--timesteps", "288", *quiet]) == 0  # --algo that agrees
     assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["timesteps"] == 288  # independent: requested
-    with pytest.raises(SystemExit, match="--algo"):
-        main(["--config", str(tmp_path / "ppo.yml"), "--out", str(tmp_path / "new"), *quiet])
+    code = None
+    try:
+        code = main(["--config", str(tmp_path / "ppo.yml"), "--out", str(tmp_path / "new"), *quiet])
+    except SystemExit as exc:  # argparse's own errors exit 2
+        code = exc.code
+    assert code == 2 and "--algo" in capsys.readouterr().err
 
 
 # --------------------------------------------------------------------------------------
