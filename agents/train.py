@@ -466,7 +466,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if args.algo is None and not args.resume:
-        raise SystemExit("error: --algo is required (ppo or sac) unless --resume DIR, which reads the run's")
+        print("error: --algo is required (ppo or sac) unless --resume DIR, which reads the run's", file=sys.stderr)
+        return BAD_INPUT
     from rover_soil_env.kernel.jit import cache_ready
 
     stage = f"resuming {args.resume}" if args.resume else f"starting {args.algo}"
