@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import tempfile
 import warnings
@@ -41,6 +42,7 @@ import numpy as np
 from rover_soil_env.envs.config import EnvConfig
 from rover_soil_env.envs.rover_soil_drop import env_spaces
 from rover_soil_env.envs.spec import check_observation_signature, observation_signature
+from rover_soil_env.files import FileFormatError, check_zip, parse_json, parse_yaml, read_text, short
 
 __all__ = [
     "CHECKSUMS",
@@ -62,6 +64,14 @@ __all__ = [
 ]
 
 NORM_FILE = "vecnormalize.npz"
+#: Size limits of the files of a run folder [bytes]: a model archive (the shipped ones are about
+#: 0.1-1 MB), each of its entries once inflated, its JSON ``data`` entry (tens of kB), the
+#: statistics file, and ``config.yml``. A zip bomb is refused on its declared sizes.
+MODEL_MAX_BYTES = 512 * 2**20
+MODEL_ENTRY_MAX_BYTES = 512 * 2**20
+MODEL_DATA_MAX_BYTES = 16 * 2**20
+NORM_MAX_BYTES = 16 * 2**20
+RUN_CONFIG_MAX_BYTES = 4 * 2**20
 PICKLE_NORM_FILE = "vecnormalize.pkl"
 CHECKSUMS = "checksums.json"
 CHECKSUMMED = ("model.zip", NORM_FILE, "config.yml")
@@ -220,19 +230,15 @@ def read_run_config(run: str | Path) -> dict[str, Any]:
     """The run's ``config.yml`` (``yaml.safe_load``), an RL-Zoo run's config, or ``{}``.
 
     ``best/`` of a run that has no ``config.yml`` of its own (runs trained before ``best/`` got
-    one) has its run's: the same training.
+    one) has its run's: the same training. Read bounded and without aliases or duplicate keys
+    (:func:`rover_soil_env.files.parse_yaml`).
     """
-    import yaml
-
     path = Path(run) / "config.yml"
     if not path.is_file() and Path(run).name == "best" and (Path(run).parent / "config.yml").is_file():
         path = Path(run).parent / "config.yml"
     if not path.is_file():
         return read_zoo_config(run)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ValueError(f"{path}: not valid YAML: {exc}") from None
+    data = parse_yaml(read_text(path, "run config", max_bytes=RUN_CONFIG_MAX_BYTES), str(path))
     if data is None:
         raise ValueError(f"{path}: empty; a run folder's config.yml holds the resolved configuration")
     if not isinstance(data, dict):
@@ -321,6 +327,7 @@ def load_normalization(
     run = Path(run)
     npz, pkl = run / NORM_FILE, run / PICKLE_NORM_FILE
     if npz.is_file():
+        check_zip(npz, "normalisation statistics", max_bytes=NORM_MAX_BYTES, max_entry_bytes=NORM_MAX_BYTES)
         try:
             with np.load(npz, allow_pickle=False) as data:
                 values = {k: data[k] for k in data.files}
@@ -368,7 +375,40 @@ def load_normalization(
         )
     if not (np.all(np.isfinite(stats.obs_mean)) and np.all(np.isfinite(stats.obs_var)) and np.all(stats.obs_var >= 0)):
         raise ValueError(f"{run}: normalisation statistics are not finite and non-negative")
+    check_normalization_scalars(stats, str(npz if npz.is_file() else pkl))
     return stats
+
+
+#: The accepted values of the VecNormalize settings a statistics file carries: a ``clip_obs`` of 0
+#: would show the policy only zeros, and a negative ``epsilon`` can make ``var + epsilon`` negative.
+NORM_SCALAR_RANGES: dict[str, tuple[float, float]] = {
+    "clip_obs": (1e-3, 1e6),
+    "clip_reward": (1e-3, 1e9),
+    "gamma": (0.0, 1.0),
+    "epsilon": (1e-12, 1.0),
+}
+
+
+def check_normalization_scalars(stats: Normalization, where: str) -> None:
+    """Refuse VecNormalize settings outside :data:`NORM_SCALAR_RANGES` (and counts < 0), naming the file.
+
+    Raises:
+        ValueError: the file, the entry, its value and the accepted range.
+    """
+    for name, (lo, hi) in NORM_SCALAR_RANGES.items():
+        value = float(getattr(stats, name))
+        if not (math.isfinite(value) and lo <= value <= hi):
+            raise ValueError(f"{where}: {name} is {value!r}; accepted: [{lo:g}, {hi:g}]")
+    for name in ("obs_count", "ret_count"):
+        value = float(getattr(stats, name))
+        if not (math.isfinite(value) and value >= 0):
+            raise ValueError(f"{where}: {name} is {value!r}; accepted: a finite count >= 0")
+    for name in ("ret_mean", "ret_var"):
+        value = float(getattr(stats, name))
+        if not math.isfinite(value) or (name == "ret_var" and value < 0):
+            raise ValueError(
+                f"{where}: {name} is {value!r}; accepted: finite" + (", >= 0" if name == "ret_var" else "")
+            )
 
 
 # --------------------------------------------------------------------------------------
@@ -492,11 +532,22 @@ def load_model(
 
     run = Path(run)
     path = model_path(run)
+    entries = check_zip(path, "model archive", max_bytes=MODEL_MAX_BYTES, max_entry_bytes=MODEL_ENTRY_MAX_BYTES)
+    if "data" not in entries:
+        raise ValueError(f"{path}: not a Stable-Baselines3 model archive (no 'data' entry)")
     try:
         with zipfile.ZipFile(path) as archive:
-            data = json.loads(archive.read("data").decode())
-    except (zipfile.BadZipFile, KeyError, json.JSONDecodeError, UnicodeDecodeError, OSError) as exc:
-        raise ValueError(f"{path}: not a Stable-Baselines3 model archive ({type(exc).__name__}: {exc})") from None
+            if archive.getinfo("data").file_size > MODEL_DATA_MAX_BYTES:
+                raise FileFormatError(
+                    f"{path}: its 'data' entry inflates to {archive.getinfo('data').file_size:,} bytes; "
+                    f"at most {MODEL_DATA_MAX_BYTES:,} are read"
+                )
+            text = archive.read("data").decode()
+    except (zipfile.BadZipFile, KeyError, UnicodeDecodeError, OSError) as exc:
+        raise ValueError(
+            f"{path}: not a Stable-Baselines3 model archive ({type(exc).__name__}: {short(exc)})"
+        ) from None
+    data = parse_json(text, f"{path}: entry 'data'")
     if not isinstance(data, dict):
         raise ValueError(f"{path}: its data entry is not a mapping")
     expected_module = algo_class(algo).policy_aliases["MlpPolicy"].__module__

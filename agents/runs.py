@@ -30,6 +30,8 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 
+from rover_soil_env.files import dump_yaml
+
 from .loading import (
     NORM_FILE,
     atomic_save,
@@ -169,7 +171,6 @@ def load_replay_buffer(path: Path, model: Any) -> bool:
 
 def save_state(run: Path, model: Any, config_doc: dict[str, Any], replay_buffer: bool = False) -> None:
     """Everything ``--resume`` needs, atomically: model, normalisation, config, checksums."""
-    import yaml
 
     run.mkdir(parents=True, exist_ok=True)
     atomic_save(run / "model.zip", lambda tmp: model.save(tmp))
@@ -178,7 +179,7 @@ def save_state(run: Path, model: Any, config_doc: dict[str, Any], replay_buffer:
         save_normalization(run / "vecnormalize.npz", vn)
     if replay_buffer:
         save_replay_buffer(run / "replay_buffer.npz", model)
-    atomic_write_text(run / "config.yml", yaml.safe_dump(config_doc, sort_keys=False))
+    atomic_write_text(run / "config.yml", dump_yaml(config_doc))
     write_checksums(run)
 
 
@@ -221,7 +222,6 @@ class EvalHistory(EvalCallback):
         return keep_going
 
     def _save_with_best(self, folder: Path) -> None:
-        import yaml
 
         vn = self.model.get_vec_normalize_env()
         if vn is not None:
@@ -230,7 +230,7 @@ class EvalHistory(EvalCallback):
             (folder / NORM_FILE).unlink(missing_ok=True)
         if self.config_doc is not None:
             doc = self.config_doc(self.num_timesteps)
-            atomic_write_text(folder / "config.yml", yaml.safe_dump(doc, sort_keys=False))
+            atomic_write_text(folder / "config.yml", dump_yaml(doc))
         write_checksums(folder, (BEST_MODEL, NORM_FILE, "config.yml"))
 
 

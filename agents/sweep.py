@@ -49,12 +49,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from rover_soil_env.extras import BAD_INPUT
+from rover_soil_env.files import dump_yaml
 
 from .config import ConfigError
-from .loading import atomic_write_text
+from .loading import atomic_write_text, read_run_config
 from .sweep_config import METRIC, SweepConfig, grid_points, load_sweep_config, merged_zoo_config
 
 __all__ = ["TrialSettings", "param_space", "run_trial", "sweep", "trial_settings", "write_results"]
@@ -148,7 +148,7 @@ def _write_json(path: Path, doc: dict[str, Any]) -> None:
 
 
 def _steps_of(folder: Path) -> int:
-    doc = yaml.safe_load((folder / "config.yml").read_text()) or {}
+    doc = read_run_config(folder)
     return int(doc.get("total_timesteps", 0))
 
 
@@ -229,7 +229,7 @@ def _train_and_evaluate(settings: TrialSettings, cfg: SweepConfig, study: Path, 
     zoo = merged_zoo_config(spec, settings.hyperparameters, settings.env_kwargs)
     train_cfg = train_config_from_data(zoo, zoo_path, settings.algo)
     if not zoo_path.is_file():
-        atomic_write_text(zoo_path, yaml.safe_dump(zoo, sort_keys=False))
+        atomic_write_text(zoo_path, dump_yaml(zoo))
 
     def report(metrics: dict[str, Any], folder: Path | None) -> None:
         tune.report(metrics, checkpoint=tune.Checkpoint.from_directory(str(folder)) if folder else None)

@@ -35,7 +35,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from rover_soil_env.envs.config import EnvConfig
 from rover_soil_env.envs.spec import ENV_ID, observation_signature
@@ -229,7 +228,7 @@ def train(
     from stable_baselines3.common.vec_env import unwrap_vec_normalize
 
     from . import runs
-    from .loading import load_model, load_normalization
+    from .loading import load_model, load_normalization, read_run_config
 
     for name, value, low in (
         ("--eval-freq", eval_freq, 1),
@@ -251,7 +250,7 @@ def train(
             raise ConfigError(
                 f"--resume {resume}: neither a model.zip with its config.yml nor a checkpoint to resume from"
             )
-        previous = yaml.safe_load((source / "config.yml").read_text()) or {}
+        previous = read_run_config(source)
         trained_with = previous.get("algo")
         if algo is None:
             algo = trained_with
@@ -496,7 +495,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return BAD_INPUT
     status = json.loads((run / "status.json").read_text())
-    resolved = yaml.safe_load((run / "config.yml").read_text())
+    from .loading import read_run_config
+
+    resolved = read_run_config(run)
     summary: dict[str, Any] = {
         "run": str(run),
         "state": status.get("state"),

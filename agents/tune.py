@@ -18,11 +18,11 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-import yaml
 
 import rover_soil_env  # noqa: F401
 from rover_soil_env.envs.spec import ENV_ID
 from rover_soil_env.extras import bad_input
+from rover_soil_env.files import dump_yaml
 
 from .config import PACKAGE_DATA, ConfigError, load_project_config
 from .controllers import CLASSICAL
@@ -102,7 +102,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "controllers": {name: b["params"] for name, b in best.items()},
         "training_scores": {name: {k: v for k, v in b.items() if k != "params"} for name, b in best.items()},
     }
-    text = yaml.safe_dump(doc, sort_keys=False)
+    text = dump_yaml(doc)
     print(text)
     if args.write:
         PACKAGE_DATA.mkdir(exist_ok=True)

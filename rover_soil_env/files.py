@@ -231,3 +231,18 @@ def parse_yaml(text: str, where: str, max_depth: int = MAX_DEPTH) -> Any:
 def load_yaml(path: str | os.PathLike[str], what: str = "file", max_bytes: int = MAX_FILE_BYTES) -> Any:
     """A YAML file read with :func:`read_text` and :func:`parse_yaml`."""
     return parse_yaml(read_text(path, what, max_bytes), f"{what} {str(Path(path))!r}")
+
+
+def dump_yaml(doc: Any) -> str:
+    """``doc`` as YAML that :func:`parse_yaml` reads back: plain values, never an anchor or alias.
+
+    ``yaml.safe_dump`` writes ``&id001``/``*id001`` for an object referenced twice, which the
+    readers here refuse; this dumper writes every occurrence out.
+    """
+    import yaml
+
+    class Dumper(yaml.SafeDumper):
+        def ignore_aliases(self, data: Any) -> bool:
+            return True
+
+    return yaml.dump(doc, Dumper=Dumper, sort_keys=False)

@@ -269,3 +269,74 @@ def test_a_rover_dict_is_checked_at_the_envs_gravity_and_the_gravity_bound_is_st
     with pytest.raises(ValueError, match=r"gravity 100 m/s\^2.*up to 28.42 m/s\^2"):
         gym.make("RoverSoilDrop-v0", gravity=100)
     gym.make("RoverSoilDrop-v0", gravity=28.0).close()  # the README's bound for the default rover holds
+
+
+def _policy_copy(tmp_path: Path) -> Path:
+    import shutil
+
+    run = tmp_path / "run"
+    shutil.copytree(ROOT / "agents" / "policies" / "ppo", run)
+    (run / "checksums.json").unlink(missing_ok=True)  # the tests edit files on purpose
+    return run
+
+
+def test_a_zip_bomb_model_is_refused_before_it_is_inflated(tmp_path):
+    """The audit's case: a small model.zip whose data entry inflates to 1.5 GB (it took 38 s and 4.8 GB)."""
+    from agents.loading import load_policy
+
+    run = _policy_copy(tmp_path)
+    with zipfile.ZipFile(run / "model.zip", "w", compression=zipfile.ZIP_DEFLATED) as archive:
+        info = zipfile.ZipInfo("data")
+        info.compress_type = zipfile.ZIP_DEFLATED
+        with archive.open(info, "w", force_zip64=True) as entry:
+            block = b" " * 2**24
+            for _ in range(96):
+                entry.write(block)
+    assert (run / "model.zip").stat().st_size < 5 * 2**20
+    message = _refused_quickly(lambda: load_policy(run, "ppo"), "inflates to 1,610,612,736 bytes", seconds=60)
+    assert str(run / "model.zip") in message
+
+
+@pytest.mark.parametrize(
+    "entry, value, match",
+    [
+        ("clip_obs", 0.0, r"clip_obs is 0.0; accepted: \[0.001, 1e\+06\]"),
+        ("clip_obs", float("nan"), "clip_obs is nan"),
+        ("epsilon", -1e9, "epsilon is -1000000000.0"),
+        ("gamma", 2.0, "gamma is 2.0"),
+    ],
+)
+def test_nonsense_normalisation_settings_are_refused_naming_the_file(tmp_path, entry, value, match):
+    from agents.loading import load_policy
+
+    run = _policy_copy(tmp_path)
+    path = run / "vecnormalize.npz"
+    with np.load(path) as data:
+        arrays = {k: data[k] for k in data.files}
+    arrays[entry] = np.array(value)
+    np.savez(path, **arrays)
+    message = _refused_quickly(lambda: load_policy(run, "ppo"), match, seconds=60)  # imports torch
+    assert str(path) in message
+
+
+def test_a_run_config_with_an_alias_or_a_duplicate_key_is_refused(tmp_path):
+    from agents.loading import load_policy
+
+    run = _policy_copy(tmp_path)
+    text = (run / "config.yml").read_text()
+    (run / "config.yml").write_text("bomb: &a [1, 2]\nagain: *a\n" + text)
+    assert str(run / "config.yml") in _refused_quickly(lambda: load_policy(run, "ppo"), "anchors", seconds=60)
+    (run / "config.yml").write_text(text + "\n" + text.splitlines()[0] + "\n")
+    _refused_quickly(lambda: load_policy(run, "ppo"), "duplicate key", seconds=60)
+
+
+def test_what_the_project_writes_has_no_aliases():
+    """``safe_dump`` writes &id001/*id001 for a shared object; dump_yaml writes it out, so it reads back."""
+    import yaml
+
+    from rover_soil_env.files import dump_yaml
+
+    shared = [1, 2]
+    doc = {"a": shared, "b": shared}
+    assert "&id" in yaml.safe_dump(doc)
+    assert "&" not in dump_yaml(doc) and parse_yaml(dump_yaml(doc), "x.yml") == doc
