@@ -97,14 +97,17 @@ def training_curves_figure(runs: dict[str, Path], title: str | None = None):
         episodes.add(results.shape[1])
         kw = style(j)
         kw.update(ms=8 if steps.size == 1 else (4 if steps.size <= 50 else 3), lw=1.3, label=pretty_label(label))
-        mean = results.mean(axis=1)
-        se = results.std(axis=1, ddof=1) / math.sqrt(results.shape[1]) if results.shape[1] > 1 else 0 * mean
+        mean = np.nanmean(results, axis=1)  # NaN: episodes a resumed run with fewer per evaluation did not run
+        count = np.sum(np.isfinite(results), axis=1)
+        spread = np.nanstd(results, axis=1, ddof=1) if results.shape[1] > 1 else 0 * mean
+        se = np.where(count > 1, spread / np.sqrt(np.maximum(count, 1)), 0.0) if results.shape[1] > 1 else 0 * mean
         ax_r.plot(steps, mean, **kw)
         ax_r.fill_between(steps, mean - se, mean + se, color=kw["color"], alpha=0.2, lw=0)
         if steps.size == 1:  # a band of one point is invisible: show it as an error bar
             ax_r.errorbar(steps, mean, yerr=se, color=kw["color"], capsize=4, lw=1.3)
         if "successes" in ev and ev["successes"].size:
-            ax_s.plot(steps, 100 * np.asarray(ev["successes"], dtype=float).reshape(len(steps), -1).mean(axis=1), **kw)
+            rates = np.nanmean(np.asarray(ev["successes"], dtype=float).reshape(len(steps), -1), axis=1)
+            ax_s.plot(steps, 100 * rates, **kw)
     if all_steps:
         lo, hi = min(float(s.min()) for s in all_steps), max(float(s.max()) for s in all_steps)
         if lo > 0 and hi / lo > 20:

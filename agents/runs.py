@@ -16,6 +16,7 @@ leaves half a file. Checkpoints (``checkpoints/<steps>/``) are complete run fold
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import signal
 import threading
@@ -38,6 +39,7 @@ from .loading import (
     atomic_write_text,
     read_status,
     save_normalization,
+    verify_checksums,
     write_checksums,
 )
 
@@ -79,6 +81,57 @@ RUN_FILES = (
 )
 
 
+class RunLock:
+    """An OS file lock on a run folder while a process writes it (``filelock``).
+
+    The lock file sits beside the folder, ``<parent>/.<name>.lock``, so ``--force`` clearing the
+    folder cannot remove it, and ``<parent>/.<name>.owner`` names the process that holds it. A
+    second writer, ``--force`` or ``--resume`` on a live run is refused, naming that process.
+    The OS releases the lock when the process dies, however it dies.
+    """
+
+    def __init__(self, run: Path) -> None:
+        from filelock import FileLock
+
+        self.run = Path(run)
+        self.run.parent.mkdir(parents=True, exist_ok=True)
+        self.owner = self.run.parent / f".{self.run.name}.owner"
+        self._lock = FileLock(str(self.run.parent / f".{self.run.name}.lock"), timeout=0)
+
+    def acquire(self) -> RunLock:
+        """Take the lock, or raise ``ConfigError`` naming the process that has it."""
+        from filelock import Timeout
+
+        from .config import ConfigError
+
+        try:
+            self._lock.acquire()
+        except Timeout:
+            try:
+                holder = json.loads(self.owner.read_text())
+                who = f"process {int(holder['pid'])} (since {holder.get('since', '?')})"
+            except (OSError, ValueError, KeyError, TypeError):
+                who = "another process"
+            raise ConfigError(
+                f"run folder {self.run} is in use by {who}: wait for it to end or stop it first "
+                "(a second writer, --force or --resume on a live run would destroy its files)"
+            ) from None
+        atomic_write_text(self.owner, json.dumps({"pid": os.getpid(), "since": time.strftime("%Y-%m-%dT%H:%M:%S")}))
+        return self
+
+    def release(self) -> None:
+        """Give the lock back (the owner file is removed first)."""
+        if self._lock.is_locked:
+            self.owner.unlink(missing_ok=True)
+            self._lock.release()
+
+    def __enter__(self) -> RunLock:
+        return self.acquire()
+
+    def __exit__(self, *exc: object) -> None:
+        self.release()
+
+
 def write_status(run: Path, state: str, **extra: Any) -> None:
     """Record the run's state (``running``, ``completed``, ``interrupted``, ``failed``)."""
     doc = {"state": state, "time": time.strftime("%Y-%m-%dT%H:%M:%S%z"), **extra}
@@ -100,13 +153,60 @@ def clear_run(path: Path) -> None:
             target.unlink()
 
 
+#: Written last into a checkpoint folder, before it is renamed into place: the checkpoint is complete.
+COMPLETE_MARKER = "COMPLETE"
+
+
+def checkpoint_complete(folder: Path) -> bool:
+    """True for a checkpoint that holds a whole resumable state.
+
+    A checkpoint is written in ``checkpoints/.partial-<steps>-<pid>/``, gets
+    :data:`COMPLETE_MARKER` last and is then renamed to ``checkpoints/<steps>/``, so a kill at
+    any moment leaves either a complete folder or a ``.partial-*`` one, which is ignored. A
+    folder of an older version (written in place, no marker) counts as complete when its
+    ``checksums.json``, written after the model, the statistics and the config, verifies.
+    """
+    if (folder / COMPLETE_MARKER).is_file():
+        return True
+    if not (folder / "checksums.json").is_file() or not (folder / "config.yml").is_file():
+        return False
+    try:
+        return verify_checksums(folder, required=True)
+    except ValueError:
+        return False
+
+
 def latest_checkpoint(run: Path) -> Path | None:
-    """The newest complete checkpoint folder ``run/checkpoints/<steps>/`` (by step count)."""
+    """The newest complete checkpoint ``run/checkpoints/<steps>/`` (by step count; see :func:`checkpoint_complete`)."""
     folder = run / "checkpoints"
     if not folder.is_dir():
         return None
-    done = [p for p in folder.iterdir() if p.is_dir() and p.name.isdigit() and (p / "model.zip").is_file()]
+    done = [p for p in folder.iterdir() if p.is_dir() and p.name.isdigit() and checkpoint_complete(p)]
     return max(done, key=lambda p: int(p.name)) if done else None
+
+
+def save_checkpoint(run: Path, model: Any, config_doc: dict[str, Any], replay_buffer: bool = False) -> Path:
+    """``run/checkpoints/<steps>/``: the state, the evaluation history and a status, as one unit.
+
+    Everything goes into a ``.partial-*`` folder first; :data:`COMPLETE_MARKER` is written last
+    and the folder renamed into place (an existing one of the same step is replaced).
+    """
+    steps = int(model.num_timesteps)
+    root = run / "checkpoints"
+    root.mkdir(parents=True, exist_ok=True)
+    partial = root / f".partial-{steps}-{os.getpid()}"
+    if partial.exists():
+        shutil.rmtree(partial)
+    save_state(partial, model, config_doc, replay_buffer)
+    if (run / "evaluations.npz").is_file():
+        shutil.copy2(run / "evaluations.npz", partial / "evaluations.npz")
+    write_status(partial, "interrupted", timesteps=steps, note="checkpoint")
+    atomic_write_text(partial / COMPLETE_MARKER, json.dumps({"timesteps": steps}) + "\n")
+    final = root / str(steps)
+    if final.exists():
+        shutil.rmtree(final)
+    os.replace(partial, final)
+    return final
 
 
 def run_budget(config_doc: dict[str, Any]) -> int | None:
@@ -188,6 +288,24 @@ def save_state(run: Path, model: Any, config_doc: dict[str, Any], replay_buffer:
 # --------------------------------------------------------------------------------------
 
 
+class _PaddedRows(list):  # type: ignore[type-arg]
+    """Rows of an evaluation history, each padded with NaN to ``width`` episodes.
+
+    A resumed run evaluated with another episode count than before still writes one
+    rectangular ``evaluations.npz`` (readers take ``nanmean`` over episodes).
+    """
+
+    def __init__(self, width: int, rows: Any) -> None:
+        super().__init__()
+        self.width = width
+        for row in rows:
+            self.append(row)
+
+    def append(self, row: Any) -> None:
+        values = [float(v) for v in row]
+        super().append(values + [float("nan")] * (self.width - len(values)))
+
+
 class EvalHistory(EvalCallback):
     """``EvalCallback`` that continues an existing ``evaluations.npz`` and writes it atomically.
 
@@ -206,11 +324,14 @@ class EvalHistory(EvalCallback):
         previous = run / "evaluations.npz"
         if previous.is_file():
             with np.load(previous, allow_pickle=False) as ev:
+                width = max(self.n_eval_episodes, ev["results"].shape[1] if ev["results"].ndim == 2 else 0)
                 self.evaluations_timesteps = [int(t) for t in ev["timesteps"]]
-                self.evaluations_results = [list(r) for r in ev["results"]]
-                self.evaluations_length = [list(r) for r in ev["ep_lengths"]]
+                self.evaluations_results = _PaddedRows(width, ev["results"])
+                self.evaluations_length = _PaddedRows(width, ev["ep_lengths"])
                 if "successes" in ev.files:
-                    self.evaluations_successes = [list(s) for s in ev["successes"]]
+                    self.evaluations_successes = _PaddedRows(width, ev["successes"])
+                if len(ev["results"]):  # a resumed run keeps its best: only a better model replaces best/
+                    self.best_mean_reward = float(np.nanmax(np.nanmean(np.asarray(ev["results"], dtype=float), axis=1)))
 
     def _on_step(self) -> bool:
         best = self.best_mean_reward
@@ -243,11 +364,7 @@ class RunCheckpoint(BaseCallback):
 
     def _on_step(self) -> bool:
         if self.n_calls % self.save_freq == 0:
-            folder = self.run / "checkpoints" / str(int(self.num_timesteps))
-            save_state(folder, self.model, self.config_doc(self.num_timesteps), self.replay_buffer)
-            if (self.run / "evaluations.npz").is_file():
-                shutil.copy2(self.run / "evaluations.npz", folder / "evaluations.npz")
-            write_status(folder, "interrupted", timesteps=int(self.num_timesteps), note="checkpoint")
+            save_checkpoint(self.run, self.model, self.config_doc(self.num_timesteps), self.replay_buffer)
         return True
 
 

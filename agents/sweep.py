@@ -160,9 +160,9 @@ def _last_evaluation(run: Path) -> dict[str, float]:
     with np.load(path, allow_pickle=False) as ev:
         if not len(ev["timesteps"]):
             return {}
-        out = {"eval_timesteps": int(ev["timesteps"][-1]), "eval_mean_reward": float(np.mean(ev["results"][-1]))}
+        out = {"eval_timesteps": int(ev["timesteps"][-1]), "eval_mean_reward": float(np.nanmean(ev["results"][-1]))}
         if "successes" in ev.files and ev["successes"].size:
-            out[METRIC] = float(np.mean(ev["successes"][-1]))
+            out[METRIC] = float(np.nanmean(ev["successes"][-1]))
     return out
 
 

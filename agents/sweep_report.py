@@ -155,7 +155,7 @@ def _curve(run: Path) -> tuple[np.ndarray, np.ndarray] | None:
     with np.load(path, allow_pickle=False) as ev:
         if "successes" not in ev.files or not ev["successes"].size:
             return None
-        return np.asarray(ev["timesteps"], dtype=float), np.asarray(ev["successes"], dtype=float).mean(axis=1)
+        return np.asarray(ev["timesteps"], dtype=float), np.nanmean(np.asarray(ev["successes"], dtype=float), axis=1)
 
 
 def configurations(study: Path, records: Sequence[dict[str, Any]]) -> list[Configuration]:

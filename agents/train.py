@@ -194,8 +194,8 @@ def train(
     n_envs: int | None = None,
     out: str | Path | None = None,
     resume: str | Path | None = None,
-    eval_freq: int = 20_000,
-    eval_episodes: int = 50,
+    eval_freq: int | None = None,
+    eval_episodes: int | None = None,
     checkpoint_freq: int = 100_000,
     progress_bar: bool = True,
     torch_threads: int = 1,
@@ -215,7 +215,9 @@ def train(
     only the remaining timesteps (total minus those done) are trained. With ``resume``, ``algo``
     (None: the run's) and ``config`` (None: the run's) may be omitted; an ``algo`` other than the
     run's is an error. ``status.json`` records ``resumed_from`` (the folder resumed from, the run
-    or one of its checkpoints) and ``resumed_from_timesteps`` (its steps).
+    or one of its checkpoints) and ``resumed_from_timesteps`` (its steps). ``eval_freq`` and
+    ``eval_episodes`` default to the run's when resuming, else to :data:`DEFAULT_EVAL_FREQ` and
+    :data:`DEFAULT_EVAL_EPISODES`; a resumed history of another episode count is padded with NaN.
     ``out`` must not hold another run unless ``force`` (which removes that run's files).
     SIGINT or SIGTERM saves a resumable state and returns; an exception marks the run failed.
     ``vec_env`` is the VecEnv kind (:data:`VEC_ENV_KINDS`; None: :func:`resolve_vec_env`);
@@ -231,8 +233,8 @@ def train(
     from .loading import load_model, load_normalization, read_run_config
 
     for name, value, low in (
-        ("--eval-freq", eval_freq, 1),
-        ("--eval-episodes", eval_episodes, 1),
+        ("--eval-freq", DEFAULT_EVAL_FREQ if eval_freq is None else eval_freq, 1),
+        ("--eval-episodes", DEFAULT_EVAL_EPISODES if eval_episodes is None else eval_episodes, 1),
         ("--checkpoint-freq", checkpoint_freq, 1),
         ("--torch-threads", torch_threads, 1),
     ):
@@ -260,6 +262,9 @@ def train(
                 f"({source / 'config.yml'}); omit --algo to resume it with {trained_with!r}"
             )
         config = config or previous["config_file"]
+    # the evaluation settings come back from the run, so its history stays one series
+    eval_freq = _setting(eval_freq, previous, "eval_freq", DEFAULT_EVAL_FREQ)
+    eval_episodes = _setting(eval_episodes, previous, "eval_episodes", DEFAULT_EVAL_EPISODES)
     if algo is None:
         raise ConfigError("--algo is required (ppo or sac) unless --resume DIR, which reads the run's")
     cls = algo_class(algo)
@@ -290,138 +295,158 @@ def train(
     run = Path(out) if out is not None else (resume or Path("runs") / f"{algo}-{time.strftime('%Y%m%d-%H%M%S')}")
     if run.exists() and not run.is_dir():
         raise ConfigError(f"--out {run}: exists and is not a folder")
-    if resume is None and runs.looks_like_run(run):
-        if not force:
-            raise ConfigError(
-                f"--out {run}: already holds a run or results; pass --resume {run} to continue it or --force to replace it"
+    with runs.RunLock(run):  # one writer per run folder, until this function returns or the process dies
+        if resume is None and runs.looks_like_run(run):
+            if not force:
+                raise ConfigError(
+                    f"--out {run}: already holds a run or results; pass --resume {run} to continue it or --force to replace it"
+                )
+            runs.clear_run(run)
+        run.mkdir(parents=True, exist_ok=True)
+
+        venv = build_vec_env(cfg, cfg.n_envs, seed, kind, num_threads)
+        if kind == "native":
+            eval_env = build_vec_env(
+                cfg, max(1, min(NATIVE_EVAL_ENVS, eval_episodes)), seed + 10_000, "native", num_threads, evaluation=True
             )
-        runs.clear_run(run)
-    run.mkdir(parents=True, exist_ok=True)
-
-    venv = build_vec_env(cfg, cfg.n_envs, seed, kind, num_threads)
-    if kind == "native":
-        eval_env = build_vec_env(
-            cfg, max(1, min(NATIVE_EVAL_ENVS, eval_episodes)), seed + 10_000, "native", num_threads, evaluation=True
-        )
-    else:
-        eval_env = build_vec_env(cfg, 1, seed + 10_000, "dummy", evaluation=True)
-    normalizer = unwrap_vec_normalize(venv)
-    if normalizer is not None and source is not None:
-        dim = int(np.prod(normalizer.observation_space.shape or (1,)))
-        stats = load_normalization(source, dim, trust_pickle=trust_pickle, required=True)
-        assert stats is not None
-        stats.apply_to(normalizer)
-    if source is not None:
-        env_cfg = EnvConfig(**cfg.env_kwargs)
-        model = load_model(
-            algo,
-            source,
-            env_cfg,
-            trust_pickle=trust_pickle,
-            env=venv,
-            device="cpu",
-            tensorboard_log=str(run / "tb"),
-            observation_space=venv.observation_space,
-        )
-        if "learning_rate" in cfg.algo_kwargs:  # restore the config's schedules
-            model.learning_rate = cfg.algo_kwargs["learning_rate"]
-        if "clip_range" in cfg.algo_kwargs:  # PPO calls it as a schedule: a float needs wrapping
-            from stable_baselines3.common.utils import FloatSchedule
-
-            model.clip_range = FloatSchedule(cfg.algo_kwargs["clip_range"])
-        if hasattr(model, "_setup_lr_schedule"):
-            model._setup_lr_schedule()
-        if save_replay_buffer:
-            runs.load_replay_buffer(source / "replay_buffer.npz", model)
-        if source != run and (source / "evaluations.npz").is_file():
-            shutil.copy2(source / "evaluations.npz", run / "evaluations.npz")
-    else:
-        model = cls(
-            cfg.policy,
-            venv,
-            seed=seed,
-            device="cpu",
-            verbose=verbose,
-            tensorboard_log=str(run / "tb"),
-            policy_kwargs=cfg.policy_kwargs or None,
-            **cfg.algo_kwargs,
-        )
-    history = list(previous.get("history", []))
-    started = time.perf_counter()
-
-    def config_doc(steps: int, state: str = "running") -> dict[str, Any]:
-        entry = {
-            "timesteps": total,
-            "seed": seed,
-            "wall_time_s": round(time.perf_counter() - started, 1),
-            "resumed": source is not None,
-            "state": state,
-        }
+        else:
+            eval_env = build_vec_env(cfg, 1, seed + 10_000, "dummy", evaluation=True)
+        normalizer = unwrap_vec_normalize(venv)
+        if normalizer is not None and source is not None:
+            dim = int(np.prod(normalizer.observation_space.shape or (1,)))
+            stats = load_normalization(source, dim, trust_pickle=trust_pickle, required=True)
+            assert stats is not None
+            stats.apply_to(normalizer)
         if source is not None:
-            entry["resumed_from"] = str(source)
-            entry["resumed_from_timesteps"] = done
-        return _resolved(
-            cfg,
-            {
-                "seed": seed,
-                "total_timesteps": int(steps),
-                "history": [*history, entry],
-                "eval_freq": eval_freq,
-                "eval_episodes": eval_episodes,
-                "vec_env": kind,
-            },
-        )
-
-    stopper = runs.StopOnSignal()
-    callbacks = [
-        runs.EvalHistory(
-            eval_env,
-            run,
-            config_doc=config_doc,
-            best_model_save_path=str(run / "best"),
-            eval_freq=max(eval_freq // cfg.n_envs, 1),
-            n_eval_episodes=eval_episodes,
-            deterministic=True,
-            verbose=0,
-        ),
-        runs.RunCheckpoint(run, max(checkpoint_freq // cfg.n_envs, 1), config_doc, save_replay_buffer),
-        *extra_callbacks,
-        stopper,
-    ]
-    resumed = {"resumed_from": str(source), "resumed_from_timesteps": done} if source is not None else {}
-    runs.write_status(run, "running", **resumed)
-    # a resumed model counts on from its steps: learn() trains this many more, up to the run's total
-    to_train = total - int(model.num_timesteps) if source is not None else total
-    try:
-        with runs.stop_on_signals(stopper):
-            model.learn(
-                total_timesteps=max(to_train, 1),
-                callback=callbacks,
-                progress_bar=progress_bar,
-                reset_num_timesteps=source is None,
-                tb_log_name=algo,
+            env_cfg = EnvConfig(**cfg.env_kwargs)
+            model = load_model(
+                algo,
+                source,
+                env_cfg,
+                trust_pickle=trust_pickle,
+                env=venv,
+                device="cpu",
+                tensorboard_log=str(run / "tb"),
+                observation_space=venv.observation_space,
             )
-    except KeyboardInterrupt:
-        runs.write_status(run, "failed", error="aborted by a second signal before the state was saved")
-        raise
-    except Exception as exc:
-        if stopper.signal is None:
-            runs.write_status(run, "failed", error=runs.failure_text(exc))
-            raise
-        # a signal also stops subprocess workers: their pipes break; the model itself is intact
-    state = "interrupted" if stopper.signal is not None else "completed"
-    runs.save_state(run, model, config_doc(model.num_timesteps, state), save_replay_buffer)
-    runs.write_status(run, state, timesteps=int(model.num_timesteps), **resumed)
-    for env in (venv, eval_env):
-        try:
-            env.close()
-        except (EOFError, BrokenPipeError, ConnectionError):
-            pass
-    if (run / "evaluations.npz").is_file():
-        from .plots import training_curves
+            if "learning_rate" in cfg.algo_kwargs:  # restore the config's schedules
+                model.learning_rate = cfg.algo_kwargs["learning_rate"]
+            if "clip_range" in cfg.algo_kwargs:  # PPO calls it as a schedule: a float needs wrapping
+                from stable_baselines3.common.utils import FloatSchedule
 
-        training_curves({algo.upper(): run / "evaluations.npz"}, run / "training_curves.png")
-    return run
+                model.clip_range = FloatSchedule(cfg.algo_kwargs["clip_range"])
+            if hasattr(model, "_setup_lr_schedule"):
+                model._setup_lr_schedule()
+            if save_replay_buffer:
+                runs.load_replay_buffer(source / "replay_buffer.npz", model)
+            if source != run and (source / "evaluations.npz").is_file():
+                shutil.copy2(source / "evaluations.npz", run / "evaluations.npz")
+        else:
+            model = cls(
+                cfg.policy,
+                venv,
+                seed=seed,
+                device="cpu",
+                verbose=verbose,
+                tensorboard_log=str(run / "tb"),
+                policy_kwargs=cfg.policy_kwargs or None,
+                **cfg.algo_kwargs,
+            )
+        history = list(previous.get("history", []))
+        started = time.perf_counter()
+
+        def config_doc(steps: int, state: str = "running") -> dict[str, Any]:
+            entry = {
+                "timesteps": total,
+                "seed": seed,
+                "wall_time_s": round(time.perf_counter() - started, 1),
+                "resumed": source is not None,
+                "state": state,
+            }
+            if source is not None:
+                entry["resumed_from"] = str(source)
+                entry["resumed_from_timesteps"] = done
+            return _resolved(
+                cfg,
+                {
+                    "seed": seed,
+                    "total_timesteps": int(steps),
+                    "history": [*history, entry],
+                    "eval_freq": eval_freq,
+                    "eval_episodes": eval_episodes,
+                    "vec_env": kind,
+                },
+            )
+
+        stopper = runs.StopOnSignal()
+        callbacks = [
+            runs.EvalHistory(
+                eval_env,
+                run,
+                config_doc=config_doc,
+                best_model_save_path=str(run / "best"),
+                eval_freq=max(eval_freq // cfg.n_envs, 1),
+                n_eval_episodes=eval_episodes,
+                deterministic=True,
+                verbose=0,
+            ),
+            runs.RunCheckpoint(run, max(checkpoint_freq // cfg.n_envs, 1), config_doc, save_replay_buffer),
+            *extra_callbacks,
+            stopper,
+        ]
+        resumed = {"resumed_from": str(source), "resumed_from_timesteps": done} if source is not None else {}
+        runs.write_status(run, "running", **resumed)
+        if source is not None:  # a kill after this never goes back further than the state resumed from
+            kept = run / "checkpoints" / str(int(model.num_timesteps))
+            if not (kept.is_dir() and runs.checkpoint_complete(kept)):
+                runs.save_checkpoint(run, model, config_doc(model.num_timesteps), save_replay_buffer)
+        # a resumed model counts on from its steps: learn() trains this many more, up to the run's total
+        to_train = total - int(model.num_timesteps) if source is not None else total
+        try:
+            with runs.stop_on_signals(stopper):
+                model.learn(
+                    total_timesteps=max(to_train, 1),
+                    callback=callbacks,
+                    progress_bar=progress_bar,
+                    reset_num_timesteps=source is None,
+                    tb_log_name=algo,
+                )
+        except KeyboardInterrupt:
+            runs.write_status(run, "failed", error="aborted by a second signal before the state was saved")
+            raise
+        except Exception as exc:
+            if stopper.signal is None:
+                runs.write_status(run, "failed", error=runs.failure_text(exc))
+                raise
+            # a signal also stops subprocess workers: their pipes break; the model itself is intact
+        state = "interrupted" if stopper.signal is not None else "completed"
+        runs.save_state(run, model, config_doc(model.num_timesteps, state), save_replay_buffer)
+        runs.write_status(run, state, timesteps=int(model.num_timesteps), **resumed)
+        for env in (venv, eval_env):
+            try:
+                env.close()
+            except (EOFError, BrokenPipeError, ConnectionError):
+                pass
+        if (run / "evaluations.npz").is_file():
+            from .plots import training_curves
+
+            training_curves({algo.upper(): run / "evaluations.npz"}, run / "training_curves.png")
+        return run
+
+
+#: Evaluation settings of a new run (a resumed run keeps its own).
+DEFAULT_EVAL_FREQ = 20_000
+DEFAULT_EVAL_EPISODES = 50
+
+
+def _setting(given: int | None, previous: dict[str, Any], key: str, default: int) -> int:
+    """``given``, else the run's stored ``key`` (a positive int), else ``default``."""
+    if given is not None:
+        return int(given)
+    stored = previous.get(key)
+    if isinstance(stored, int) and not isinstance(stored, bool) and stored >= 1:
+        return stored
+    return default
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -447,8 +472,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="replace the run already in --out")
     p.add_argument("--save-replay-buffer", action="store_true", help="SAC: keep the replay buffer for --resume")
     p.add_argument("--trust-pickle", action="store_true", help="allow pickled files of old runs (runs their code)")
-    p.add_argument("--eval-freq", type=int, default=20_000, help="timesteps between evaluations")
-    p.add_argument("--eval-episodes", type=int, default=50, help="episodes per evaluation")
+    p.add_argument(
+        "--eval-freq", type=int, help=f"timesteps between evaluations ({DEFAULT_EVAL_FREQ:,}; with --resume the run's)"
+    )
+    p.add_argument(
+        "--eval-episodes", type=int, help=f"episodes per evaluation ({DEFAULT_EVAL_EPISODES}; with --resume the run's)"
+    )
     p.add_argument("--checkpoint-freq", type=int, default=100_000, help="timesteps between checkpoints")
     p.add_argument("--torch-threads", type=int, default=1, help="torch intra-op threads (torch.set_num_threads)")
     p.add_argument(
@@ -509,9 +538,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         ev = np.load(run / "evaluations.npz")
         summary["evaluations"] = int(len(ev["timesteps"]))
         summary["last_eval_timesteps"] = int(ev["timesteps"][-1])
-        summary["last_eval_mean_reward"] = round(float(ev["results"][-1].mean()), 3)
+        summary["last_eval_mean_reward"] = round(float(np.nanmean(ev["results"][-1])), 3)
         if "successes" in ev and ev["successes"].size:
-            summary["last_eval_success_rate"] = round(float(ev["successes"][-1].mean()), 3)
+            summary["last_eval_success_rate"] = round(float(np.nanmean(ev["successes"][-1])), 3)
     print(json.dumps(summary))
     return 0
 

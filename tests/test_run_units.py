@@ -1,0 +1,220 @@
+"""Run folders as units (issue 20): checkpoints survive SIGKILL at any step, a resume keeps its
+state, and one process writes a run folder at a time."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+pytest.importorskip("stable_baselines3")
+
+import rover_soil_env  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+ENV_ID = rover_soil_env.ENV_ID
+
+
+def _tiny_ppo(tmp_path: Path) -> Path:
+    """PPO on 2 envs with rollouts of 2 x 16 = 32 steps."""
+    path = tmp_path / "ppo.yml"
+    path.write_text(
+        f"{ENV_ID}:\n  n_envs: 2\n  n_timesteps: 256\n  policy: MlpPolicy\n  normalize: true\n"
+        '  n_steps: 16\n  batch_size: 16\n  n_epochs: 1\n  policy_kwargs: "dict(net_arch=[8])"\n'
+    )
+    return path
+
+
+#: A child that trains with a checkpoint every 32 steps and SIGKILLs itself in the middle of the
+#: second checkpoint's save, right after the named file is written.
+_KILL_MID_CHECKPOINT = """
+import os, signal, sys
+from pathlib import Path
+
+import agents.runs as runs
+from agents.train import train
+
+config, out, after = sys.argv[1], sys.argv[2], sys.argv[3]
+saves = {"n": 0}
+
+
+def second_checkpoint(path) -> bool:
+    return "checkpoints" in str(path) and saves["n"] >= 2
+
+
+real_save_state = runs.save_state
+
+
+def save_state(folder, *args, **kwargs):
+    if "checkpoints" in str(folder):
+        saves["n"] += 1
+    return real_save_state(folder, *args, **kwargs)
+
+
+def killing(fn, name=None):
+    def wrapped(path, *args, **kwargs):
+        out = fn(path, *args, **kwargs)
+        if second_checkpoint(path) and (name is None or Path(path).name == name):
+            os.kill(os.getpid(), signal.SIGKILL)
+        return out
+
+    return wrapped
+
+
+runs.save_state = save_state
+if after == "model.zip":
+    runs.atomic_save = killing(runs.atomic_save, "model.zip")
+elif after == "vecnormalize.npz":
+    runs.save_normalization = killing(runs.save_normalization)
+elif after == "config.yml":
+    runs.atomic_write_text = killing(runs.atomic_write_text, "config.yml")
+elif after == "checksums.json":
+    runs.write_checksums = killing(runs.write_checksums)
+elif after == "status.json":
+    runs.write_status = killing(runs.write_status)
+train("ppo", config, timesteps=256, out=out, eval_freq=10_000, checkpoint_freq=32, progress_bar=False)
+"""
+
+
+@pytest.mark.parametrize("after", ["model.zip", "vecnormalize.npz", "config.yml", "checksums.json", "status.json"])
+def test_sigkill_at_each_step_of_a_checkpoint_save_leaves_a_resumable_run(tmp_path, after):
+    """Killed after the model, the statistics, the config, the checksums or the status of checkpoint 2:
+    ``--resume`` continues from checkpoint 1 (the newest complete one) and completes."""
+    from agents.runs import latest_checkpoint
+    from agents.train import train
+
+    run = tmp_path / "run"
+    script = tmp_path / "child.py"
+    script.write_text(_KILL_MID_CHECKPOINT)
+    done = subprocess.run(
+        [sys.executable, str(script), str(_tiny_ppo(tmp_path)), str(run), after],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        timeout=600,
+    )
+    assert done.returncode == -signal.SIGKILL, done.stderr[-3000:]
+    partial = sorted((run / "checkpoints").iterdir())
+    killed = [p for p in partial if p.name.startswith(".partial-")]
+    assert len(killed) == 1, partial  # the killed save, with the files up to `after`
+    assert (killed[0] / after).is_file() and not (killed[0] / "COMPLETE").exists()
+    newest = latest_checkpoint(run)
+    assert newest is not None and newest.name == "32", [
+        p.name for p in partial
+    ]  # independent: the first checkpoint, at 32 steps
+    train("ppo", None, resume=run, eval_freq=10_000, checkpoint_freq=10_000, progress_bar=False)
+    status = json.loads((run / "status.json").read_text())
+    assert status["state"] == "completed" and status["resumed_from"] == str(newest)
+    assert yaml.safe_load((run / "config.yml").read_text())["total_timesteps"] == 256
+
+
+def test_a_killed_resume_never_goes_back_further_than_the_state_it_resumed(tmp_path):
+    """The audit's sequence: SIGINT at 96, --resume, SIGKILL during it: the next --resume starts
+    from the 96-step state (saved as a checkpoint when the resume began), not an older checkpoint."""
+    from agents.runs import latest_checkpoint
+
+    run = tmp_path / "run"
+    config = _tiny_ppo(tmp_path)
+    code = (
+        "import os, signal, sys\n"
+        "from stable_baselines3.common.callbacks import BaseCallback\n"
+        "from agents.train import train\n"
+        "class At(BaseCallback):\n"
+        "    def __init__(self, steps, sig):\n"
+        "        super().__init__(); self.steps, self.sig, self.sent = steps, sig, False\n"
+        "    def _on_step(self):\n"
+        "        if self.num_timesteps >= self.steps and not self.sent:\n"
+        "            self.sent = True; os.kill(os.getpid(), self.sig)\n"
+        "        return True\n"
+        "steps, sig, resume = int(sys.argv[3]), getattr(signal, sys.argv[4]), sys.argv[5] == 'resume'\n"
+        "train('ppo', None if resume else sys.argv[1], timesteps=None if resume else 512, out=sys.argv[2],\n"
+        "      resume=sys.argv[2] if resume else None, eval_freq=10_000, checkpoint_freq=64,\n"
+        "      progress_bar=False, extra_callbacks=[At(steps, sig)])\n"
+    )
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    first = subprocess.run(
+        [sys.executable, "-c", code, str(config), str(run), "96", "SIGINT", "new"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert first.returncode == 0, first.stderr[-3000:]
+    assert yaml.safe_load((run / "config.yml").read_text())["total_timesteps"] == 96  # independent: 3 rollouts
+    assert latest_checkpoint(run).name == "64"
+    second = subprocess.run(
+        [sys.executable, "-c", code, str(config), str(run), "112", "SIGKILL", "resume"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert second.returncode == -signal.SIGKILL, second.stderr[-3000:]
+    assert json.loads((run / "status.json").read_text())["state"] == "running"
+    assert latest_checkpoint(run).name == "96"  # the state the killed resume started from
+
+
+def test_one_writer_per_run_folder_and_force_or_resume_on_a_live_run_are_refused(tmp_path):
+    """A live run holds an OS lock: a second `train --out`, `--force` and `--resume` are refused, naming its PID."""
+    from agents.config import ConfigError
+    from agents.runs import RunLock
+    from agents.train import train
+
+    run = tmp_path / "run"
+    config = _tiny_ppo(tmp_path)
+    train("ppo", config, timesteps=64, out=run, eval_freq=10_000, progress_bar=False)
+    holder = subprocess.Popen(  # stands for a live run: the same lock a training process takes
+        [
+            sys.executable,
+            "-c",
+            "import sys, time\nfrom agents.runs import RunLock\n"
+            "lock = RunLock(sys.argv[1]).acquire(); print('locked', flush=True); time.sleep(120)",
+            str(run),
+        ],
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        for kwargs in ({}, {"force": True}, {"resume": run}):
+            with pytest.raises(ConfigError, match=rf"in use by process {holder.pid}"):
+                train("ppo", config, timesteps=128, out=run, eval_freq=10_000, progress_bar=False, **kwargs)
+        assert json.loads((run / "status.json").read_text())["state"] == "completed"  # untouched
+    finally:
+        holder.kill()
+        holder.wait()
+    start = time.perf_counter()
+    with RunLock(run):  # the OS released the dead holder's lock at once
+        assert time.perf_counter() - start < 5
+    train("ppo", config, timesteps=128, out=run, eval_freq=10_000, progress_bar=False, force=True)
+    assert json.loads((run / "status.json").read_text())["state"] == "completed"
+
+
+def test_resume_keeps_the_evaluation_settings_and_a_changed_episode_count_is_padded(tmp_path):
+    """The audit's case: trained with 2 evaluation episodes, resumed with the default: it used to fail
+    at the first evaluation ("inhomogeneous shape") and mark the run failed."""
+    import numpy as np
+
+    from agents.train import train
+
+    config = _tiny_ppo(tmp_path)
+    run = train("ppo", config, timesteps=64, out=tmp_path / "run", eval_freq=32, eval_episodes=2, progress_bar=False)
+    train("ppo", None, resume=run, timesteps=128, progress_bar=False)  # eval settings: the run's
+    doc = yaml.safe_load((run / "config.yml").read_text())
+    assert (doc["eval_freq"], doc["eval_episodes"]) == (32, 2)
+    with np.load(run / "evaluations.npz") as ev:
+        assert ev["results"].shape == (4, 2) and np.isfinite(ev["results"]).all()  # independent: every 32 of 128
+    train("ppo", None, resume=run, timesteps=192, eval_episodes=3, progress_bar=False)  # a change, on purpose
+    assert json.loads((run / "status.json").read_text())["state"] == "completed"
+    with np.load(run / "evaluations.npz") as ev:
+        results = ev["results"]
+    assert results.shape == (6, 3)
+    assert np.isnan(results[:4, 2]).all() and np.isfinite(results[:4, :2]).all() and np.isfinite(results[4:]).all()
