@@ -327,7 +327,10 @@ def load_normalization(
     run = Path(run)
     npz, pkl = run / NORM_FILE, run / PICKLE_NORM_FILE
     if npz.is_file():
-        check_zip(npz, "normalisation statistics", max_bytes=NORM_MAX_BYTES, max_entry_bytes=NORM_MAX_BYTES)
+        try:
+            check_zip(npz, "normalisation statistics", max_bytes=NORM_MAX_BYTES, max_entry_bytes=NORM_MAX_BYTES)
+        except FileFormatError as exc:
+            raise ValueError(f"{npz}: not a readable statistics file ({exc})") from None
         try:
             with np.load(npz, allow_pickle=False) as data:
                 values = {k: data[k] for k in data.files}
