@@ -340,3 +340,28 @@ def test_what_the_project_writes_has_no_aliases():
     doc = {"a": shared, "b": shared}
     assert "&id" in yaml.safe_dump(doc)
     assert "&" not in dump_yaml(doc) and parse_yaml(dump_yaml(doc), "x.yml") == doc
+
+
+@pytest.mark.parametrize(
+    "actions, match",
+    [
+        (np.ones((2, 1), dtype=bool), "must hold real numbers, got dtype bool"),
+        (np.ones((2, 1), dtype=complex), "must hold real numbers, got dtype complex128"),
+        (np.array([["a"], ["b"]]), "must hold real numbers, got dtype <U1"),
+        (np.zeros((2, 2)), r"actions must have shape \(2, 1\), got \(2, 2\)"),
+        (np.zeros(3), r"actions must have shape \(2, 1\), got \(3,\)"),
+        (np.array([[0.0], [np.nan]]), "actions must be finite"),
+    ],
+)
+def test_the_sb3_adapter_checks_actions_as_the_envs_do(actions, match):
+    pytest.importorskip("stable_baselines3")
+    from rover_soil_env.sb3 import make_native_vec_env
+
+    venv = make_native_vec_env(n_envs=2, seed=0)
+    venv.reset()
+    with pytest.raises(ValueError, match=match):
+        venv.step_async(actions)
+        venv.step_wait()
+    venv.step_async(np.zeros((2, 1), dtype=np.float32))  # a good action still steps
+    venv.step_wait()
+    venv.close()
