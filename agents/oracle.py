@@ -580,11 +580,40 @@ def plan_scenarios(
         import multiprocessing
 
         ctx = multiprocessing.get_context("forkserver")
-        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_ignore_sigint)
+        try:
             futures: Iterable[list[OraclePlan]] = pool.map(_plan_chunk, jobs)
             if progress:
                 from tqdm.auto import tqdm
 
                 futures = tqdm(futures, total=len(jobs), desc="oracle", unit="chunk")
             results = list(futures)
+        except BaseException:  # Ctrl-C (or a failed chunk): stop the workers now, not after their chunks
+            _stop_pool(pool)
+            raise
+        pool.shutdown(wait=True)
     return [p for chunk_plans in results for p in chunk_plans]
+
+
+def _ignore_sigint() -> None:
+    """Pool workers leave Ctrl-C to the parent, which stops them (no traceback from each worker)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+#: How long the planner waits for its workers to end after being told to stop [s].
+STOP_TIMEOUT = 1.0
+
+
+def _stop_pool(pool: ProcessPoolExecutor) -> None:
+    """Cancel what is queued, terminate the workers, reap them (no defunct processes left)."""
+    processes = list(getattr(pool, "_processes", {}).values())  # the executor has no public handle
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in processes:
+        proc.terminate()
+    for proc in processes:
+        proc.join(STOP_TIMEOUT)
+        if proc.is_alive():
+            proc.kill()
+            proc.join(STOP_TIMEOUT)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -365,3 +366,59 @@ def test_the_sb3_adapter_checks_actions_as_the_envs_do(actions, match):
     venv.step_async(np.zeros((2, 1), dtype=np.float32))  # a good action still steps
     venv.step_wait()
     venv.close()
+
+
+def _processes_with(marker: str) -> list[int]:
+    """PIDs of the live processes whose environment holds ``marker``."""
+    found = []
+    for proc in Path("/proc").iterdir():
+        if not proc.name.isdigit() or int(proc.name) == os.getpid():
+            continue
+        try:
+            if marker.encode() in (proc / "environ").read_bytes():
+                status = (proc / "status").read_text()
+                if "State:\tZ" not in status:
+                    found.append(int(proc.name))
+                else:
+                    found.append(-int(proc.name))  # a zombie: defunct
+        except OSError:
+            continue
+    return found
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads /proc to find leftover processes")
+@pytest.mark.parametrize("command", ["oracle", "evaluate"])
+def test_sigint_during_oracle_planning_exits_at_once_without_traceback_or_leftovers(tmp_path, command):
+    """The audit: one try of three did not exit in 120 s, the others printed KeyboardInterrupt
+    tracebacks and left defunct helpers. Ctrl-C during planning now stops the pool."""
+    marker = f"ROVER_SOIL_SIGINT_TEST={os.getpid()}-{command}"
+    key, value = marker.split("=")
+    args = ["--scenarios", "40", "--seed", "7", "--no-progress", "--out", str(tmp_path / "out")]
+    if command == "evaluate":
+        args += ["--controllers", "passive", "oracle", "--suspension", "damped"]
+    else:
+        args += ["--workers", "2"]
+    env = {**os.environ, key: value, "ROVER_SOIL_CACHE_DIR": str(tmp_path / "cache"), "PYTHONPATH": str(ROOT)}
+    child = subprocess.Popen(
+        [sys.executable, "-m", "agents.cli", command, *args],
+        cwd=tmp_path,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 120
+    while len([p for p in _processes_with(marker) if p > 0]) < 3 and time.monotonic() < deadline:
+        time.sleep(0.2)  # the parent, the forkserver and at least one worker: planning has started
+    assert child.poll() is None, child.communicate()
+    time.sleep(1.0)
+    sent = time.monotonic()
+    child.send_signal(signal.SIGINT)
+    out, err = child.communicate(timeout=60)
+    waited = time.monotonic() - sent
+    assert child.returncode == 130, err[-2000:]
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err[-2000:]
+    assert err.strip().splitlines()[-1] == "interrupted"
+    assert waited < 2.0, f"exited {waited:.2f} s after SIGINT"
+    time.sleep(0.5)
+    assert _processes_with(marker) == [], "helpers left alive or defunct"
