@@ -146,16 +146,8 @@ def test_best_model_is_saved_with_its_normalisation(tmp_path):
     from agents.loading import load_normalization
     from agents.train import train
 
-    run = train(
-        "ppo",
-        _tiny_ppo(tmp_path),
-        timesteps=256,
-        out=tmp_path / "run",
-        eval_freq=64,
-        eval_episodes=2,
-        checkpoint_freq=64,
-        progress_bar=False,
-    )
+    every_64 = {"eval_freq": 64, "eval_episodes": 2, "checkpoint_freq": 64, "progress_bar": False}
+    run = train("ppo", _tiny_ppo(tmp_path), timesteps=256, out=tmp_path / "run", **every_64)
     best = run / "best"
     assert (best / "best_model.zip").is_file() and (best / "vecnormalize.npz").is_file()
     with np.load(run / "evaluations.npz") as ev:

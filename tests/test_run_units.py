@@ -139,23 +139,16 @@ def test_a_killed_resume_never_goes_back_further_than_the_state_it_resumed(tmp_p
         "      progress_bar=False, extra_callbacks=[At(steps, sig)])\n"
     )
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    first = subprocess.run(
-        [sys.executable, "-c", code, str(config), str(run), "96", "SIGINT", "new"],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+
+    def session(*args: str) -> subprocess.CompletedProcess:
+        cmd = [sys.executable, "-c", code, str(config), str(run), *args]
+        return subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
+
+    first = session("96", "SIGINT", "new")
     assert first.returncode == 0, first.stderr[-3000:]
     assert yaml.safe_load((run / "config.yml").read_text())["total_timesteps"] == 96  # independent: 3 rollouts
     assert latest_checkpoint(run).name == "64"
-    second = subprocess.run(
-        [sys.executable, "-c", code, str(config), str(run), "112", "SIGKILL", "resume"],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+    second = session("112", "SIGKILL", "resume")
     assert second.returncode == -signal.SIGKILL, second.stderr[-3000:]
     assert json.loads((run / "status.json").read_text())["state"] == "running"
     assert latest_checkpoint(run).name == "96"  # the state the killed resume started from
