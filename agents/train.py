@@ -39,6 +39,7 @@ import numpy as np
 from rover_soil_env.envs.config import EnvConfig
 from rover_soil_env.envs.spec import ENV_ID, observation_signature
 from rover_soil_env.extras import BAD_INPUT
+from rover_soil_env.files import short
 
 from .config import ConfigError, TrainConfig, algo_class, apply_wrappers, load_train_config
 
@@ -254,12 +255,20 @@ def train(
             )
         previous = read_run_config(source)
         trained_with = previous.get("algo")
+        if trained_with not in ("ppo", "sac"):
+            raise ConfigError(
+                f"--resume {resume}: {source / 'config.yml'}: algo is {short(trained_with)}, not ppo or sac"
+            )
         if algo is None:
             algo = trained_with
         elif trained_with != algo:
             raise ConfigError(
                 f"--resume {resume}: --algo {algo!r} conflicts with the run, which was trained with {trained_with!r} "
                 f"({source / 'config.yml'}); omit --algo to resume it with {trained_with!r}"
+            )
+        if config is None and not isinstance(previous.get("config_file"), str):
+            raise ConfigError(
+                f"--resume {resume}: {source / 'config.yml'} names no config_file (a string); give --config"
             )
         config = config or previous["config_file"]
     # the evaluation settings come back from the run, so its history stays one series

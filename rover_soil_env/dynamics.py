@@ -70,6 +70,9 @@ __all__ = [
 
 #: Surface gravity presets [m/s^2].
 GRAVITY: dict[str, float] = {"mars": 3.71, "moon": 1.62, "earth": 9.81}
+#: Accepted masses m_s, m_us [kg]: a gram to a thousand tonnes. Tiny masses made the reduced
+#: mass underflow to 0 (a ZeroDivisionError instead of an error naming the mass).
+MASS_RANGE: tuple[float, float] = (1e-3, 1e6)
 #: Accepted gravity [m/s^2]: from Deimos (0.003) to Jupiter's cloud tops (24.8), with margin.
 GRAVITY_RANGE: tuple[float, float] = (1e-3, 100.0)
 #: Fastest suspension rate the integrator supports [1/s] (:attr:`RoverParameters.fastest_rate`).
@@ -175,8 +178,8 @@ class RoverParameters:
                 raise ValueError(f"gravity preset must be one of {sorted(GRAVITY)}, got {self.gravity!r}")
             object.__setattr__(self, "gravity", GRAVITY[self.gravity.lower()])
         vals = {
-            "m_s": _check("m_s", self.m_s, 0.0, unit="kg"),
-            "m_us": _check("m_us", self.m_us, 0.0, unit="kg"),
+            "m_s": _check("m_s", self.m_s, MASS_RANGE[0], MASS_RANGE[1], low_open=False, unit="kg"),
+            "m_us": _check("m_us", self.m_us, MASS_RANGE[0], MASS_RANGE[1], low_open=False, unit="kg"),
             "k_s": _check("k_s", self.k_s, 0.0, unit="N/m"),
             "c_s": _check("c_s", self.c_s, 0.0, low_open=False, unit="N s/m"),
             "radius": _check("radius", self.radius, 0.0, unit="m"),

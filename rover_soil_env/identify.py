@@ -132,6 +132,9 @@ _DIAMETER_RE = re.compile(r"plate_(\d+(?:\.\d+)?)\s*mm", re.IGNORECASE)
 PLATE_DIAMETER_RANGE = (0.005, 2.0)
 #: Largest sinkage accepted in a plate test [m]: tests stop at a few cm to dm of sinkage.
 PLATE_SINKAGE_MAX = 1.0
+#: Wheel radius and width accepted by ``--predict-wheel`` [m] (rover wheels are 0.05-1 m; the
+#: sinkage grid has radius / 0.5 mm points, so a radius of 1e6 m asked for 15 GB).
+WHEEL_SIZE_RANGE = (0.005, 5.0)
 #: Largest plate-test CSV read [bytes]: a test of 10^5 rows is about 4 MB.
 PLATE_CSV_MAX_BYTES = 16 * 2**20
 
@@ -1253,8 +1256,12 @@ def identify(
     result = Identification(tests, fits, cv, warnings, settings)
     if wheel is not None:
         radius, width = (float(v) for v in wheel)
-        if not (radius > 0 and width > 0):
-            raise ValueError(f"--predict-wheel RADIUS WIDTH must be > 0 m, got {radius!r} {width!r}")
+        lo, hi = WHEEL_SIZE_RANGE
+        if not (lo <= radius <= hi and lo <= width <= hi):
+            hint = "; in mm? give metres" if radius > hi or width > hi else ""
+            raise ValueError(
+                f"--predict-wheel RADIUS WIDTH must each be in [{lo:g}, {hi:g}] m, got {radius!r} {width!r}{hint}"
+            )
         z = np.linspace(0.0, radius, int(round(radius / 0.0005)) + 1) if wheel_sinkage is None else wheel_sinkage
         for m, boot in fits.items():
             try:

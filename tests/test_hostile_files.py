@@ -422,3 +422,47 @@ def test_sigint_during_oracle_planning_exits_at_once_without_traceback_or_leftov
     assert waited < 2.0, f"exited {waited:.2f} s after SIGINT"
     time.sleep(0.5)
     assert _processes_with(marker) == [], "helpers left alive or defunct"
+
+
+def test_masses_whose_product_underflows_are_refused_by_name():
+    from rover_soil_env.dynamics import RoverParameters
+
+    for kwargs, name in (({"m_s": 1e-200, "m_us": 1e-200}, "m_s"), ({"m_us": 1e-300}, "m_us"), ({"m_s": 1e12}, "m_s")):
+        with pytest.raises(ValueError, match=rf"{name} must be in \[0.001, 1e\+06\] kg"):
+            RoverParameters(**kwargs)
+
+
+def test_identify_refuses_a_huge_wheel_and_a_file_as_out_before_the_fit(tmp_path, capsys):
+    from agents.identify import main
+
+    plates = [str(p) for p in sorted(PLATES.glob("plate_*.csv"))]
+    start = time.perf_counter()
+    assert main([*plates, "--predict-wheel", "1e6", "1e6", "--out", str(tmp_path / "o"), "--no-plots"]) == 2
+    assert "--predict-wheel RADIUS WIDTH must each be in [0.005, 5] m" in capsys.readouterr().err
+    taken = tmp_path / "a-file"
+    taken.write_text("x")
+    assert main([*plates, "--out", str(taken), "--no-plots"]) == 2
+    assert f"--out {taken}: exists and is not a folder" in capsys.readouterr().err
+    assert time.perf_counter() - start < 10  # refused before the fit (about 20 s)
+
+
+@pytest.mark.parametrize(
+    "edit, match",
+    [
+        (lambda doc: {k: v for k, v in doc.items() if k != "config_file"}, "names no config_file"),
+        (lambda doc: {**doc, "algo": ["x"] * 5000}, r"algo is \['x', 'x'"),
+        (lambda doc: [doc], "expected a mapping at the top level"),
+    ],
+)
+def test_resume_of_a_bad_run_config_is_one_error_naming_the_file(tmp_path, edit, match):
+    import yaml
+
+    from agents.config import ConfigError
+    from agents.train import train
+
+    run = _policy_copy(tmp_path)
+    doc = yaml.safe_load((run / "config.yml").read_text())
+    (run / "config.yml").write_text(yaml.safe_dump(edit(doc)))
+    with pytest.raises((ConfigError, ValueError), match=match) as info:
+        train(None, None, resume=run, progress_bar=False)
+    assert len(str(info.value)) < SHORT

@@ -50,6 +50,7 @@ def ranges_markdown() -> str:
     """The accepted ranges of the inputs that bound the integrator's work and keep values finite."""
     from ..dynamics import (
         GRAVITY_RANGE,
+        MASS_RANGE,
         MAX_SIMULATE_RK_STEPS,
         MAX_SIMULATE_SAMPLES,
         MAX_SUSPENSION_RATE,
@@ -61,6 +62,7 @@ def ranges_markdown() -> str:
 
     rover = RoverParameters()
     rows = [
+        ("masses m_s, m_us", f"[{MASS_RANGE[0]:g}, {MASS_RANGE[1]:g}] kg", "a gram to a thousand tonnes"),
         (
             "gravity",
             f"[{GRAVITY_RANGE[0]:g}, {GRAVITY_RANGE[1]:g}] m/s^2, and at most stroke_max k_s / m_s",
