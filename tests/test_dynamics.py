@@ -38,8 +38,8 @@ def test_default_rover_is_documented_mer_class():
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"m_s": -1.0}, r"m_s must be in \(0"),
-        ({"m_us": 0.0}, r"m_us must be in \(0"),
+        ({"m_s": -1.0}, r"m_s must be in \[0.001, 1e\+06\] kg"),
+        ({"m_us": 0.0}, r"m_us must be in \[0.001, 1e\+06\] kg"),
         ({"k_s": float("nan")}, "k_s must be in"),
         ({"c_s": -1.0}, r"c_s must be in \[0"),
         ({"radius": 0.0}, "radius must be in"),

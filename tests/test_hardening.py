@@ -143,7 +143,7 @@ def test_shipped_policies_verify_their_checksums(tmp_path):
 @pytest.mark.parametrize(
     ("kwargs", "name"),
     [
-        ({"rover": {"m_us": 1e-9}}, "fastest rate"),
+        ({"rover": {"m_us": 1e-9}}, "m_us must be in"),  # below the mass range (issue 20)
         ({"rover": {"k_s": 1e20}}, "fastest rate"),
         ({"damping_ratio": 1e7}, "damping_ratio"),
         ({"damping_ratio": 1e152}, "damping_ratio"),
