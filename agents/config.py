@@ -31,7 +31,7 @@ from pathlib import Path
 from typing import Any
 
 from rover_soil_env.envs.spec import ENV_ID
-from rover_soil_env.files import FileFormatError, parse_yaml, read_text
+from rover_soil_env.files import FileFormatError, parse_yaml, read_text, short
 
 from .schema import HYPERPARAMETERS, NORMALIZE, POLICY_KWARGS, Rule, check_mapping, check_net_arch, check_value
 
@@ -293,12 +293,6 @@ def known_wrapper_names(key: str) -> list[str]:
     return [f"{module}.{cls}" for module, classes in KNOWN_WRAPPERS[key].items() for cls in classes]
 
 
-def _short(value: object, limit: int = 80) -> str:
-    """``repr``-free text of an echoed value, cut to ``limit`` characters."""
-    text = str(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
-
-
 def resolve_wrappers(value: Any, path: str | Path, key: str) -> list[WrapperSpec]:
     """The classes of a zoo ``env_wrapper`` / ``vec_env_wrapper`` value (``key``), checked.
 
@@ -326,7 +320,7 @@ def resolve_wrappers(value: Any, path: str | Path, key: str) -> list[WrapperSpec
         known = class_name in KNOWN_WRAPPERS[key].get(module_name, ())
         if not known and os.environ.get(TRUST_WRAPPER_MODULES_ENV) != "1":
             raise ConfigError(
-                f"{path}: key {key!r}: {_short(name)} is not a known wrapper, and only known wrappers are "
+                f"{path}: key {key!r}: {short(name)} is not a known wrapper, and only known wrappers are "
                 f"imported (importing a module runs its code); known: {', '.join(known_wrapper_names(key))}; "
                 f"set {TRUST_WRAPPER_MODULES_ENV}=1 to import a module you trust"
             )

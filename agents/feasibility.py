@@ -52,6 +52,7 @@ import numpy as np
 from rover_soil_env.envs.config import EnvConfig, Scenarios
 from rover_soil_env.files import FileFormatError, check_zip, load_json, short
 
+from .loading import atomic_save, atomic_write_text
 from .oracle import OraclePlan, OracleSettings, available_workers, plan_scenarios
 
 #: The two suspension settings of the evaluation: env arguments of each.
@@ -272,12 +273,8 @@ def save_labels(labels: Labels, out: Path, name: str) -> tuple[Path, Path]:
     jpath, npath = out / f"{name}.json", out / f"{name}.npz"
     arrays: dict[str, Any] = {f: np.asarray(x) for f, x in zip(Scenarios._fields, labels.scenarios)}
     arrays["actions"] = labels.actions.astype(np.float32)
-    tmp = out / f".{name}.{os.getpid()}.tmp"
-    with tmp.open("wb") as fh:
-        np.savez_compressed(fh, **arrays)
-    tmp.replace(npath)
-    tmp.write_text(json.dumps(doc, indent=1, allow_nan=True) + "\n")
-    tmp.replace(jpath)  # the json last: it is what makes a label set visible
+    atomic_save(npath, lambda tmp: np.savez_compressed(tmp, **arrays))
+    atomic_write_text(jpath, json.dumps(doc, indent=1, allow_nan=True) + "\n")  # last: it makes the set visible
     return jpath, npath
 
 

@@ -24,7 +24,7 @@ from pathlib import Path
 
 from rover_soil_env.dynamics import RoverParameters
 from rover_soil_env.extras import MissingExtraError, bad_input, require
-from rover_soil_env.identify import MODELS, WHEEL_SIZE_RANGE, identify, read_plate_tests, write_outputs
+from rover_soil_env.identify import MODELS, check_wheel_size, identify, read_plate_tests, write_outputs
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -103,12 +103,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         out = Path(args.out)
         if out.exists() and not out.is_dir():  # before the fit, not after it
             raise ValueError(f"--out {out}: exists and is not a folder")
-        if args.predict_wheel:
-            lo, hi = WHEEL_SIZE_RANGE
-            if not all(lo <= v <= hi for v in args.predict_wheel):
-                raise ValueError(
-                    f"--predict-wheel RADIUS WIDTH must each be in [{lo:g}, {hi:g}] m, got {args.predict_wheel}"
-                )
+        if args.predict_wheel:  # before the fit, not after it
+            check_wheel_size(*args.predict_wheel)
         tests = read_plate_tests(args.csv, args.diameter)
         for t in tests:
             if t.diameter_source.startswith("file name"):

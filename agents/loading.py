@@ -41,7 +41,7 @@ import numpy as np
 
 from rover_soil_env.envs.config import EnvConfig
 from rover_soil_env.envs.rover_soil_drop import env_spaces
-from rover_soil_env.envs.spec import check_observation_signature, observation_signature
+from rover_soil_env.envs.spec import ENV_ID, check_observation_signature, observation_signature
 from rover_soil_env.files import FileFormatError, check_zip, parse_json, parse_yaml, read_text, short
 
 __all__ = [
@@ -591,8 +591,6 @@ def model_path(run: Path) -> Path:
         ValueError: none of these, or several ``*.zip`` and neither of the first two (naming them
             and the rule).
     """
-    from rover_soil_env.envs.spec import ENV_ID
-
     for name in ("model.zip", f"{ENV_ID}.zip"):
         if (run / name).is_file():
             return run / name

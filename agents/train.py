@@ -231,7 +231,7 @@ def train(
     from stable_baselines3.common.vec_env import unwrap_vec_normalize
 
     from . import runs
-    from .loading import load_model, load_normalization, read_run_config
+    from .loading import ALGOS, load_model, load_normalization, read_run_config
 
     for name, value, low in (
         ("--eval-freq", DEFAULT_EVAL_FREQ if eval_freq is None else eval_freq, 1),
@@ -255,7 +255,7 @@ def train(
             )
         previous = read_run_config(source)
         trained_with = previous.get("algo")
-        if trained_with not in ("ppo", "sac"):
+        if trained_with not in ALGOS:
             raise ConfigError(
                 f"--resume {resume}: {source / 'config.yml'}: algo is {short(trained_with)}, not ppo or sac"
             )

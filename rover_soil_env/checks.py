@@ -24,8 +24,11 @@ def check_real(name: str, value: Any) -> float:
     if isinstance(value, np.ndarray) and value.ndim == 0:
         value = value[()]
     if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.integer | np.floating):
-        shown = repr(value) if len(repr(value)) <= 80 else repr(value)[:77] + "..."
-        raise ParameterTypeError(f"{name} must be a real number, got {type(value).__name__} {shown}{_yaml_hint(value)}")
+        from .files import short
+
+        raise ParameterTypeError(
+            f"{name} must be a real number, got {type(value).__name__} {short(value, 80)}{_yaml_hint(value)}"
+        )
     return float(value)
 
 

@@ -83,6 +83,7 @@ __all__ = [
     "read_plate_csv",
     "read_plate_tests",
     "check_tests",
+    "check_wheel_size",
     "ModelFit",
     "Bootstrap",
     "CrossValidation",
@@ -137,6 +138,18 @@ PLATE_SINKAGE_MAX = 1.0
 WHEEL_SIZE_RANGE = (0.005, 5.0)
 #: Largest plate-test CSV read [bytes]: a test of 10^5 rows is about 4 MB.
 PLATE_CSV_MAX_BYTES = 16 * 2**20
+
+
+def check_wheel_size(radius: float, width: float) -> tuple[float, float]:
+    """The wheel of ``--predict-wheel`` as floats [m], each within :data:`WHEEL_SIZE_RANGE`, else ``ValueError``."""
+    radius, width = float(radius), float(width)
+    lo, hi = WHEEL_SIZE_RANGE
+    if not (lo <= radius <= hi and lo <= width <= hi):
+        hint = "; in mm? give metres" if radius > hi or width > hi else ""
+        raise ValueError(
+            f"--predict-wheel RADIUS WIDTH must each be in [{lo:g}, {hi:g}] m, got {radius!r} {width!r}{hint}"
+        )
+    return radius, width
 
 
 class PlateDataError(ValueError):
@@ -1255,13 +1268,7 @@ def identify(
     }
     result = Identification(tests, fits, cv, warnings, settings)
     if wheel is not None:
-        radius, width = (float(v) for v in wheel)
-        lo, hi = WHEEL_SIZE_RANGE
-        if not (lo <= radius <= hi and lo <= width <= hi):
-            hint = "; in mm? give metres" if radius > hi or width > hi else ""
-            raise ValueError(
-                f"--predict-wheel RADIUS WIDTH must each be in [{lo:g}, {hi:g}] m, got {radius!r} {width!r}{hint}"
-            )
+        radius, width = check_wheel_size(*wheel)
         z = np.linspace(0.0, radius, int(round(radius / 0.0005)) + 1) if wheel_sinkage is None else wheel_sinkage
         for m, boot in fits.items():
             try:

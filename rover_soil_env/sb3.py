@@ -21,7 +21,6 @@ import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices
 
-from .envs.rover_soil_drop import real_array
 from .envs.spec import DEFAULT_MAX_EPISODE_STEPS
 from .envs.vector import RoverSoilDropVectorEnv
 
@@ -57,12 +56,9 @@ class RoverSoilVecEnv(VecEnv):
         return [seed] * self.num_envs
 
     def step_async(self, actions: np.ndarray) -> None:
-        # checked as the envs check them (real numbers, shape (num_envs, 1) or (num_envs,), finite
-        # in the step): no silent cast of bools, complex numbers or strings
-        a = real_array("actions", actions)
-        if a.shape not in ((self.num_envs, 1), (self.num_envs,)):
-            raise ValueError(f"actions must have shape ({self.num_envs}, 1), got {a.shape}")
-        self._actions = a.reshape(self.num_envs, 1)
+        # kept as given: the vector env's step checks them (real numbers, shape, finite) as for
+        # any caller, so bools, complex numbers and strings are refused, never cast
+        self._actions = actions
 
     def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
         obs, reward, terminated, truncated, success, final_obs = self.venv.step_same_step_lean(self._actions)
