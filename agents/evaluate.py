@@ -42,6 +42,7 @@ import csv
 import math
 import sys
 from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import Future, ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -73,6 +74,7 @@ from .feasibility import (
     save_labels,
 )
 from .oracle import OracleSettings
+from .processes import available_workers, process_pool, stop_pool
 from .scores import bootstrap_interval, normalized_scores, sample_mean, score_summary
 
 BODY_ACCELERATION = observation_index("body_acceleration")
@@ -655,23 +657,42 @@ def evaluate(
         raise ValueError(f"--out {out}: exists and is not a folder")
     if looks_like_run(out) and not force:
         raise ValueError(f"--out {out}: already holds results or a run; pass --force to overwrite its results")
-    results = [
-        run_evaluation(
-            controllers,
-            scenarios,
-            seed,
-            project_config,
-            showcase,
-            progress,
-            trust_pickle,
-            env_kwargs=env_kwargs,
-            soil=soil,
-            suspension=name,
-        )
-        for name in suspensions
-    ]
-    out.mkdir(parents=True, exist_ok=True)
-    _write(out, results)
+    # The figures (half of the main job's time on one core) are drawn by a pool that imports
+    # matplotlib while the first setting is evaluated, and draws each setting's figures while the
+    # next one is evaluated; on one core they are drawn here, after the evaluation.
+    pool = figure_pool() if available_workers() > 1 else None
+    figures: list[Future[Path]] = []
+    results: list[Evaluation] = []
+    try:
+        for name in suspensions:
+            ev = run_evaluation(
+                controllers,
+                scenarios,
+                seed,
+                project_config,
+                showcase,
+                progress,
+                trust_pickle,
+                env_kwargs=env_kwargs,
+                soil=soil,
+                suspension=name,
+            )
+            results.append(ev)
+            out.mkdir(parents=True, exist_ok=True)
+            if pool is not None:
+                figures += [pool.submit(draw, **kwargs) for draw, kwargs in figure_jobs(out, ev)]
+        _write(out, results)
+        if pool is None:
+            for draw, kwargs in (job for ev in results for job in figure_jobs(out, ev)):
+                draw(**kwargs)
+        for future in figures:
+            future.result()
+    except BaseException:  # Ctrl-C or a failure: stop the figure workers now
+        if pool is not None:
+            stop_pool(pool)
+        raise
+    if pool is not None:
+        pool.shutdown(wait=True)
     return {ev.suspension: ev.summary for ev in results}
 
 
@@ -777,8 +798,7 @@ def per_scenario_rows(ev: Evaluation) -> list[dict[str, Any]]:
 
 
 def _write(out: Path, results: Sequence[Evaluation]) -> None:
-    from .plots import success_vs_soil, timeseries
-
+    """The tables: ``results.md``, ``results.csv`` and ``per_scenario.csv``."""
     (out / "results.md").write_text(report_markdown(results))
     with (out / "results.csv").open("w", newline="") as fh:
         w = csv.writer(fh)
@@ -791,23 +811,48 @@ def _write(out: Path, results: Sequence[Evaluation]) -> None:
         dw.writeheader()
         for ev in results:
             dw.writerows(per_scenario_rows(ev))
-    for ev in results:
-        scen, seed, showcase = ev.scenarios, ev.seed, ev.showcase
-        title = f"RoverSoilDrop-v0 evaluation ({ev.suspension}), {len(scen)} scenarios, seed {seed}"
-        success_vs_soil(
-            {name: [r.success for r in res] for name, res in ev.per_scenario.items()},
-            scen,
-            out / f"success_vs_soil_{ev.suspension}.png",
-            title=f"Success rate against soil and drop height: {title}",
-        )
-        pullout = {name: res[showcase].time if res[showcase].success else None for name, res in ev.per_scenario.items()}
-        timeseries(
-            ev.traces,
-            scen[showcase],
-            out / f"timeseries_{ev.suspension}.png",
-            pullout,
-            title=f"Scenario {showcase} of the {title}",
-        )
+
+
+def figure_jobs(out: Path, ev: Evaluation) -> list[tuple[Callable[..., Path], dict[str, Any]]]:
+    """The figures of one setting as ``(function of agents.plots, keyword arguments)``: plain data,
+    so a worker process can draw them (``success_vs_soil_<setting>.png``, ``timeseries_<setting>.png``)."""
+    from .plots import success_vs_soil, timeseries
+
+    scen, showcase = list(ev.scenarios), ev.showcase
+    title = f"RoverSoilDrop-v0 evaluation ({ev.suspension}), {len(scen)} scenarios, seed {ev.seed}"
+    pullout = {name: res[showcase].time if res[showcase].success else None for name, res in ev.per_scenario.items()}
+    return [
+        (
+            success_vs_soil,
+            {
+                "successes": {name: [r.success for r in res] for name, res in ev.per_scenario.items()},
+                "scenarios": scen,
+                "out": out / f"success_vs_soil_{ev.suspension}.png",
+                "title": f"Success rate against soil and drop height: {title}",
+            },
+        ),
+        (
+            timeseries,
+            {
+                "traces": ev.traces,
+                "scenario": scen[showcase],
+                "out": out / f"timeseries_{ev.suspension}.png",
+                "pullout": pullout,
+                "title": f"Scenario {showcase} of the {title}",
+            },
+        ),
+    ]
+
+
+def figure_pool() -> ProcessPoolExecutor:
+    """Two workers that draw figures; both start now and import matplotlib and load its fonts
+    (the executor would start them only when the first figure is submitted)."""
+    from .plots import warm_up
+
+    pool = process_pool(2)
+    for _ in range(2):
+        pool.submit(warm_up)
+    return pool
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -53,7 +53,8 @@ from rover_soil_env.envs.config import EnvConfig, Scenarios
 from rover_soil_env.files import FileFormatError, check_zip, load_json, short
 
 from .loading import atomic_save, atomic_write_text
-from .oracle import OraclePlan, OracleSettings, available_workers, plan_scenarios
+from .oracle import OraclePlan, OracleSettings, plan_scenarios
+from .processes import available_workers
 
 #: The two suspension settings of the evaluation: env arguments of each.
 SUSPENSIONS: dict[str, dict[str, Any]] = {

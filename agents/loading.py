@@ -53,6 +53,7 @@ __all__ = [
     "atomic_write_bytes",
     "atomic_write_text",
     "check_evaluable",
+    "load_inference_policy",
     "load_model",
     "load_normalization",
     "read_run_config",
@@ -504,36 +505,12 @@ def _custom_objects(
     return {k: replacements[k] for k in serialized}
 
 
-def load_model(
-    algo: str,
-    run: str | Path,
-    cfg: EnvConfig,
-    *,
-    trust_pickle: bool = False,
-    env: Any = None,
-    observation_space: Any = None,
-    **load_kwargs: Any,
-) -> Any:
-    """Load ``run/model.zip`` (or an RL-Zoo ``<env>.zip``) as ``algo`` without unpickling anything.
-
-    Args:
-        algo: ``"ppo"`` or ``"sac"``; the archive's policy class must match it.
-        run: The run folder.
-        cfg: The env configuration the policy will act in (spaces and observation spec).
-        trust_pickle: Let SB3 unpickle entries this loader cannot rebuild (warns).
-        env: Passed to ``Algorithm.load`` (for resuming training).
-        observation_space: The observation space the model must have, when wrappers of the
-            training config (``frame_stack``, an observation wrapper) change the env's.
-        **load_kwargs: More arguments of ``Algorithm.load`` (``device``, ``tensorboard_log``...).
-
-    Raises:
-        ValueError: a missing or corrupt archive, another algorithm, other spaces or observation
-            spec (each naming the file and the difference); :class:`UnsafeFileError` for
-            entries that would need unpickling.
-    """
+def _read_archive(
+    algo: str, run: Path, cfg: EnvConfig, trust_pickle: bool, observation_space: Any
+) -> tuple[Path, dict[str, Any], dict[str, Any]]:
+    """Check ``run``'s model archive against ``algo`` and ``cfg``; its path, ``data`` entry and custom objects."""
     from .config import algo_class
 
-    run = Path(run)
     path = model_path(run)
     entries = check_zip(path, "model archive", max_bytes=MODEL_MAX_BYTES, max_entry_bytes=MODEL_ENTRY_MAX_BYTES)
     if "data" not in entries:
@@ -567,18 +544,110 @@ def load_model(
     if run_config and not run_config.get("zoo"):  # an RL-Zoo run stores no observation spec: spaces only
         check_observation_signature(run_config.get("observation_spec"), cfg.privileged, source=str(run))
     if trust_pickle:
-        warnings.warn(f"loading {path} with trust_pickle=True: pickled entries run code from the file", stacklevel=2)
-        custom: dict[str, Any] = {}
+        warnings.warn(f"loading {path} with trust_pickle=True: pickled entries run code from the file", stacklevel=3)
         try:
-            custom = _custom_objects(algo, data, cfg, run_config, obs_space)
+            return path, data, _custom_objects(algo, data, cfg, run_config, obs_space)
         except UnsafeFileError:
-            custom = {}
-    else:
-        custom = _custom_objects(algo, data, cfg, run_config, obs_space)
+            return path, data, {}
+    return path, data, _custom_objects(algo, data, cfg, run_config, obs_space)
+
+
+def load_model(
+    algo: str,
+    run: str | Path,
+    cfg: EnvConfig,
+    *,
+    trust_pickle: bool = False,
+    env: Any = None,
+    observation_space: Any = None,
+    **load_kwargs: Any,
+) -> Any:
+    """Load ``run/model.zip`` (or an RL-Zoo ``<env>.zip``) as ``algo`` without unpickling anything.
+
+    The whole algorithm, optimizers included, as training resumes it; :func:`load_inference_policy`
+    builds only the policy network, to act.
+
+    Args:
+        algo: ``"ppo"`` or ``"sac"``; the archive's policy class must match it.
+        run: The run folder.
+        cfg: The env configuration the policy will act in (spaces and observation spec).
+        trust_pickle: Let SB3 unpickle entries this loader cannot rebuild (warns).
+        env: Passed to ``Algorithm.load`` (for resuming training).
+        observation_space: The observation space the model must have, when wrappers of the
+            training config (``frame_stack``, an observation wrapper) change the env's.
+        **load_kwargs: More arguments of ``Algorithm.load`` (``device``, ``tensorboard_log``...).
+
+    Raises:
+        ValueError: a missing or corrupt archive, another algorithm, other spaces or observation
+            spec (each naming the file and the difference); :class:`UnsafeFileError` for
+            entries that would need unpickling.
+    """
+    from .config import algo_class
+
+    path, _, custom = _read_archive(algo, Path(run), cfg, trust_pickle, observation_space)
     try:
         return algo_class(algo).load(path, env=env, custom_objects=custom, **load_kwargs)
     except (RuntimeError, KeyError, ValueError, zipfile.BadZipFile) as exc:
         raise ValueError(f"{path}: cannot load the weights ({type(exc).__name__}: {exc})") from None
+
+
+class _NoOptimizer:
+    """Stands in for the optimizers of a policy built only to act (it never trains).
+
+    Any ``torch.optim`` optimizer imports ``torch._dynamo`` when it is built (2-4 s on a 2-core
+    machine, a fifth of the main job), and acting needs none.
+    """
+
+    def __init__(self, params: Any, **kwargs: Any) -> None:
+        del params, kwargs
+
+    def zero_grad(self, set_to_none: bool = True) -> None:
+        raise RuntimeError("a policy loaded by load_inference_policy cannot train; use load_model")
+
+    step = zero_grad
+
+
+def load_inference_policy(algo: str, run: str | Path, cfg: EnvConfig, *, trust_pickle: bool = False) -> Any:
+    """The SB3 policy of ``run/model.zip``, built to act: the same checks and weights as
+    :func:`load_model`, without the algorithm around it or its optimizers.
+
+    The policy class is SB3's own (``MlpPolicy`` of ``algo``), built with the run's
+    ``policy_kwargs`` and ``use_sde`` exactly as SB3 builds it, then given the archive's
+    ``policy`` weights (``torch.load(weights_only=True)``, by SB3's ``load_from_zip_file``) with a
+    strict ``load_state_dict``; :func:`~agents.loading.Policy.predict` then gives the same
+    actions as ``load_model(...).predict``. Where the policy's settings exist only as a pickle
+    (``trust_pickle=True`` with entries this loader cannot rebuild), it falls back to
+    ``load_model(...).policy``.
+
+    Returns:
+        A ``stable_baselines3`` ``BasePolicy`` in evaluation mode on the CPU.
+
+    Raises:
+        ValueError, UnsafeFileError: as :func:`load_model`, and ``ValueError`` naming the file
+        when the weights do not fit the policy.
+    """
+    from stable_baselines3.common.save_util import load_from_zip_file
+
+    from .config import algo_class
+
+    path, data, custom = _read_archive(algo, Path(run), cfg, trust_pickle, None)
+    stored_kwargs = data.get("policy_kwargs", {})
+    policy_kwargs = custom.get("policy_kwargs", stored_kwargs)
+    if not isinstance(policy_kwargs, dict) or ":serialized:" in policy_kwargs:
+        return load_model(algo, run, cfg, trust_pickle=trust_pickle, device="cpu").policy
+    cls = algo_class(algo).policy_aliases["MlpPolicy"]
+    obs_space, act_space = env_spaces(cfg)
+    kwargs = {**policy_kwargs, "use_sde": bool(data.get("use_sde", False)), "optimizer_class": _NoOptimizer}
+    try:
+        _, params, _ = load_from_zip_file(path, device="cpu", load_data=False)
+        policy = cls(obs_space, act_space, lambda _: 0.0, **kwargs)
+        if params is None or "policy" not in params:
+            raise KeyError("policy")
+        policy.load_state_dict(params["policy"])
+    except (RuntimeError, KeyError, TypeError, ValueError, zipfile.BadZipFile) as exc:
+        raise ValueError(f"{path}: cannot load the weights ({type(exc).__name__}: {short(exc)})") from None
+    policy.set_training_mode(False)
+    return policy
 
 
 def model_path(run: Path) -> Path:
@@ -624,7 +693,8 @@ def shipped_policies() -> tuple[str, ...]:
 
 @dataclass
 class Policy:
-    """A trained policy ready to act: the SB3 model plus its frozen normalisation.
+    """A trained policy ready to act: the SB3 policy (``model``, built by :func:`load_inference_policy`)
+    plus its frozen normalisation.
 
     ``predict(obs)`` takes raw observations of the env, shape ``(n_obs,)`` or ``(N, n_obs)``,
     normalises them as in training and returns deterministic actions of shape ``(1,)`` or
@@ -756,7 +826,7 @@ def load_policy(name_or_dir: str | Path, algo: str | None = None, *, trust_pickl
             "the trained policy, so loading it is refused. A best/ of a run trained before best/ kept its "
             f"statistics lacks it: use the run folder or one of its checkpoints/<steps>/ (each has its {NORM_FILE})"
         )
-    model = load_model(algo, run, config, trust_pickle=trust_pickle, device="cpu")
+    model = load_inference_policy(algo, run, config, trust_pickle=trust_pickle)
     dim = int(model.observation_space.shape[0])
     stats = load_normalization(stats_dir, dim, trust_pickle=trust_pickle, required=wants_norm)
     if stats is not None and not stats.norm_obs:

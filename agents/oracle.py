@@ -32,9 +32,7 @@ scenario does not depend on which others share its batch or on the number of pro
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field, fields
 from typing import Any
 
@@ -47,6 +45,7 @@ from rover_soil_env.soil import SoilParameters
 
 from .controllers import CapacityPump, Passive, Pump
 from .episodes import EpisodeMetrics
+from .processes import available_workers, process_pool, stop_pool
 
 BODY_ACCELERATION = observation_index("body_acceleration")
 CONTACT = observation_index("contact")
@@ -543,11 +542,6 @@ def _plan_chunk(args: tuple[dict[str, Any], tuple[np.ndarray, ...], list[int], O
     return plan_batch(EnvConfig(**env_kwargs), Scenarios(*arrays), indices, settings)
 
 
-def available_workers() -> int:
-    """The cores this process may use (the default size of the planning pool)."""
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-
-
 def plan_scenarios(
     scenarios: Scenarios,
     env_kwargs: dict[str, Any] | None = None,
@@ -577,10 +571,7 @@ def plan_scenarios(
     if workers == 1:
         results = [_plan_chunk(j) for j in jobs]
     else:
-        import multiprocessing
-
-        ctx = multiprocessing.get_context("forkserver")
-        pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_ignore_sigint)
+        pool = process_pool(workers)
         try:
             futures: Iterable[list[OraclePlan]] = pool.map(_plan_chunk, jobs)
             if progress:
@@ -589,31 +580,7 @@ def plan_scenarios(
                 futures = tqdm(futures, total=len(jobs), desc="oracle", unit="chunk")
             results = list(futures)
         except BaseException:  # Ctrl-C (or a failed chunk): stop the workers now, not after their chunks
-            _stop_pool(pool)
+            stop_pool(pool)
             raise
         pool.shutdown(wait=True)
     return [p for chunk_plans in results for p in chunk_plans]
-
-
-def _ignore_sigint() -> None:
-    """Pool workers leave Ctrl-C to the parent, which stops them (no traceback from each worker)."""
-    import signal
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-#: How long the planner waits for its workers to end after being told to stop [s].
-STOP_TIMEOUT = 1.0
-
-
-def _stop_pool(pool: ProcessPoolExecutor) -> None:
-    """Cancel what is queued, terminate the workers, reap them (no defunct processes left)."""
-    processes = list(getattr(pool, "_processes", {}).values())  # the executor has no public handle
-    pool.shutdown(wait=False, cancel_futures=True)
-    for proc in processes:
-        proc.terminate()
-    for proc in processes:
-        proc.join(STOP_TIMEOUT)
-        if proc.is_alive():
-            proc.kill()
-            proc.join(STOP_TIMEOUT)

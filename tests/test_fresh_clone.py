@@ -197,6 +197,31 @@ def test_every_shipped_policy_loads_by_name(name):
     assert load_policy(POLICY_DIR / name).shipped  # by path too: its checksums are then required
 
 
+@pytest.mark.parametrize("name", SHIPPED)
+def test_the_policy_built_to_act_gives_the_full_models_actions(name):
+    """load_policy builds only SB3's policy network (no optimizer); its actions are those of the
+    whole algorithm that load_model (training's loader) returns, on normalised observations."""
+    from agents.loading import load_model
+
+    policy = load_policy(name)
+    full = load_model(policy.algo, policy.run_dir, policy.config, device="cpu")
+    assert type(policy.model) is type(full.policy)
+    obs = np.random.default_rng(7).normal(0.0, 2.0, size=(2000, full.observation_space.shape[0])).astype(np.float32)
+    expected, _ = full.predict(policy.normalization.normalize_obs(obs), deterministic=True)
+    np.testing.assert_allclose(policy.predict(obs), expected, rtol=0, atol=1e-6)
+    optimizer = policy.model.actor.optimizer if policy.algo == "sac" else policy.model.optimizer
+    with pytest.raises(RuntimeError, match="cannot train"):
+        optimizer.step()
+
+
+def test_loading_a_policy_to_act_does_not_import_the_compiler():
+    """Any torch optimizer imports torch._dynamo (2-4 s here, a fifth of the main job's time)."""
+    code = "import sys; from agents import load_policy; load_policy('ppo'); print('torch._dynamo' in sys.modules)"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.strip() == "False"
+
+
 # --------------------------------------------------------------------------------------
 # 5. the zoo's videos are written under the current directory, never into the package
 # --------------------------------------------------------------------------------------

@@ -407,9 +407,11 @@ def test_sigint_during_oracle_planning_exits_at_once_without_traceback_or_leftov
         stderr=subprocess.PIPE,
         text=True,
     )
+    # the parent, the forkserver and at least one planner (evaluate: and its two figure workers)
+    started = 5 if command == "evaluate" else 3
     deadline = time.monotonic() + 120
-    while len([p for p in _processes_with(marker) if p > 0]) < 3 and time.monotonic() < deadline:
-        time.sleep(0.2)  # the parent, the forkserver and at least one worker: planning has started
+    while len([p for p in _processes_with(marker) if p > 0]) < started and time.monotonic() < deadline:
+        time.sleep(0.2)
     assert child.poll() is None, child.communicate()
     time.sleep(1.0)
     sent = time.monotonic()
