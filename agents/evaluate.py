@@ -641,13 +641,23 @@ def evaluate(
     soil: Any = None,
     suspensions: Sequence[str] = tuple(SUSPENSIONS),
     env_kwargs: dict[str, Any] | None = None,
+    figure_workers: int = 1,
 ) -> dict[str, dict[str, dict[str, float]]]:
     """Run the evaluation; returns ``{suspension: {controller: metrics}}`` and writes the files into ``out``.
 
     ``out`` defaults to a new ``results/eval-<time>`` folder; an existing results or run folder
     is refused unless ``force``. ``env_kwargs`` are merged over the project config's and the
     setting's (a sweep trial evaluates on its own env setting; see :func:`suspension_for`).
+
+    ``figure_workers`` (1 or 2): with 2, two worker processes import matplotlib while the first
+    setting is evaluated and draw each setting's figures while the next one is evaluated (the
+    same files; ``rover-soil evaluate`` does this when it has two cores). They are
+    ``forkserver`` processes, which import the caller's main module: a script that passes 2
+    must guard its entry point with ``if __name__ == "__main__":``, as for any
+    ``multiprocessing`` code. With 1, the figures are drawn in this process after the evaluation.
     """
+    if figure_workers not in (1, 2):
+        raise ValueError(f"figure_workers must be 1 or 2, got {figure_workers!r}")
     from .runs import looks_like_run
 
     for name in suspensions:
@@ -657,10 +667,8 @@ def evaluate(
         raise ValueError(f"--out {out}: exists and is not a folder")
     if looks_like_run(out) and not force:
         raise ValueError(f"--out {out}: already holds results or a run; pass --force to overwrite its results")
-    # The figures (half of the main job's time on one core) are drawn by a pool that imports
-    # matplotlib while the first setting is evaluated, and draws each setting's figures while the
-    # next one is evaluated; on one core they are drawn here, after the evaluation.
-    pool = figure_pool() if available_workers() > 1 else None
+    # The figures take half of the main job's time on one core.
+    pool = figure_pool() if figure_workers > 1 else None
     figures: list[Future[Path]] = []
     results: list[Evaluation] = []
     try:
@@ -911,6 +919,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             trust_pickle=args.trust_pickle,
             soil=args.soil,
             suspensions=list(dict.fromkeys(args.suspension)),
+            figure_workers=min(2, available_workers()),
         )
     except (ConfigError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -209,12 +209,9 @@ def test_train_cli_reports_config_errors(tmp_path):
 
 def test_evaluation_is_deterministic_and_writes_outputs(tmp_path):
     names = ["passive-undamped", "passive", "pump", "capacity-pump"]
-    a = evaluate(names, scenarios=5, seed=7, out=tmp_path / "a", progress=False)
-    # b: on one core, where the figures are drawn in this process instead of a worker pool
-    with (
-        mock.patch("agents.evaluate.available_workers", return_value=1),
-        mock.patch("agents.evaluate.figure_pool", side_effect=AssertionError("no pool on one core")),
-    ):
+    a = evaluate(names, scenarios=5, seed=7, out=tmp_path / "a", progress=False, figure_workers=2)
+    # b: the figures drawn in this process (the default), a: by two worker processes
+    with mock.patch("agents.evaluate.figure_pool", side_effect=AssertionError("no pool with one figure worker")):
         evaluate(names, scenarios=5, seed=7, out=tmp_path / "b", progress=False)
     assert (tmp_path / "a" / "results.csv").read_text() == (tmp_path / "b" / "results.csv").read_text()
     for png in sorted((tmp_path / "a").glob("*.png")):  # the same matplotlib on the same machine: the same bytes
