@@ -28,9 +28,11 @@ Fault tolerance: a crashing trial is retried up to ``failure.max_failures`` time
 last checkpoint (Tune's ``FailureConfig``); one that still fails is reported as ``ERROR``
 and the study goes on. After SIGINT (Ctrl-C; Tune saves its state and stops) or SIGKILL of the
 driver, ``--resume STUDY_DIR`` restores the study (``Tuner.restore``): finished trials are not
-rerun, unfinished and errored ones continue from their last checkpoint. Test hook: with the
-environment variable ``ROVER_SOIL_SWEEP_FAIL_ONCE=DIR`` every trial raises once, after its
-first report (marker files in ``DIR``), to exercise the retry path.
+rerun, unfinished and errored ones continue from their last checkpoint. The embedded Ray
+instance shares the driver's fate (:mod:`agents.ray_reaper`: Ray's agents outlive a SIGKILLed
+driver otherwise); ``ray stop --force`` ends leftovers. Test hook: with the environment
+variable ``ROVER_SOIL_SWEEP_FAIL_ONCE=DIR`` every trial raises once, after its first report
+(marker files in ``DIR``), to exercise the retry path.
 """
 
 from __future__ import annotations
@@ -368,13 +370,22 @@ def _init_ray(address: str | None, cpus: int | None) -> None:
 
     if ray.is_initialized():
         return
+    before = None
     if not address:
         # Ray starts its workers at nice 15: next to two busy processes on this 2-core machine
         # the trials got 5 % of a core each. An embedded instance runs them at the driver's
         # priority instead (set RAY_worker_niceness to keep Ray's default).
         os.environ.setdefault("RAY_worker_niceness", "0")
+        from . import ray_reaper
+
+        before = ray_reaper.children_of_self()
     kwargs: dict[str, Any] = {"address": address} if address else {"num_cpus": cpus or os.cpu_count() or 1}
     context = ray.init(log_to_driver=False, **kwargs)
+    if before is not None:
+        # The embedded instance shares the driver's fate: Ray's agents outlive a SIGKILLed
+        # driver (agents.ray_reaper says why), so a reaper ends what ray.init started.
+        session = getattr(context, "address_info", {}).get("session_dir")
+        ray_reaper.start(before, Path(session) / "logs" / "ray_reaper.log" if session else None)
     url = getattr(context, "dashboard_url", None)
     if url:
         print(f"Ray dashboard: http://{url}" if "://" not in url else f"Ray dashboard: {url}", flush=True)

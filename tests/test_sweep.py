@@ -233,12 +233,52 @@ def _driver(args: list[str], log: Path, **env: str) -> subprocess.Popen:
 
 
 def _end_session(proc: subprocess.Popen) -> None:
-    """Kill what is left of the driver's session (Ray agents outlive a killed driver)."""
+    """Kill what is left of the driver's session (a safety net: the reaper ends Ray's processes)."""
     try:
         os.killpg(proc.pid, signal.SIGKILL)
     except ProcessLookupError:
         pass
     proc.wait()
+
+
+def _tree(pid: int) -> list:
+    """The live descendants of ``pid`` (psutil processes)."""
+    import psutil
+
+    return psutil.Process(pid).children(recursive=True)
+
+
+def _still_running(procs: list, timeout: float) -> list[str]:
+    """Those of ``procs`` still running after up to ``timeout`` s (zombies count as gone)."""
+    import psutil
+
+    def running(p: psutil.Process) -> bool:
+        try:
+            return p.is_running() and p.status() != psutil.STATUS_ZOMBIE  # is_running: same PID, same start
+        except psutil.NoSuchProcess:
+            return False
+
+    deadline = time.monotonic() + timeout
+    while (left := [p for p in procs if running(p)]) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    out = []
+    for p in left:
+        try:
+            out.append(f"{p.pid} {p.name()}")
+        except psutil.Error:
+            pass
+    return out
+
+
+def _kill_all(procs: list) -> None:
+    import psutil
+
+    for p in procs:
+        try:
+            if p.is_running():  # the same process (start time checked), not a reused PID
+                p.kill()
+        except psutil.Error:
+            pass
 
 
 def _rows(study: Path) -> list[dict[str, str]]:
@@ -300,8 +340,9 @@ def _fingerprint(run: Path) -> dict[str, str]:
 
 @pytest.mark.slow
 def test_killed_sweep_resumes_without_rerunning_the_finished_trial(tmp_path):
-    """SIGKILL of the driver once Tune records the first trial TERMINATED; --resume finishes the
-    second trial and leaves the first as it was (same files, one attempt)."""
+    """SIGKILL of the driver once Tune records the first trial TERMINATED: every process of its
+    Ray instance ends (the reaper); --resume finishes the second trial and leaves the first as it
+    was (same files, one attempt)."""
     study = tmp_path / "study"
     proc = _driver(["--config", str(TINY), "--out", str(study), "--cpus", "2", "--no-report"], tmp_path / "a.log")
     try:
@@ -309,9 +350,13 @@ def test_killed_sweep_resumes_without_rerunning_the_finished_trial(tmp_path):
         while "TERMINATED" not in _tune_statuses(study):
             assert proc.poll() is None and time.monotonic() < deadline, (tmp_path / "a.log").read_text()[-4000:]
             time.sleep(0.3)
+        tree = _tree(proc.pid)
         os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+        left = _still_running(tree, 30)  # before _end_session's killpg: the reaper ended them
     finally:
         _end_session(proc)
+    assert len(tree) > 5 and not left, (left, (tmp_path / "a.log").read_text()[-4000:])
     assert _tune_statuses(study).count("TERMINATED") == 1  # the second trial was cut off
     records = sorted((study / "records").glob("*.json"))
     first = json.loads(records[0].read_text())
@@ -347,3 +392,77 @@ def test_embedded_ray_runs_trials_at_the_drivers_priority():
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "nice 0" in proc.stdout
+
+
+def test_embedded_ray_dies_with_a_killed_driver(tmp_path):
+    """SIGKILL of a driver (not of its process group) that started an embedded Ray instance:
+    every process below it ends, the agents that Ray 2.61 leaks included (agents.ray_reaper)."""
+    if os.name != "posix":
+        pytest.skip("the reaper is POSIX only")
+    import select
+
+    code = (
+        "import os, time, ray\n"
+        "from agents.sweep import _init_ray\n"
+        "_init_ray(None, 1)\n"
+        "ray.get(ray.remote(lambda: os.getpid()).remote())\n"
+        "print('ready', flush=True)\n"
+        "time.sleep(600)\n"
+    )
+    log = tmp_path / "driver.log"
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code], cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=log.open("w"), text=True
+    )
+    tree: list = []
+    try:
+        assert proc.stdout is not None
+        deadline = time.monotonic() + 300
+        line = "start"
+        while line and line.strip() != "ready":  # after "Ray dashboard: ..."; "" at end of file
+            readable, _, _ = select.select([proc.stdout], [], [], max(0.0, deadline - time.monotonic()))
+            assert readable, log.read_text()[-4000:]
+            line = proc.stdout.readline()
+        assert line.strip() == "ready", log.read_text()[-4000:]
+        tree = _tree(proc.pid)
+        names = " ".join(p.name() for p in tree)
+        assert "raylet" in names and "gcs_server" in names, names
+        os.kill(proc.pid, signal.SIGKILL)  # the driver alone: its children are not signalled
+        proc.wait()
+        left = _still_running(tree, 20)
+        assert not left, f"still running 20 s after the driver's SIGKILL: {left}"
+    finally:
+        _kill_all(tree)
+        proc.kill()
+        proc.wait()
+
+
+def test_reaper_stops_the_tree_it_watches_and_nothing_else():
+    """agents.ray_reaper.reap: SIGTERM, then SIGKILL for what ignores it (as Ray's agents do),
+    to the watched process and its descendants only; a PID whose start time differs (reused) and
+    a process outside the tree are left alone."""
+    if os.name != "posix":
+        pytest.skip("the reaper is POSIX only")
+    from agents import ray_reaper
+
+    assert ray_reaper.start(ray_reaper.children_of_self()) is None  # no new child: nothing to watch
+    tree = subprocess.Popen(["sh", "-c", "sleep 300 & (trap '' TERM; sleep 300; :) & wait"])
+    bystander = subprocess.Popen(["sleep", "300"])
+    procs: list = []
+    try:
+        deadline = time.monotonic() + 30
+        while len(procs := _tree(tree.pid)) < 3:  # sleep, the subshell and its sleep
+            assert time.monotonic() < deadline, procs
+            time.sleep(0.05)
+        table = ray_reaper._table()
+        watched = {tree.pid: table[tree.pid][1], bystander.pid: table[bystander.pid][1] + 60.0}
+        signalled, killed = ray_reaper.reap(watched, grace=1.0)
+        assert signalled == 4 and killed == 2, (signalled, killed)  # the subshell and its sleep
+        assert tree.wait(timeout=10) == -signal.SIGTERM
+        assert not _still_running(procs, 10)
+        assert bystander.poll() is None  # "reused PID": not signalled
+    finally:
+        _kill_all(procs)
+        for p in (tree, bystander):
+            p.kill()
+            p.wait()
