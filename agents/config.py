@@ -23,6 +23,7 @@ from __future__ import annotations
 import ast
 import importlib
 import inspect
+import math
 import os
 import re
 from collections.abc import Callable
@@ -31,7 +32,7 @@ from pathlib import Path
 from typing import Any
 
 from rover_soil_env.envs.spec import ENV_ID
-from rover_soil_env.files import FileFormatError, parse_yaml, read_text, short
+from rover_soil_env.files import MAX_DEPTH, FileFormatError, parse_yaml, read_text, short
 
 from .schema import HYPERPARAMETERS, NORMALIZE, POLICY_KWARGS, Rule, check_mapping, check_net_arch, check_value
 
@@ -227,32 +228,64 @@ def algo_class(algo: str) -> Any:
 
 
 def parse_literal(text: str, path: Path, key: str) -> Any:
-    """Zoo-style string values like ``"dict(net_arch=[64, 64])"`` (no code execution)."""
+    """Zoo-style string values like ``"dict(net_arch=[64, 64])"`` (no code execution).
+
+    Accepted: ``dict(keyword=...)``, ``{...}``, lists, tuples, literals, a minus sign before a
+    number and ``nn.<Activation>``, nested at most :data:`rover_soil_env.files.MAX_DEPTH` levels.
+
+    Raises:
+        ConfigError: naming the file and the key, with the value cut to a short echo; never a
+            ``RecursionError`` (Python's parser gives one for a few thousand minus signs).
+    """
+    what = f"{path}: key {key!r}"
     try:
         tree = ast.parse(text, mode="eval")
     except SyntaxError as exc:
-        raise ConfigError(f"{path}: key {key!r}: cannot parse {text!r} ({exc.msg})") from None
+        raise ConfigError(f"{what}: cannot parse {short(text)} ({exc.msg})") from None
+    except RecursionError:
+        raise ConfigError(f"{what}: cannot parse {short(text)} (nested too deep)") from None
+    except MemoryError:
+        raise ConfigError(f"{what}: cannot parse {short(text)} (too large)") from None
+    except ValueError as exc:  # null bytes, before Python 3.12
+        raise ConfigError(f"{what}: cannot parse {short(text)} ({exc})") from None
 
-    def convert(node):
+    def convert(node: ast.AST, depth: int = 1) -> Any:
+        if depth > MAX_DEPTH:
+            raise ConfigError(f"{what}: {short(text)} is nested deeper than {MAX_DEPTH} levels")
         if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "dict" and not node.args:
-            return {kw.arg: convert(kw.value) for kw in node.keywords}
+            if any(kw.arg is None for kw in node.keywords):
+                raise ConfigError(f"{what}: dict(**...) is not allowed in {short(text)}")
+            return {kw.arg: convert(kw.value, depth + 1) for kw in node.keywords}
         if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id == "nn":
             import torch.nn as nn
 
             if not hasattr(nn, node.attr):
-                raise ConfigError(f"{path}: key {key!r}: unknown torch.nn.{node.attr}")
+                raise ConfigError(f"{what}: unknown torch.nn.{short(node.attr)}")
             return getattr(nn, node.attr)
         if isinstance(node, ast.Dict):
-            return {convert(k): convert(v) for k, v in zip(node.keys, node.values)}
+            out = {}
+            for k, v in zip(node.keys, node.values):
+                if k is None:
+                    raise ConfigError(f"{what}: {{**...}} is not allowed in {short(text)}")
+                name = convert(k, depth + 1)
+                if not isinstance(name, str | int | float | bool | None):
+                    raise ConfigError(
+                        f"{what}: a mapping key must be a plain value, got {short(name)} in {short(text)}"
+                    )
+                out[name] = convert(v, depth + 1)
+            return out
         if isinstance(node, ast.List):
-            return [convert(e) for e in node.elts]
+            return [convert(e, depth + 1) for e in node.elts]
         if isinstance(node, ast.Tuple):
-            return tuple(convert(e) for e in node.elts)
+            return tuple(convert(e, depth + 1) for e in node.elts)
         if isinstance(node, ast.Constant):
             return node.value
         if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
-            return -convert(node.operand)
-        raise ConfigError(f"{path}: key {key!r}: only dict(...), literals and nn.<Activation> are allowed in {text!r}")
+            value = convert(node.operand, depth + 1)
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise ConfigError(f"{what}: a minus sign goes before a number, not {short(value)}, in {short(text)}")
+            return -value
+        raise ConfigError(f"{what}: only dict(...), literals and nn.<Activation> are allowed in {short(text)}")
 
     return convert(tree.body)
 
@@ -383,7 +416,7 @@ def parse_schedule(value: Any, path: Path, key: str):
         return lambda progress: progress * start
     if isinstance(value, int | float) and not isinstance(value, bool):
         return float(value)
-    raise ConfigError(f"{path}: key {key!r}: expected a number or 'lin_<number>', got {value!r}")
+    raise ConfigError(f"{path}: key {key!r}: expected a number or 'lin_<number>', got {short(value)}")
 
 
 #: Largest training or project config read [bytes].
@@ -460,15 +493,21 @@ def train_config_from_data(data: Any, path: Path, algo: str) -> TrainConfig:
 
     def as_int(key: str, default: int | None = None) -> int:
         value = hp.get(key, default)
-        if isinstance(value, bool) or not isinstance(value, int | float) or value != int(value) or value < 1:
-            raise ConfigError(f"{path}: key {key!r} must be a positive integer, got {value!r}")
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, int | float)
+            or not math.isfinite(value)
+            or value != int(value)
+            or value < 1
+        ):
+            raise ConfigError(f"{path}: key {key!r} must be a positive integer, got {short(value)}")
         return int(value)
 
     n_envs = as_int("n_envs", 1)
     n_timesteps = as_int("n_timesteps")
     policy = hp["policy"]
     if policy not in ("MlpPolicy",):
-        raise ConfigError(f"{path}: key 'policy' must be 'MlpPolicy' for this vector observation, got {policy!r}")
+        raise ConfigError(f"{path}: key 'policy' must be 'MlpPolicy' for this vector observation, got {short(policy)}")
     normalize = hp.get("normalize", False)
     if isinstance(normalize, str):
         normalize = parse_literal(normalize, path, "normalize")
@@ -478,7 +517,7 @@ def train_config_from_data(data: Any, path: Path, algo: str) -> TrainConfig:
         normalize = None
     elif not isinstance(normalize, dict):
         raise ConfigError(
-            f"{path}: key 'normalize' must be true/false or a dict of VecNormalize options, got {normalize!r}"
+            f"{path}: key 'normalize' must be true/false or a dict of VecNormalize options, got {short(normalize)}"
         )
     else:
         try:
@@ -489,14 +528,14 @@ def train_config_from_data(data: Any, path: Path, algo: str) -> TrainConfig:
     if isinstance(policy_kwargs, str):
         policy_kwargs = parse_literal(policy_kwargs, path, "policy_kwargs")
     if not isinstance(policy_kwargs, dict):
-        raise ConfigError(f"{path}: key 'policy_kwargs' must be a dict, got {policy_kwargs!r}")
+        raise ConfigError(f"{path}: key 'policy_kwargs' must be a dict, got {short(policy_kwargs)}")
     try:
         _check_policy_kwargs(algo, policy_kwargs)
     except ValueError as exc:
         raise ConfigError(f"{path}: {exc}") from None
     env_kwargs = hp.get("env_kwargs", {}) or {}
     if not isinstance(env_kwargs, dict):
-        raise ConfigError(f"{path}: key 'env_kwargs' must be a mapping, got {env_kwargs!r}")
+        raise ConfigError(f"{path}: key 'env_kwargs' must be a mapping, got {short(env_kwargs)}")
     check_env_kwargs(path, "env_kwargs", env_kwargs)
     env_wrapper = resolve_wrappers(hp.get("env_wrapper"), path, "env_wrapper")
     vec_env_wrapper = resolve_wrappers(hp.get("vec_env_wrapper"), path, "vec_env_wrapper")
@@ -520,7 +559,7 @@ def train_config_from_data(data: Any, path: Path, algo: str) -> TrainConfig:
             algo_kwargs[key] = parse_schedule(algo_kwargs[key], path, key)
     if "train_freq" in algo_kwargs and isinstance(algo_kwargs["train_freq"], list):
         algo_kwargs["train_freq"] = tuple(algo_kwargs["train_freq"])
-    return TrainConfig(
+    cfg = TrainConfig(
         path=path,
         algo=algo,
         n_envs=n_envs,
@@ -534,6 +573,91 @@ def train_config_from_data(data: Any, path: Path, algo: str) -> TrainConfig:
         env_wrapper=env_wrapper,
         vec_env_wrapper=vec_env_wrapper,
         frame_stack=frame_stack,
+    )
+    check_buffer_size(cfg)
+    return cfg
+
+
+#: Largest buffer a training config may make Stable-Baselines3 allocate when the model is built
+#: [bytes]: PPO's rollout buffer or SAC's replay buffer, sized by :func:`buffer_bytes`. 16 GiB is
+#: a sanity bound, not a fit-in-memory check: the shipped configs need 0.2 MB (PPO: 64 envs x
+#: n_steps 64) and 22 MB (SAC: buffer_size 300,000), and SB3's defaults 2048 x n_envs transitions
+#: or 1e6, tens of MB; the audit's n_steps 1e7 x n_envs 1e5 asked for 51 TiB and died in a MemoryError.
+MAX_BUFFER_BYTES = 16 * 2**30
+
+
+def _default(cfg: TrainConfig, key: str) -> Any:
+    """``key`` of the config, else the algorithm's default (its constructor's signature)."""
+    if key in cfg.raw:
+        return cfg.raw[key]
+    return inspect.signature(algo_class(cfg.algo).__init__).parameters[key].default
+
+
+def buffer_bytes(cfg: TrainConfig) -> tuple[int, int, int]:
+    """``(transitions, bytes per transition, bytes)`` of the buffer SB3 allocates up front for ``cfg``.
+
+    As Stable-Baselines3 lays them out (``stable_baselines3.common.buffers``), for an observation
+    of ``o`` and an action of ``a`` numbers (float32 here; ``o`` as the env gives it, times
+    ``frame_stack``; an ``env_wrapper`` that enlarges observations is not counted):
+
+    * PPO, ``RolloutBuffer``: ``n_steps * n_envs`` transitions of ``o + a + 6`` float32 (reward,
+      return, episode start, value, log-probability, advantage);
+    * SAC, ``ReplayBuffer``: ``max(buffer_size // n_envs, 1) * n_envs`` transitions of
+      ``2 o + a + 3`` float32 (observation, next observation, reward, done, timeout;
+      ``o + a + 3`` with ``optimize_memory_usage``).
+
+    With the default 7 observations and 1 action: 56 bytes per PPO transition, 72 per SAC one.
+    """
+    from rover_soil_env.envs.config import EnvConfig, check_config_kwargs
+    from rover_soil_env.envs.rover_soil_drop import env_spaces
+
+    obs_space, act_space = env_spaces(EnvConfig(**check_config_kwargs(dict(cfg.env_kwargs))))
+    obs = int(obs_space.shape[0]) * (cfg.frame_stack or 1) * obs_space.dtype.itemsize
+    act = int(act_space.shape[0]) * act_space.dtype.itemsize
+    if cfg.algo == "ppo":
+        transitions = int(_default(cfg, "n_steps")) * cfg.n_envs
+        per = obs + act + 6 * 4
+    else:
+        transitions = max(int(_default(cfg, "buffer_size")) // cfg.n_envs, 1) * cfg.n_envs
+        per = (1 if _default(cfg, "optimize_memory_usage") else 2) * obs + act + 3 * 4
+    return transitions, per, transitions * per
+
+
+def _amount(n: int) -> str:
+    """``n`` with thousands separators, or as ``d.dde+N`` when it has more than 16 digits (any size)."""
+    digits = str(n)
+    return f"{n:,}" if len(digits) <= 16 else f"{digits[0]}.{digits[1:3]}e+{len(digits) - 1}"
+
+
+def _bytes(n: int) -> str:
+    """``n`` bytes in binary units (MiB to PiB), or as :func:`_amount` beyond."""
+    for name, size in (("PiB", 2**50), ("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20)):
+        if size <= n < 10**9 * size:
+            return f"{n / size:,.1f} {name}"
+    return f"{_amount(n)} bytes"
+
+
+def check_buffer_size(cfg: TrainConfig, n_envs_from: str = "key 'n_envs'") -> None:
+    """Refuse a config whose buffer (:func:`buffer_bytes`) exceeds :data:`MAX_BUFFER_BYTES`, before
+    anything is built. ``n_envs_from`` names where ``cfg.n_envs`` came from (``--n-envs``).
+
+    Raises:
+        ConfigError: naming the file, the keys, the size and the bound.
+    """
+    transitions, per, total = buffer_bytes(cfg)
+    if total <= MAX_BUFFER_BYTES:
+        return
+    bound = f"at most {MAX_BUFFER_BYTES:,} bytes ({_bytes(MAX_BUFFER_BYTES)}) are allowed"
+    if cfg.algo == "ppo":
+        n_steps = int(_default(cfg, "n_steps"))
+        raise ConfigError(
+            f"{cfg.path}: key 'n_steps' and {n_envs_from}: the rollout buffer of n_steps * n_envs = "
+            f"{_amount(n_steps)} * {_amount(cfg.n_envs)} = {_amount(transitions)} transitions of {per} bytes is "
+            f"{_amount(total)} bytes ({_bytes(total)}); {bound}"
+        )
+    raise ConfigError(
+        f"{cfg.path}: key 'buffer_size' (with {n_envs_from} = {_amount(cfg.n_envs)}): the replay buffer of "
+        f"{_amount(transitions)} transitions of {per} bytes is {_amount(total)} bytes ({_bytes(total)}); {bound}"
     )
 
 
@@ -549,7 +673,7 @@ def _check_policy_kwargs(algo: str, policy_kwargs: dict[str, Any]) -> None:
             check_net_arch(algo, value)
         elif key == "activation_fn":
             if not (isinstance(value, type) and value.__module__.startswith("torch.nn")):
-                raise ValueError(f"key 'policy_kwargs.activation_fn' must be nn.<Activation>, got {value!r}")
+                raise ValueError(f"key 'policy_kwargs.activation_fn' must be nn.<Activation>, got {short(value)}")
         else:
             check_value(f"policy_kwargs.{key}", value, rules[key])
 
@@ -603,7 +727,7 @@ def _check_project(path: Path, data: dict[str, Any]) -> None:
         raise ConfigError(f"{path}: {exc}".replace("allowed: [", "allowed: ['env_kwargs', ")) from None
     env_kwargs = evaluation.get("env_kwargs", {}) or {}
     if not isinstance(env_kwargs, dict):
-        raise ConfigError(f"{path}: key 'evaluation.env_kwargs' must be a mapping, got {env_kwargs!r}")
+        raise ConfigError(f"{path}: key 'evaluation.env_kwargs' must be a mapping, got {short(env_kwargs)}")
     check_env_kwargs(path, "evaluation.env_kwargs", env_kwargs)
     for name, params in data.get("controllers", {}).items():
         if name not in CLASSICAL or not isinstance(params, dict):

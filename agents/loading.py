@@ -7,7 +7,9 @@ holds:
   entry that SB3 would unpickle with cloudpickle (``:serialized:``: the policy class, the spaces,
   the schedules, buffers) is replaced through ``custom_objects`` by an object rebuilt here from
   the environment spec and the run's ``config.yml``, so ``cloudpickle.loads`` never runs. The
-  weights are read by SB3 with ``torch.load(weights_only=True)``. The stored spaces (kept as
+  weights are read by SB3 with ``torch.load(weights_only=True)``; a ``.pth`` entry holding
+  anything else is refused naming it (:class:`UnsafeFileError`, even with ``trust_pickle``;
+  never ``weights_only=False``). The stored spaces (kept as
   readable text next to the pickle) must equal the env's, bounds included.
 * ``vecnormalize.npz``: the observation/return normalisation statistics as plain arrays, read
   with ``numpy.load(allow_pickle=False)``. A ``vecnormalize.pkl`` (a pickle, as SB3 writes it)
@@ -28,11 +30,14 @@ import hashlib
 import json
 import math
 import os
+import pickle
+import re
 import tempfile
 import warnings
 import zipfile
 from collections import deque
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -586,9 +591,60 @@ def load_model(
 
     path, _, custom = _read_archive(algo, Path(run), cfg, trust_pickle, observation_space)
     try:
-        return algo_class(algo).load(path, env=env, custom_objects=custom, **load_kwargs)
-    except (RuntimeError, KeyError, ValueError, zipfile.BadZipFile) as exc:
+        with _weights_only(path):
+            return algo_class(algo).load(path, env=env, custom_objects=custom, **load_kwargs)
+    except UnsafeFileError:  # a .pth that is not weights only (_weights_only)
+        raise
+    except (RuntimeError, KeyError, ValueError, EOFError, zipfile.BadZipFile) as exc:
         raise ValueError(f"{path}: cannot load the weights ({type(exc).__name__}: {exc})") from None
+
+
+@contextmanager
+def _weights_only(path: Path) -> Iterator[None]:
+    """Around SB3's reading of the ``.pth`` entries of ``path`` (``torch.load(weights_only=True)``):
+    an entry torch refuses becomes :func:`_not_weights_only`'s error, and torch's warning about
+    the pickle protocol of such an entry is not shown."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="Detected pickle protocol", category=UserWarning)
+        try:
+            yield
+        except pickle.UnpicklingError as exc:
+            raise _not_weights_only(path, exc) from None
+
+
+def _not_weights_only(path: Path, exc: BaseException) -> UnsafeFileError:
+    """The error for a model archive whose ``.pth`` entry ``torch.load(weights_only=True)`` refused.
+
+    The entry is found by reading each ``.pth`` entry again with ``weights_only=True`` (which
+    runs no code). Torch's own message advises ``weights_only=False``, which would run the code
+    in the file, so only the reason it gives is kept, in a form the file cannot fill with text
+    of its own (an unsupported global's dotted name, or an opcode's number).
+    """
+    import io
+
+    import torch
+
+    entry = "a .pth entry"
+    try:
+        with zipfile.ZipFile(path) as archive, warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            for name in (n for n in archive.namelist() if n.endswith(".pth")):
+                try:
+                    torch.load(io.BytesIO(archive.read(name)), map_location="cpu", weights_only=True)
+                except pickle.UnpicklingError:
+                    entry = f"entry {short(name)}"
+                    break
+                except Exception:  # noqa: BLE001 - another failure: not the entry looked for
+                    continue
+    except (OSError, zipfile.BadZipFile):
+        pass
+    # the reason, in a form the file cannot fill with words of its own: a dotted name or a number
+    found = re.search(r"Unsupported (global: GLOBAL [\w.]{1,80}|operand \d{1,4})", str(exc), re.ASCII)
+    reason = f" (unsupported {found.group(1)})" if found else ""
+    return UnsafeFileError(
+        f"{path}: {entry} is not a torch file of weights only{reason}; refused: weights are read with "
+        "torch.load(weights_only=True), and nothing else in it is unpickled, as that could run code from the file"
+    )
 
 
 class _NoOptimizer:
@@ -639,12 +695,15 @@ def load_inference_policy(algo: str, run: str | Path, cfg: EnvConfig, *, trust_p
     obs_space, act_space = env_spaces(cfg)
     kwargs = {**policy_kwargs, "use_sde": bool(data.get("use_sde", False)), "optimizer_class": _NoOptimizer}
     try:
-        _, params, _ = load_from_zip_file(path, device="cpu", load_data=False)
+        with _weights_only(path):
+            _, params, _ = load_from_zip_file(path, device="cpu", load_data=False)
         policy = cls(obs_space, act_space, lambda _: 0.0, **kwargs)
         if params is None or "policy" not in params:
             raise KeyError("policy")
         policy.load_state_dict(params["policy"])
-    except (RuntimeError, KeyError, TypeError, ValueError, zipfile.BadZipFile) as exc:
+    except UnsafeFileError:  # a .pth that is not weights only (_weights_only)
+        raise
+    except (RuntimeError, KeyError, TypeError, ValueError, EOFError, zipfile.BadZipFile) as exc:
         raise ValueError(f"{path}: cannot load the weights ({type(exc).__name__}: {short(exc)})") from None
     policy.set_training_mode(False)
     return policy

@@ -12,6 +12,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from rover_soil_env.files import short
+
 __all__ = [
     "HYPERPARAMETERS",
     "NORMALIZE",
@@ -95,7 +97,7 @@ def check_value(key: str, value: Any, rule: Rule) -> None:
     else:  # pragma: no cover - a rule table error
         raise AssertionError(f"unknown rule kind {rule.kind!r}")
     if not ok:
-        raise ValueError(f"key {key!r} must be {rule.describe()}, got {value!r}")
+        raise ValueError(f"key {key!r} must be {rule.describe()}, got {short(value)}")
 
 
 def check_mapping(where: str, values: Mapping[str, Any], rules: Mapping[str, Rule]) -> None:
@@ -178,7 +180,7 @@ def check_net_arch(algo: str, value: Any) -> None:
         unknown = sorted(set(value) - set(heads))
         if unknown or not all(widths(v) for v in value.values()):
             raise ValueError(
-                f"key 'policy_kwargs.net_arch' must be a list of layer widths or dict({heads[0]}=[...], {heads[1]}=[...]), got {value!r}"
+                f"key 'policy_kwargs.net_arch' must be a list of layer widths or dict({heads[0]}=[...], {heads[1]}=[...]), got {short(value)}"
             )
     elif not widths(value):
-        raise ValueError(f"key 'policy_kwargs.net_arch' must be a list of positive layer widths, got {value!r}")
+        raise ValueError(f"key 'policy_kwargs.net_arch' must be a list of positive layer widths, got {short(value)}")

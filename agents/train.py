@@ -41,7 +41,7 @@ from rover_soil_env.envs.spec import ENV_ID, observation_signature
 from rover_soil_env.extras import BAD_INPUT
 from rover_soil_env.files import short
 
-from .config import ConfigError, TrainConfig, algo_class, apply_wrappers, load_train_config
+from .config import ConfigError, TrainConfig, algo_class, apply_wrappers, check_buffer_size, load_train_config
 
 ENV_SPEC = f"rover_soil_env:{ENV_ID}"  # importable in subprocess workers
 
@@ -284,6 +284,7 @@ def train(
         if isinstance(n_envs, bool) or not isinstance(n_envs, int) or n_envs < 1:
             raise ConfigError(f"--n-envs must be an integer >= 1, got {n_envs!r}")
         cfg.n_envs = int(n_envs)
+        check_buffer_size(cfg, "--n-envs")
     done = int(previous.get("total_timesteps") or 0)  # the steps of the folder resumed from
     if timesteps is not None:
         total = int(timesteps)

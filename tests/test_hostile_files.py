@@ -468,3 +468,172 @@ def test_resume_of_a_bad_run_config_is_one_error_naming_the_file(tmp_path, edit,
     with pytest.raises((ConfigError, ValueError), match=match) as info:
         train(None, None, resume=run, progress_bar=False)
     assert len(str(info.value)) < SHORT
+
+
+def _one_error_line(err: str, *names: str) -> str:
+    """The command's error: the last line of ``err``, short, naming each of ``names``; before it
+    only progress lines (``rover-soil ...``): no traceback, no warning."""
+    assert "Traceback" not in err, err[-3000:]
+    lines = err.strip().splitlines()
+    assert lines and lines[-1].startswith("error: "), err[-3000:]
+    assert all(line.startswith("rover-soil ") for line in lines[:-1]), err[-3000:]
+    line = lines[-1]
+    assert len(line) < SHORT, line[:1000]
+    for name in names:
+        assert name in line, line
+    return line
+
+
+#: Address space of a command run by :func:`_run_cli` [bytes]: a buffer that is not refused up
+#: front is then a quick MemoryError, never a machine driven out of memory.
+CLI_ADDRESS_SPACE = 8 * 2**30
+
+
+def _run_cli(tmp_path: Path, *args: str) -> subprocess.CompletedProcess[str]:
+    """``python -m agents.cli ARGS`` of this tree, in ``tmp_path``, its memory capped at :data:`CLI_ADDRESS_SPACE`."""
+
+    def cap() -> None:
+        import resource
+
+        resource.setrlimit(resource.RLIMIT_AS, (CLI_ADDRESS_SPACE, CLI_ADDRESS_SPACE))
+
+    env = {**os.environ, "ROVER_SOIL_CACHE_DIR": str(tmp_path / "cache"), "PYTHONPATH": str(ROOT)}
+    return subprocess.run(
+        [sys.executable, "-m", "agents.cli", *args],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        preexec_fn=cap if sys.platform.startswith("linux") else None,
+    )
+
+
+class _MakesAMarker:
+    """Unpickled, it creates the file ``path`` (``open(path, "w")``): proof that code ran."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+
+    def __reduce__(self):  # type: ignore[no-untyped-def]
+        return (open, (str(self.path), "w"))
+
+
+@pytest.mark.parametrize("kind", ["pickle", "torch.save"])
+def test_a_pickled_policy_pth_is_refused_naming_the_file_and_runs_nothing(tmp_path, kind):
+    """The audit: torch's UnpicklingError reached the user, ending with its advice to pass
+    weights_only=False. Now one line names the archive and the entry; the pickle never runs."""
+    import io
+    import pickle
+
+    import torch
+
+    marker = tmp_path / "marker"
+    if kind == "pickle":
+        payload = pickle.dumps(_MakesAMarker(marker))
+        pickle.loads(payload).close()  # the payload is live: unpickled, it makes the marker
+    else:
+        buffer = io.BytesIO()
+        torch.save({"weight": _MakesAMarker(marker)}, buffer)
+        payload = buffer.getvalue()
+        with zipfile.ZipFile(io.BytesIO(payload)) as saved:  # the pickle inside torch's zip format
+            pickled = saved.read(next(n for n in saved.namelist() if n.endswith("data.pkl")))
+        pickle.loads(pickled)["weight"].close()  # the payload is live (it holds no tensor to resolve)
+    assert marker.exists()
+    marker.unlink()
+    run = _policy_copy(tmp_path)
+    archive = run / "model.zip"
+    with zipfile.ZipFile(archive) as source:
+        entries = [(info, source.read(info)) for info in source.infolist()]
+    with zipfile.ZipFile(archive, "w") as target:
+        for info, data in entries:
+            target.writestr(info, payload if info.filename == "policy.pth" else data)
+    args = ["--controllers", f"ppo:{run}", "--suspension", "damped", "--scenarios", "2", "--no-progress"]
+    done = _run_cli(tmp_path, "evaluate", *args, "--out", str(tmp_path / "out"))
+    assert done.returncode == 2, done.stderr[-3000:]
+    line = _one_error_line(done.stderr, str(archive), "'policy.pth'", "not a torch file of weights only")
+    assert done.stderr.strip() == line  # no torch warning either
+    for advice in ("weights_only=False", "`weights_only` set to `False`", "add_safe_globals", "safe_globals"):
+        assert advice not in done.stderr
+    assert not marker.exists(), "the pickle ran"
+    assert not (tmp_path / "out").exists()
+    from agents.loading import UnsafeFileError, load_model  # train --resume loads the whole model: the same
+    from rover_soil_env.envs.config import EnvConfig
+
+    with pytest.raises(UnsafeFileError, match=r"entry 'policy.pth' is not a torch file of weights only"):
+        load_model("ppo", run, EnvConfig(), device="cpu")
+    assert not marker.exists(), "the pickle ran"
+
+
+@pytest.mark.parametrize(
+    "algo, hyperparameters, args, names",
+    [
+        (  # the audit's: SB3 asked for 25.5 TiB for the observations alone and raised MemoryError
+            "ppo",
+            "n_envs: 100000\n  n_steps: 10000000\n",
+            [],
+            ["key 'n_steps' and key 'n_envs'", "1,000,000,000,000 transitions of 56 bytes", "(50.9 TiB)"],
+        ),
+        ("ppo", "n_steps: 10000000\n", ["--n-envs", "100000"], ["key 'n_steps' and --n-envs", "(50.9 TiB)"]),
+        ("sac", "buffer_size: 1000000000\n", [], ["key 'buffer_size'", "1,000,000,000 transitions of 72 bytes"]),
+    ],
+)
+def test_a_buffer_too_large_to_allocate_is_refused_before_anything_is_built(
+    tmp_path, algo, hyperparameters, args, names
+):
+    path = tmp_path / "huge.yml"
+    path.write_text(f"RoverSoilDrop-v0:\n  n_timesteps: 1000\n  policy: MlpPolicy\n  {hyperparameters}")
+    out = tmp_path / "run"
+    done = _run_cli(tmp_path, "train", "--algo", algo, "--config", str(path), "--out", str(out), "--no-progress", *args)
+    assert done.returncode == 2, done.stderr[-3000:]
+    _one_error_line(done.stderr, str(path), *names, "at most 17,179,869,184 bytes (16.0 GiB) are allowed")
+    assert not out.exists()  # refused before the run folder, the envs or the model
+
+
+def test_buffer_bytes_is_what_sb3_allocates_and_the_shipped_configs_are_far_below_the_bound():
+    """The bound's arithmetic (agents.config.buffer_bytes) against SB3's buffers, and its margin."""
+    from stable_baselines3.common.vec_env import VecFrameStack
+
+    from agents.config import MAX_BUFFER_BYTES, TrainConfig, algo_class, buffer_bytes, load_train_config
+    from rover_soil_env.sb3 import make_native_vec_env
+
+    cases = [
+        ("ppo", {"n_steps": 16, "batch_size": 8}, 3, None, {}),
+        ("ppo", {"n_steps": 8, "batch_size": 8}, 2, 3, {"observation_mode": "privileged"}),
+        ("sac", {"buffer_size": 1001}, 4, None, {}),
+        ("sac", {"buffer_size": 2}, 5, 2, {}),  # fewer than n_envs: SB3 keeps one row of n_envs
+    ]
+    for algo, hp, n_envs, frame_stack, env_kwargs in cases:
+        venv = make_native_vec_env(n_envs, seed=0, **env_kwargs)
+        venv = VecFrameStack(venv, frame_stack) if frame_stack else venv
+        model = algo_class(algo)("MlpPolicy", venv, device="cpu", **hp)
+        buffer = model.rollout_buffer if algo == "ppo" else model.replay_buffer
+        allocated = sum(v.nbytes for v in vars(buffer).values() if isinstance(v, np.ndarray))
+        cfg = TrainConfig(ROOT / "x.yml", algo, n_envs, 1, "MlpPolicy", None, {}, env_kwargs, {}, hp)
+        cfg.frame_stack = frame_stack
+        assert buffer_bytes(cfg)[2] == allocated, (algo, hp, n_envs, frame_stack, env_kwargs)
+        venv.close()
+    for name in ("ppo", "ppo_fast", "ppo_undamped", "sac", "sac_fast", "sac_native", "sac_undamped"):
+        cfg = load_train_config(name, name.split("_")[0])
+        assert buffer_bytes(cfg)[2] < MAX_BUFFER_BYTES / 500, name  # 0.2 MB and 22 MB against 16 GiB
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("-" * 3000, "cannot parse '-----"),  # the audit's: a RecursionError, or a 3,000-character echo
+        ("-" * 3000 + "1", "cannot parse '-----"),  # Python's parser: RecursionError during ast construction
+        ("-" * 100 + "1", "nested deeper than 32 levels"),
+        ("{[1]: 2}", "a mapping key must be a plain value"),  # was TypeError: unhashable type: 'list'
+        ("dict(log_std_init=-'abc')", "a minus sign goes before a number"),  # was TypeError: bad operand type
+    ],
+)
+def test_a_hostile_policy_kwargs_string_is_one_line_naming_the_file_and_the_key(tmp_path, capsys, text, match):
+    from agents import cli
+
+    path = tmp_path / "cfg.yml"
+    path.write_text(f'RoverSoilDrop-v0:\n  n_timesteps: 1000\n  policy: MlpPolicy\n  policy_kwargs: "{text}"\n')
+    code = cli.main(["train", "--algo", "ppo", "--config", str(path), "--out", str(tmp_path / "run"), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 2, err[-3000:]
+    _one_error_line(err, f"{path}: key 'policy_kwargs'", match)
