@@ -504,6 +504,7 @@ def train_config_from_data(data: Any, path: Path, algo: str) -> TrainConfig:
         return int(value)
 
     n_envs = as_int("n_envs", 1)
+    check_n_envs(n_envs, f"{path}: key 'n_envs'")
     n_timesteps = as_int("n_timesteps")
     policy = hp["policy"]
     if policy not in ("MlpPolicy",):
@@ -635,6 +636,18 @@ def _bytes(n: int) -> str:
         if size <= n < 10**9 * size:
             return f"{n / size:,.1f} {name}"
     return f"{_amount(n)} bytes"
+
+
+#: The most envs a training run steps at once. The native batch holds a few kB per rover, so
+#: 65,536 rovers take a few hundred MB; the audit's 1e8 ran the machine out of memory while the
+#: envs were built, before any buffer existed.
+MAX_N_ENVS = 65_536
+
+
+def check_n_envs(n_envs: int, where: str) -> None:
+    """Refuse ``n_envs`` outside ``[1, MAX_N_ENVS]``, naming ``where`` it came from."""
+    if not 1 <= n_envs <= MAX_N_ENVS:
+        raise ConfigError(f"{where} must be in [1, {MAX_N_ENVS:,}], got {n_envs:,}")
 
 
 def check_buffer_size(cfg: TrainConfig, n_envs_from: str = "key 'n_envs'") -> None:

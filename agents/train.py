@@ -41,7 +41,16 @@ from rover_soil_env.envs.spec import ENV_ID, observation_signature
 from rover_soil_env.extras import BAD_INPUT
 from rover_soil_env.files import short
 
-from .config import ConfigError, TrainConfig, algo_class, apply_wrappers, check_buffer_size, load_train_config
+from .config import (
+    MAX_N_ENVS,
+    ConfigError,
+    TrainConfig,
+    algo_class,
+    apply_wrappers,
+    check_buffer_size,
+    check_n_envs,
+    load_train_config,
+)
 
 ENV_SPEC = f"rover_soil_env:{ENV_ID}"  # importable in subprocess workers
 
@@ -281,8 +290,9 @@ def train(
         raise ConfigError("--config is required (for example configs/ppo.yml)")
     cfg = load_train_config(config, algo)
     if n_envs is not None:
-        if isinstance(n_envs, bool) or not isinstance(n_envs, int) or n_envs < 1:
-            raise ConfigError(f"--n-envs must be an integer >= 1, got {n_envs!r}")
+        if isinstance(n_envs, bool) or not isinstance(n_envs, int):
+            raise ConfigError(f"--n-envs must be an integer in [1, {MAX_N_ENVS:,}], got {n_envs!r}")
+        check_n_envs(n_envs, "--n-envs")
         cfg.n_envs = int(n_envs)
         check_buffer_size(cfg, "--n-envs")
     done = int(previous.get("total_timesteps") or 0)  # the steps of the folder resumed from

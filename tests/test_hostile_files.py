@@ -568,13 +568,13 @@ def test_a_pickled_policy_pth_is_refused_naming_the_file_and_runs_nothing(tmp_pa
 @pytest.mark.parametrize(
     "algo, hyperparameters, args, names",
     [
-        (  # the audit's: SB3 asked for 25.5 TiB for the observations alone and raised MemoryError
+        (  # the audit's (n_envs 1e5, now above MAX_N_ENVS): SB3 asked for 25.5 TiB and raised MemoryError
             "ppo",
-            "n_envs: 100000\n  n_steps: 10000000\n",
+            "n_envs: 65536\n  n_steps: 10000000\n",
             [],
-            ["key 'n_steps' and key 'n_envs'", "1,000,000,000,000 transitions of 56 bytes", "(50.9 TiB)"],
+            ["key 'n_steps' and key 'n_envs'", "655,360,000,000 transitions of 56 bytes", "(33.4 TiB)"],
         ),
-        ("ppo", "n_steps: 10000000\n", ["--n-envs", "100000"], ["key 'n_steps' and --n-envs", "(50.9 TiB)"]),
+        ("ppo", "n_steps: 10000000\n", ["--n-envs", "65536"], ["key 'n_steps' and --n-envs", "(33.4 TiB)"]),
         ("sac", "buffer_size: 1000000000\n", [], ["key 'buffer_size'", "1,000,000,000 transitions of 72 bytes"]),
     ],
 )
@@ -588,6 +588,24 @@ def test_a_buffer_too_large_to_allocate_is_refused_before_anything_is_built(
     assert done.returncode == 2, done.stderr[-3000:]
     _one_error_line(done.stderr, str(path), *names, "at most 17,179,869,184 bytes (16.0 GiB) are allowed")
     assert not out.exists()  # refused before the run folder, the envs or the model
+
+
+@pytest.mark.parametrize(
+    "hyperparameters, args, name",
+    [("n_envs: 100000000\n", [], "key 'n_envs'"), ("", ["--n-envs", "100000000"], "--n-envs")],
+)
+def test_too_many_envs_are_refused_before_they_are_built(tmp_path, hyperparameters, args, name):
+    """A SAC config with n_envs 1e8 passed the buffer bound (7.2 GB) and then ran the machine out
+    of memory building the envs."""
+    path = tmp_path / "many.yml"
+    path.write_text(f"RoverSoilDrop-v0:\n  n_timesteps: 1000\n  policy: MlpPolicy\n  {hyperparameters}")
+    out = tmp_path / "run"
+    done = _run_cli(
+        tmp_path, "train", "--algo", "sac", "--config", str(path), "--out", str(out), "--no-progress", *args
+    )
+    assert done.returncode == 2, done.stderr[-3000:]
+    _one_error_line(done.stderr, name, "must be in [1, 65,536], got 100,000,000")
+    assert not out.exists()
 
 
 def test_buffer_bytes_is_what_sb3_allocates_and_the_shipped_configs_are_far_below_the_bound():
