@@ -41,8 +41,10 @@ import argparse
 import csv
 import math
 import sys
+import warnings
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -414,6 +416,7 @@ def run_evaluation(
     labels_name: str | None = None,
     labels_dir: Path = SHIPPED_LABELS,
     save_labels: bool = False,
+    score: bool = True,
 ) -> Evaluation:
     """Run every controller on the same scenario set of one suspension setting.
 
@@ -423,7 +426,10 @@ def run_evaluation(
     :data:`DEFAULT_CONTROLLERS` (without ``passive`` for ``undamped``, where it is the reference).
     The oracle's labels are ``labels_dir/<labels_name>`` (default: the shipped labels of the
     suspension) when they are for this set; otherwise they are planned (and, with
-    ``save_labels``, written there). Nothing else is written.
+    ``save_labels``, written there). Nothing else is written. With ``score=False`` the scores,
+    feasible-only success and common-set medians are left to :func:`scored` (the bootstrap
+    intervals need ``scipy.stats``, whose import alone takes 1-2 s; :func:`evaluate` computes
+    them in a worker process).
     """
     check_suspension(suspension)
     if controllers is None:
@@ -482,8 +488,7 @@ def run_evaluation(
         result.traces[label] = trace
         result.per_scenario[label] = results
         result.summary[label] = summarise(results)
-    _score(result)
-    return result
+    return scored(result) if score else result
 
 
 def _replay(
@@ -495,8 +500,9 @@ def _replay(
     return results, check_replay(labels, results)
 
 
-def _score(result: Evaluation) -> None:
-    """Feasible-only success, normalised scores and the common-set medians of every row."""
+def scored(result: Evaluation) -> Evaluation:
+    """``result`` with the feasible-only success, normalised scores and common-set medians of
+    every row added (in place; returned, so that a worker process can send it back)."""
     success = {k: np.array([r.success for r in v]) for k, v in result.per_scenario.items()}
     feasible = result.oracle.success if result.oracle is not None else None
     actuated = [k for k in success if k not in ZERO_FORCE]
@@ -535,6 +541,7 @@ def _score(result: Evaluation) -> None:
             med_ref = float(np.median(ref)) if both.any() else math.nan
             s["energy_vs_oracle"] = float(np.median(mine)) / med_ref if both.any() and med_ref > 0 else math.nan
             s["time_vs_oracle_s"] = float(np.median(t_mine) - np.median(t_ref)) if both.any() else math.nan
+    return result
 
 
 def _ci(s: dict[str, float], key: str, percent: bool = False) -> str:
@@ -668,8 +675,7 @@ def evaluate(
     if looks_like_run(out) and not force:
         raise ValueError(f"--out {out}: already holds results or a run; pass --force to overwrite its results")
     # The figures take half of the main job's time on one core.
-    pool = figure_pool() if figure_workers > 1 else None
-    figures: list[Future[Path]] = []
+    workers = FigureWorkers(out) if figure_workers > 1 and main_reimportable() else None
     results: list[Evaluation] = []
     try:
         for name in suspensions:
@@ -684,23 +690,21 @@ def evaluate(
                 env_kwargs=env_kwargs,
                 soil=soil,
                 suspension=name,
+                score=workers is None,
             )
             results.append(ev)
             out.mkdir(parents=True, exist_ok=True)
-            if pool is not None:
-                figures += [pool.submit(draw, **kwargs) for draw, kwargs in figure_jobs(out, ev)]
+            if workers is not None:
+                workers.submit(ev)
+        if workers is not None:
+            results = workers.collect(results)
+        else:
+            draw_figures(out, results)
         _write(out, results)
-        if pool is None:
-            for draw, kwargs in (job for ev in results for job in figure_jobs(out, ev)):
-                draw(**kwargs)
-        for future in figures:
-            future.result()
-    except BaseException:  # Ctrl-C or a failure: stop the figure workers now
-        if pool is not None:
-            stop_pool(pool)
+    except BaseException:  # Ctrl-C or a failure: stop the workers now
+        if workers is not None:
+            workers.stop()
         raise
-    if pool is not None:
-        pool.shutdown(wait=True)
     return {ev.suspension: ev.summary for ev in results}
 
 
@@ -852,15 +856,89 @@ def figure_jobs(out: Path, ev: Evaluation) -> list[tuple[Callable[..., Path], di
     ]
 
 
-def figure_pool() -> ProcessPoolExecutor:
-    """Two workers that draw figures; both start now and import matplotlib and load its fonts
-    (the executor would start them only when the first figure is submitted)."""
-    from .plots import warm_up
+def draw_figures(out: Path, results: Sequence[Evaluation]) -> None:
+    """Draw every setting's figures in this process."""
+    for draw, kwargs in (job for ev in results for job in figure_jobs(out, ev)):
+        draw(**kwargs)
 
+
+def main_reimportable() -> bool:
+    """Whether a ``forkserver`` worker can import this process's main module: a module run with
+    ``-m``, a script file, or none (``-c``, the interpreter, a notebook); not a script read from
+    standard input (``python - < script.py``)."""
+    main = sys.modules.get("__main__")
+    if getattr(getattr(main, "__spec__", None), "name", None):
+        return True
+    path = getattr(main, "__file__", None)
+    return path is None or Path(path).is_file()
+
+
+class FigureWorkers:
+    """Scores each evaluated setting and draws its figures in two worker processes
+    (:func:`figure_pool`) while the next setting is evaluated.
+
+    If the pool breaks (a worker killed, say by the out-of-memory killer), :meth:`collect` warns
+    and does the work in this process: the same files, only later.
+    """
+
+    def __init__(self, out: Path) -> None:
+        self.out = out
+        self.pool: ProcessPoolExecutor | None = figure_pool()
+        self.scoring: list[Future[Evaluation]] = []
+        self.figures: list[Future[Path]] = []
+
+    def submit(self, ev: Evaluation) -> None:
+        """Queue the scoring and the figures of ``ev`` (evaluated with ``score=False``)."""
+        if self.pool is None:
+            return
+        try:
+            self.scoring.append(self.pool.submit(scored, ev))
+            self.figures += [self.pool.submit(draw, **kwargs) for draw, kwargs in figure_jobs(self.out, ev)]
+        except BrokenProcessPool:
+            self.stop()
+
+    def collect(self, results: Sequence[Evaluation]) -> list[Evaluation]:
+        """The scored ``results``, once every figure is drawn."""
+        try:
+            if self.pool is None:
+                raise BrokenProcessPool("stopped")
+            done = [future.result() for future in self.scoring]
+            for future in self.figures:
+                future.result()
+        except BrokenProcessPool as exc:
+            warnings.warn(f"the figure workers stopped ({exc}); scoring and drawing in this process", stacklevel=2)
+            self.stop()
+            done = [scored(ev) for ev in results]
+            draw_figures(self.out, done)
+            return done
+        self.pool.shutdown(wait=True)
+        self.pool = None
+        return done
+
+    def stop(self) -> None:
+        """Stop the workers now (Ctrl-C, a failure, a broken pool)."""
+        if self.pool is not None:
+            stop_pool(self.pool)
+            self.pool = None
+
+
+def figure_pool() -> ProcessPoolExecutor:
+    """Two workers that score the settings and draw their figures; both start now and import
+    scipy.stats and matplotlib and load its fonts (the executor would start them only when the
+    first job is submitted)."""
     pool = process_pool(2)
     for _ in range(2):
-        pool.submit(warm_up)
+        pool.submit(warm_up_worker)
     return pool
+
+
+def warm_up_worker() -> None:
+    """What a worker of :func:`figure_pool` imports before it has work."""
+    import scipy.stats  # noqa: F401  (the bootstrap intervals of :func:`scored`)
+
+    from .plots import warm_up
+
+    warm_up()
 
 
 def build_parser() -> argparse.ArgumentParser:

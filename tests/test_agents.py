@@ -213,7 +213,8 @@ def test_evaluation_is_deterministic_and_writes_outputs(tmp_path):
     # b: the figures drawn in this process (the default), a: by two worker processes
     with mock.patch("agents.evaluate.figure_pool", side_effect=AssertionError("no pool with one figure worker")):
         evaluate(names, scenarios=5, seed=7, out=tmp_path / "b", progress=False)
-    assert (tmp_path / "a" / "results.csv").read_text() == (tmp_path / "b" / "results.csv").read_text()
+    for table in ("results.csv", "results.md", "per_scenario.csv"):  # a: scored in a worker, b: here
+        assert (tmp_path / "a" / table).read_text() == (tmp_path / "b" / table).read_text(), table
     for png in sorted((tmp_path / "a").glob("*.png")):  # the same matplotlib on the same machine: the same bytes
         assert png.read_bytes() == (tmp_path / "b" / png.name).read_bytes(), png.name
     assert list(a) == ["damped", "undamped"]  # both suspension settings by default
@@ -230,6 +231,35 @@ def test_evaluation_is_deterministic_and_writes_outputs(tmp_path):
     # independent: passive-undamped is the same rover and controller in both settings
     ref = [r for r in rows if r["controller"] == "passive-undamped"]
     assert ref[0]["success_rate"] == ref[1]["success_rate"] and ref[0]["return_mean"] == ref[1]["return_mean"]
+
+
+def test_evaluation_finishes_in_process_when_the_figure_workers_die(tmp_path):
+    """A worker killed (say by the out-of-memory killer): a warning, then the same files."""
+    import os
+    import types
+
+    from agents import evaluate as ev
+
+    real_pool = ev.figure_pool
+
+    def dying_pool():
+        pool = real_pool()
+        pool.submit(os.getpid).result()
+        for proc in list(pool._processes.values()):
+            proc.kill()
+        return pool
+
+    names = ["passive", "pump"]
+    with mock.patch.object(ev, "figure_pool", dying_pool), pytest.warns(UserWarning, match="figure workers stopped"):
+        evaluate(names, scenarios=3, seed=7, out=tmp_path / "a", progress=False, figure_workers=2)
+    evaluate(names, scenarios=3, seed=7, out=tmp_path / "b", progress=False)
+    for f in sorted(p.name for p in (tmp_path / "b").iterdir()):
+        assert (tmp_path / "a" / f).read_bytes() == (tmp_path / "b" / f).read_bytes(), f
+    # a script read from standard input cannot be imported by a worker: no pool is started then
+    with mock.patch.dict("sys.modules", {"__main__": types.SimpleNamespace(__spec__=None, __file__="<stdin>")}):
+        assert not ev.main_reimportable()
+    with mock.patch.dict("sys.modules", {"__main__": types.SimpleNamespace(__spec__=None)}):  # -c, a notebook
+        assert ev.main_reimportable()
 
 
 def test_shipped_policies_beat_passive_on_held_out_scenarios(tmp_path):
