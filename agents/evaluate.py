@@ -923,22 +923,30 @@ class FigureWorkers:
 
 
 def figure_pool() -> ProcessPoolExecutor:
-    """Two workers that score the settings and draw their figures; both start now and import
-    scipy.stats and matplotlib and load its fonts (the executor would start them only when the
-    first job is submitted)."""
+    """Two workers that score the settings and draw their figures, started now (the executor
+    would start them only when the first job is submitted).
+
+    The forkserver that forks them preloads :mod:`agents.figure_preload` (scipy.stats, pyplot,
+    fonts) unless it is running already, so they start with it in memory.
+    """
+    import multiprocessing
+    import threading
+
+    multiprocessing.set_forkserver_preload(["agents.figure_preload"])
     pool = process_pool(2)
-    for _ in range(2):
-        pool.submit(warm_up_worker)
+
+    def start() -> None:
+        for _ in range(2):
+            pool.submit(warm_up_worker)
+
+    # Starting a worker waits for the forkserver's preload (4 s); the evaluation goes on meanwhile.
+    threading.Thread(target=start, name="figure-workers", daemon=True).start()
     return pool
 
 
 def warm_up_worker() -> None:
-    """What a worker of :func:`figure_pool` imports before it has work."""
-    import scipy.stats  # noqa: F401  (the bootstrap intervals of :func:`scored`)
-
-    from .plots import warm_up
-
-    warm_up()
+    """Import what a worker of :func:`figure_pool` needs (nothing to do when it was preloaded)."""
+    from . import figure_preload  # noqa: F401
 
 
 def build_parser() -> argparse.ArgumentParser:
