@@ -43,7 +43,7 @@ import math
 import sys
 import warnings
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -417,6 +417,7 @@ def run_evaluation(
     labels_dir: Path = SHIPPED_LABELS,
     save_labels: bool = False,
     score: bool = True,
+    executor: Executor | None = None,
 ) -> Evaluation:
     """Run every controller on the same scenario set of one suspension setting.
 
@@ -429,8 +430,126 @@ def run_evaluation(
     ``save_labels``, written there). Nothing else is written. With ``score=False`` the scores,
     feasible-only success and common-set medians are left to :func:`scored` (the bootstrap
     intervals need ``scipy.stats``, whose import alone takes 1-2 s; :func:`evaluate` computes
-    them in a worker process).
+    them in a worker process). With an ``executor`` (a process pool), the trained policies are
+    evaluated in its workers while the rest is evaluated here (the same results: each
+    controller's episodes depend only on the controller and the scenarios).
     """
+    pending = start_evaluation(
+        controllers,
+        scenarios,
+        seed,
+        project_config,
+        showcase,
+        progress,
+        trust_pickle,
+        env_kwargs,
+        soil,
+        suspension,
+        labels_name,
+        labels_dir,
+        save_labels,
+        executor,
+    )
+    return pending.finish(score)
+
+
+def is_policy(spec: str) -> bool:
+    """Whether a resolved controller spec is a trained policy (``ppo:RUN_DIR``, ``sac:RUN_DIR``)."""
+    return spec.split(":", 1)[0] in ("ppo", "sac") and ":" in spec
+
+
+def _evaluate_here(
+    spec: str,
+    params: dict[str, dict[str, Any]],
+    trust_pickle: bool,
+    scen: Sequence[Scenario],
+    env_kwargs: dict[str, Any],
+    showcase: int,
+    progress: str | None,
+) -> tuple[list[EpisodeResult], str]:
+    """One controller on every scenario (:func:`run_batch`) and its description."""
+    if is_policy(spec):
+        import torch
+
+        torch.set_num_threads(1)  # small MLPs on 200 observations: threads only add overhead
+    ctl = make_controller(spec, params, trust_pickle=trust_pickle)
+
+    def make() -> Controller:
+        return make_controller(spec, params, trust_pickle=trust_pickle)
+
+    results = run_batch(ctl, make, scen, {**env_kwargs, **ctl.env_overrides}, showcase, progress)
+    return results, ctl.describe() if ":" not in spec else controller_label(spec)
+
+
+def evaluate_controller(
+    spec: str,
+    params: dict[str, dict[str, Any]],
+    trust_pickle: bool,
+    scen: Sequence[Scenario],
+    env_kwargs: dict[str, Any],
+    showcase: int,
+) -> list[EpisodeResult]:
+    """:func:`_evaluate_here` without a progress bar, for a worker process."""
+    return _evaluate_here(spec, params, trust_pickle, scen, env_kwargs, showcase, None)[0]
+
+
+@dataclass
+class PendingEvaluation:
+    """An :class:`Evaluation` whose rows are results or, for policies run by an executor, futures."""
+
+    result: Evaluation
+    rows: list[tuple[str, list[EpisodeResult] | Future[list[EpisodeResult]], tuple[Any, ...]]] = field(
+        default_factory=list
+    )
+
+    def add(
+        self,
+        label: str,
+        results: list[EpisodeResult] | Future[list[EpisodeResult]],
+        job: tuple[Any, ...] = (),
+    ) -> None:
+        self.rows.append((label, results, job))
+
+    def finish(self, score: bool = True) -> Evaluation:
+        """The evaluation, its rows in controller order; scored unless ``score=False``.
+
+        A row whose worker died (a broken pool) is evaluated here instead, with a warning.
+        """
+        result = self.result
+        for label, rows, job in self.rows:
+            if isinstance(rows, Future):
+                try:
+                    rows = rows.result()
+                except BrokenProcessPool as exc:
+                    warnings.warn(f"the worker evaluating {label} stopped ({exc}); evaluating it here", stacklevel=2)
+                    rows = evaluate_controller(*job)
+            trace = rows[result.showcase].trace
+            assert trace is not None
+            result.traces[label] = trace
+            result.per_scenario[label] = rows
+            result.summary[label] = summarise(rows)
+        return scored(result) if score else result
+
+
+def start_evaluation(
+    controllers: Sequence[str] | None = None,
+    scenarios: int = 200,
+    seed: int = 2024,
+    project_config: str | Path | None = None,
+    showcase: int = 0,
+    progress: bool = True,
+    trust_pickle: bool = False,
+    env_kwargs: dict[str, Any] | None = None,
+    soil: Any = None,
+    suspension: str = "damped",
+    labels_name: str | None = None,
+    labels_dir: Path = SHIPPED_LABELS,
+    save_labels: bool = False,
+    executor: Executor | None = None,
+) -> PendingEvaluation:
+    """Start :func:`run_evaluation` (its arguments): everything is run here except, with an
+    ``executor``, the trained policies, which are submitted to it (:func:`evaluate_controller`);
+    :meth:`PendingEvaluation.finish` collects them."""
     check_suspension(suspension)
     if controllers is None:
         controllers = [c for c in DEFAULT_CONTROLLERS if not (suspension == "undamped" and c == "passive")]
@@ -443,9 +562,6 @@ def run_evaluation(
     if not 0 <= showcase < len(scen):
         raise ValueError(f"--showcase must index a scenario in [0, {len(scen) - 1}], got {showcase}")
     result = Evaluation({}, {}, {}, {}, scen, seed, showcase, suspension, env_kwargs)
-    import torch
-
-    torch.set_num_threads(1)  # small MLPs on 200 observations: threads only add overhead
     from .oracle import rollout
 
     cfg = EnvConfig(**env_kwargs)
@@ -461,6 +577,7 @@ def run_evaluation(
         )
 
     result.oracle = oracle()
+    pending = PendingEvaluation(result)
     for spec in resolve_specs(controllers, suspension):
         label = controller_label(spec)
         if spec == ORACLE:
@@ -474,21 +591,21 @@ def run_evaluation(
                 assert result.oracle is not None
                 results, result.oracle_replay = _replay(result.oracle, scen, env_kwargs, showcase, progress)
             result.descriptions[label] = f"oracle (knows the soil; {result.oracle.origin})"
-        else:
-            ctl = make_controller(spec, params, trust_pickle=trust_pickle)
-            result.descriptions[label] = ctl.describe() if ":" not in spec else label
-
-            def make(spec: str = spec) -> Controller:
-                return make_controller(spec, params, trust_pickle=trust_pickle)
-
-            overrides = {**env_kwargs, **ctl.env_overrides}
-            results = run_batch(ctl, make, scen, overrides, showcase, label if progress else None)
-        trace = results[showcase].trace
-        assert trace is not None
-        result.traces[label] = trace
-        result.per_scenario[label] = results
-        result.summary[label] = summarise(results)
-    return scored(result) if score else result
+            pending.add(label, results)
+            continue
+        if executor is not None and is_policy(spec):
+            job = (spec, params, trust_pickle, scen, env_kwargs, showcase)
+            try:
+                pending.add(label, executor.submit(evaluate_controller, *job), job)
+                result.descriptions[label] = label
+                continue
+            except BrokenProcessPool:  # a worker died: evaluated here
+                pass
+        results, result.descriptions[label] = _evaluate_here(
+            spec, params, trust_pickle, scen, env_kwargs, showcase, label if progress else None
+        )
+        pending.add(label, results)
+    return pending
 
 
 def _replay(
@@ -665,7 +782,7 @@ def evaluate(
     """
     if figure_workers not in (1, 2):
         raise ValueError(f"figure_workers must be 1 or 2, got {figure_workers!r}")
-    from .runs import looks_like_run
+    from .loading import looks_like_run
 
     for name in suspensions:
         check_suspension(name)
@@ -678,8 +795,10 @@ def evaluate(
     workers = FigureWorkers(out) if figure_workers > 1 and main_reimportable() else None
     results: list[Evaluation] = []
     try:
-        for name in suspensions:
-            ev = run_evaluation(
+        # With workers, every setting is started before any is finished: this process evaluates
+        # the classical controllers and the oracle of each while the workers run the policies.
+        pending = [
+            start_evaluation(
                 controllers,
                 scenarios,
                 seed,
@@ -690,8 +809,26 @@ def evaluate(
                 env_kwargs=env_kwargs,
                 soil=soil,
                 suspension=name,
-                score=workers is None,
+                executor=workers.pool if workers is not None else None,
             )
+            for name in (suspensions if workers is not None else [])
+        ]
+        for k, name in enumerate(suspensions):
+            if workers is not None:
+                ev = pending[k].finish(score=False)
+            else:
+                ev = run_evaluation(
+                    controllers,
+                    scenarios,
+                    seed,
+                    project_config,
+                    showcase,
+                    progress,
+                    trust_pickle,
+                    env_kwargs=env_kwargs,
+                    soil=soil,
+                    suspension=name,
+                )
             results.append(ev)
             out.mkdir(parents=True, exist_ok=True)
             if workers is not None:
@@ -926,13 +1063,13 @@ def figure_pool() -> ProcessPoolExecutor:
     """Two workers that score the settings and draw their figures, started now (the executor
     would start them only when the first job is submitted).
 
-    The forkserver that forks them preloads :mod:`agents.figure_preload` (scipy.stats, pyplot,
-    fonts) unless it is running already, so they start with it in memory.
+    The forkserver that forks them preloads :mod:`agents.worker_preload` (torch, SB3, scipy.stats,
+    pyplot, fonts) unless it is running already, so they start with it in memory.
     """
     import multiprocessing
     import threading
 
-    multiprocessing.set_forkserver_preload(["agents.figure_preload"])
+    multiprocessing.set_forkserver_preload(["agents.worker_preload"])
     pool = process_pool(2)
 
     def start() -> None:
@@ -946,7 +1083,7 @@ def figure_pool() -> ProcessPoolExecutor:
 
 def warm_up_worker() -> None:
     """Import what a worker of :func:`figure_pool` needs (nothing to do when it was preloaded)."""
-    from . import figure_preload  # noqa: F401
+    from . import worker_preload  # noqa: F401
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -53,6 +53,8 @@ __all__ = [
     "CHECKSUMS",
     "NORM_FILE",
     "PICKLE_NORM_FILE",
+    "RUN_FILES",
+    "STATUS",
     "Normalization",
     "UnsafeFileError",
     "atomic_write_bytes",
@@ -61,6 +63,7 @@ __all__ = [
     "load_inference_policy",
     "load_model",
     "load_normalization",
+    "looks_like_run",
     "read_run_config",
     "read_status",
     "save_normalization",
@@ -650,7 +653,7 @@ def _not_weights_only(path: Path, exc: BaseException) -> UnsafeFileError:
 class _NoOptimizer:
     """Stands in for the optimizers of a policy built only to act (it never trains).
 
-    Any ``torch.optim`` optimizer imports ``torch._dynamo`` when it is built (2-4 s on a 2-core
+    Any ``torch.optim`` optimizer loads torch's compiler, dynamo, when it is built (2-4 s on a 2-core
     machine, a fifth of the main job), and acting needs none.
     """
 
@@ -794,9 +797,32 @@ class Policy:
         return observation_signature(self.config.privileged)
 
 
+STATUS = "status.json"
+#: Files and folders a run consists of (``--force`` removes these, nothing else).
+RUN_FILES = (
+    "model.zip",
+    "config.yml",
+    STATUS,
+    "checksums.json",
+    "vecnormalize.npz",
+    "vecnormalize.pkl",
+    "evaluations.npz",
+    "replay_buffer.npz",
+    "training_curves.png",
+    "best",
+    "checkpoints",
+    "tb",
+)
+
+
+def looks_like_run(path: Path) -> bool:
+    """True when ``path`` holds files of a run or of evaluation results."""
+    return path.is_dir() and any((path / name).exists() for name in (*RUN_FILES, "results.md", "results.csv"))
+
+
 def read_status(run: str | Path) -> dict[str, Any]:
     """The run's ``status.json`` (written by :mod:`agents.runs`), ``{}`` without one (older or RL-Zoo runs)."""
-    path = Path(run) / "status.json"
+    path = Path(run) / STATUS
     if not path.is_file():
         return {}
     try:

@@ -35,8 +35,11 @@ from rover_soil_env.files import dump_yaml
 
 from .loading import (
     NORM_FILE,
+    RUN_FILES,
+    STATUS,
     atomic_save,
     atomic_write_text,
+    looks_like_run,
     read_status,
     save_normalization,
     verify_checksums,
@@ -61,24 +64,8 @@ __all__ = [
     "write_status",
 ]
 
-STATUS = "status.json"
 #: The best model of a run, ``best/best_model.zip`` (as SB3's ``EvalCallback`` names it).
 BEST_MODEL = "best_model.zip"
-#: Files and folders a run consists of (``--force`` removes these, nothing else).
-RUN_FILES = (
-    "model.zip",
-    "config.yml",
-    STATUS,
-    "checksums.json",
-    "vecnormalize.npz",
-    "vecnormalize.pkl",
-    "evaluations.npz",
-    "replay_buffer.npz",
-    "training_curves.png",
-    "best",
-    "checkpoints",
-    "tb",
-)
 
 
 class RunLock:
@@ -136,11 +123,6 @@ def write_status(run: Path, state: str, **extra: Any) -> None:
     """Record the run's state (``running``, ``completed``, ``interrupted``, ``failed``)."""
     doc = {"state": state, "time": time.strftime("%Y-%m-%dT%H:%M:%S%z"), **extra}
     atomic_write_text(run / STATUS, json.dumps(doc, indent=2) + "\n")
-
-
-def looks_like_run(path: Path) -> bool:
-    """True when ``path`` holds files of a run or of evaluation results."""
-    return path.is_dir() and any((path / name).exists() for name in (*RUN_FILES, "results.md", "results.csv"))
 
 
 def clear_run(path: Path) -> None:

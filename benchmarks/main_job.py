@@ -93,6 +93,12 @@ def main_job_table(repeats: int = 3, cold_repeats: int = 1) -> str:
             f"| <= {TARGET_WARM_S:g} s (wall): {verdict} |",
             f"| the same imports only | {imp:.1f} | {imp_cpu:.1f} | 1.0 | |",
             "",
+            "Each run's wall time [s]: cold "
+            + ", ".join(f"{r[0]:.1f}" for r in cold)
+            + "; warm "
+            + ", ".join(f"{r[0]:.1f}" for r in warm)
+            + ".",
+            "",
             f"Load average at the end: {os.getloadavg()[0]:.2f}.",
             "",
             f"Oracle rows replayed from the shipped plans: {shipped} of {len(origins)} (both suspensions, every run).",

@@ -208,9 +208,10 @@ def test_train_cli_reports_config_errors(tmp_path):
 
 
 def test_evaluation_is_deterministic_and_writes_outputs(tmp_path):
-    names = ["passive-undamped", "passive", "pump", "capacity-pump"]
+    names = ["passive-undamped", "passive", "pump", "capacity-pump", "sac"]
     a = evaluate(names, scenarios=5, seed=7, out=tmp_path / "a", progress=False, figure_workers=2)
-    # b: the figures drawn in this process (the default), a: by two worker processes
+    # b: all in this process (the default); a: the policy evaluated, the scores computed and the
+    # figures drawn by two worker processes
     with mock.patch("agents.evaluate.figure_pool", side_effect=AssertionError("no pool with one figure worker")):
         evaluate(names, scenarios=5, seed=7, out=tmp_path / "b", progress=False)
     for table in ("results.csv", "results.md", "per_scenario.csv"):  # a: scored in a worker, b: here
