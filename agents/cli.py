@@ -110,6 +110,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     return quiet_broken_pipe(lambda: _main(list(sys.argv[1:] if argv is None else argv)))
 
 
+def run_module(module: str) -> int:
+    """``python -m <module>`` of a command's module: the same as ``rover-soil <command>``, so its
+    errors get the same one-line style and exit codes."""
+    (command,) = [name for name, spec in COMMANDS.items() if spec[0] == module]
+    return main([command, *sys.argv[1:]])
+
+
 #: Longest error line printed [characters].
 MAX_MESSAGE = 500
 #: Exit status after Ctrl-C (128 + SIGINT, as shells report it).

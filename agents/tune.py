@@ -111,4 +111,6 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    from .cli import run_module
+
+    raise SystemExit(run_module("agents.tune"))

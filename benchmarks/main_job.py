@@ -13,7 +13,8 @@ suspensions), twice over:
 The oracle-label cache (``ROVER_SOIL_CACHE_DIR``) is a new, empty folder too, so the oracle row
 must come from the shipped plans: the benchmark reads each run's ``results.md`` and says whether
 both suspensions replayed them. Beside it, the same process doing only its imports, measured in
-the same run (these machines are noisy: read the ratio).
+the same run (these machines are noisy: read the ratio). The CPU column is the command's own
+process; its two worker processes (policies, scores, figures) are not in it.
 """
 
 from __future__ import annotations
@@ -34,7 +35,11 @@ TARGET_WARM_S = 20.0
 
 
 def _run(args: list[str], cwd: Path, env: dict[str, str]) -> tuple[float, float]:
-    """Wall time and CPU time (user + system, the child's) [s] of one command."""
+    """Wall time and CPU time (user + system) [s] of one command's process.
+
+    The CPU time is what the OS reports for the waited-for child: the evaluation's worker
+    processes are children of multiprocessing's forkserver, not of the command, and are not in it.
+    """
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
     done = subprocess.run(args, cwd=cwd, env=env, capture_output=True, text=True)
@@ -86,7 +91,7 @@ def main_job_table(repeats: int = 3, cold_repeats: int = 1) -> str:
             f"fresh process in a fresh directory; cold: empty numba cache (median of {cold_repeats}), "
             f"warm: the cache the cold run filled (median of {repeats}).",
             "",
-            "| case | wall time [s] | CPU time [s] | wall / imports only | target |",
+            "| case | wall time [s] | CPU time, main process [s] | wall / imports only | target |",
             "|---|---|---|---|---|",
             f"| rover-soil evaluate, cold numba cache | {c:.1f} | {c_cpu:.1f} | {c / imp:.1f} | |",
             f"| rover-soil evaluate, warm numba cache | {w:.1f} | {w_cpu:.1f} | {w / imp:.1f} "

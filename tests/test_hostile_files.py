@@ -655,3 +655,26 @@ def test_a_hostile_policy_kwargs_string_is_one_line_naming_the_file_and_the_key(
     err = capsys.readouterr().err
     assert code == 2, err[-3000:]
     _one_error_line(err, f"{path}: key 'policy_kwargs'", match)
+
+
+@pytest.mark.parametrize(
+    "module, args",
+    [
+        ("agents.evaluate", ["--controllers", "passive", "--suspension", "damped", "--scenarios", "1"]),
+        ("agents.train", ["--algo", "ppo", "--config", "ppo_fast", "--timesteps", "64"]),
+    ],
+)
+def test_python_dash_m_of_a_command_module_has_the_same_one_line_errors(tmp_path, module, args):
+    """``python -m agents.<module>`` goes through rover-soil's handler: an OSError (here an --out
+    inside /proc, where nothing can be created) is one line with exit 2, not a traceback."""
+    env = {**os.environ, "ROVER_SOIL_CACHE_DIR": str(tmp_path / "cache"), "PYTHONPATH": str(ROOT)}
+    done = subprocess.run(
+        [sys.executable, "-m", module, *args, "--out", "/proc/rover-soil-test/out", "--no-progress"],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert done.returncode == 2, done.stderr[-3000:]
+    _one_error_line(done.stderr, "FileNotFoundError", "/proc/rover-soil-test", "(--debug shows the traceback)")
