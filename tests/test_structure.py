@@ -85,6 +85,33 @@ def _imports(path: Path) -> list[ast.ImportFrom]:
     return [n for n in ast.walk(ast.parse(path.read_text())) if isinstance(n, ast.ImportFrom)]
 
 
+def test_the_library_imports_nothing_of_the_application():
+    """Issue 21: no module under rover_soil_env/ imports agents (nor tools or benchmarks), at any
+    depth: at the top of a module or inside a function. The README generator that runs the
+    application lives in tools/."""
+    offenders = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.level == 0:
+                names = [node.module or ""]
+            else:
+                continue
+            for name in names:
+                if name.split(".")[0] in ("agents", "tools", "benchmarks"):
+                    offenders.append(f"{path.relative_to(ROOT)}:{node.lineno}: {name}")
+    assert not offenders
+
+
+def test_the_tools_are_not_in_the_wheel():
+    """tools/ is for the repository (python -m tools.readme), not installed with the package."""
+    line = re.search(r"^include = \[(.*)\]$", (ROOT / "pyproject.toml").read_text(), re.M)
+    assert line is not None  # [tool.setuptools.packages.find]
+    include = re.findall(r'"([^"]+)"', line.group(1))
+    assert "rover_soil_env*" in include and not any(p.startswith("tools") for p in include), include
+
+
 def test_no_private_names_cross_modules_inside_the_package():
     offenders = []
     for path in sorted(PACKAGE.rglob("*.py")):
@@ -192,8 +219,8 @@ def test_observation_signature_mismatch_names_the_difference():
 
 @pytest.mark.slow
 def test_readme_tables_match_their_generators():
-    """Every deterministic README table is what `python -m rover_soil_env.validation.readme` prints."""
-    from rover_soil_env.validation.readme import README, drift
+    """Every deterministic README table is what `python -m tools.readme` prints."""
+    from tools.readme import README, drift
 
     diff = drift(README.read_text())
-    assert diff == "", "README tables drifted; run `python -m rover_soil_env.validation.readme --write`:\n" + diff
+    assert diff == "", "README tables drifted; run `python -m tools.readme --write`:\n" + diff

@@ -8,7 +8,7 @@ from here: the compiled step (:mod:`.core`), the controllers and the evaluation
 
 Changing the observation (adding, removing, reordering or re-scaling a field) is a new
 specification: bump :data:`SPEC_VERSION`, regenerate the README tables
-(``python -m rover_soil_env.validation.readme --write``) and retrain the shipped policies.
+(``python -m tools.readme --write``) and retrain the shipped policies.
 """
 
 from __future__ import annotations

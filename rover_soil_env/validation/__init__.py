@@ -3,7 +3,8 @@
 * :mod:`.reference`: an independent event-driven solution with ``scipy.integrate.solve_ivp``
   (DOP853), the accuracy reference of the tests and benchmarks;
 * :mod:`.report`: the physics accuracy tables (``python -m rover_soil_env.validation.report``);
-* :mod:`.figures`: the paper's figures (``rover-soil-figures``; needs the ``plot`` extra);
-* :mod:`.readme`: regenerates every deterministic table of the README and checks it for drift
-  (``python -m rover_soil_env.validation.readme [--write]``).
+* :mod:`.figures`: the paper's figures (``rover-soil-figures``; needs the ``plot`` extra).
+
+The README's table generator, which also runs the application, is ``tools/readme.py`` in the
+repository (``python -m tools.readme [--write]``), outside the package.
 """

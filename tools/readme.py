@@ -1,8 +1,8 @@
 """Regenerate every deterministic table of the README, or check that none has drifted.
 
-    python -m rover_soil_env.validation.readme            # check: exit 1 and a diff on drift
-    python -m rover_soil_env.validation.readme --write    # rewrite the tables in README.md
-    python -m rover_soil_env.validation.readme --only presets observations
+    python -m tools.readme            # check: exit 1 and a diff on drift
+    python -m tools.readme --write    # rewrite the tables in README.md
+    python -m tools.readme --only presets observations
 
 A table lives between ``<!-- generated: NAME -->`` and ``<!-- /generated: NAME -->`` in the
 README; the text between the markers is exactly what :data:`TABLES` ``[NAME]()`` returns.
@@ -20,13 +20,13 @@ import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from ..envs.spec import observation_markdown, reward_markdown
-from ..extras import quiet_broken_pipe
-from ..soil import SOIL_PRESETS
-from . import report
-from .passive import passive_table
+from rover_soil_env.envs.spec import observation_markdown, reward_markdown
+from rover_soil_env.extras import quiet_broken_pipe
+from rover_soil_env.soil import SOIL_PRESETS
+from rover_soil_env.validation import report
+from rover_soil_env.validation.passive import passive_table
 
-README = Path(__file__).resolve().parents[2] / "README.md"
+README = Path(__file__).resolve().parents[1] / "README.md"
 PRESET_WIDTH = 0.16  # [m], the default wheel width
 
 
@@ -48,7 +48,7 @@ def presets_markdown(width: float = PRESET_WIDTH) -> str:
 
 def ranges_markdown() -> str:
     """The accepted ranges of the inputs that bound the integrator's work and keep values finite."""
-    from ..dynamics import (
+    from rover_soil_env.dynamics import (
         GRAVITY_RANGE,
         MASS_RANGE,
         MAX_SIMULATE_RK_STEPS,
@@ -56,9 +56,14 @@ def ranges_markdown() -> str:
         MAX_SUSPENSION_RATE,
         RoverParameters,
     )
-    from ..envs.config import CONTROL_PERIOD_RANGE, FORCE_LIMIT_MAX, PROGRESS_SCALE_RANGE, REWARD_WEIGHT_MAX
-    from ..kernel.layout import MAX_EVENTS_PER_CALL, MAX_RK_STEPS_PER_CALL
-    from ..soil import MODULUS_MAX
+    from rover_soil_env.envs.config import (
+        CONTROL_PERIOD_RANGE,
+        FORCE_LIMIT_MAX,
+        PROGRESS_SCALE_RANGE,
+        REWARD_WEIGHT_MAX,
+    )
+    from rover_soil_env.kernel.layout import MAX_EVENTS_PER_CALL, MAX_RK_STEPS_PER_CALL
+    from rover_soil_env.soil import MODULUS_MAX
 
     rover = RoverParameters()
     rows = [
