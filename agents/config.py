@@ -638,9 +638,9 @@ def _bytes(n: int) -> str:
     return f"{_amount(n)} bytes"
 
 
-#: The most envs a training run steps at once. The native batch holds a few kB per rover, so
-#: 65,536 rovers take a few hundred MB; the audit's 1e8 ran the machine out of memory while the
-#: envs were built, before any buffer existed.
+#: The most envs a training run steps at once. The native batch grew the process by 104 MB for
+#: 65,536 rovers (1.6 kB each, after a reset and a step; measured 2026-12-18); the audit's 1e8
+#: ran the machine out of memory while the envs were built, before any buffer existed.
 MAX_N_ENVS = 65_536
 
 

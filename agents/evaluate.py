@@ -416,8 +416,6 @@ def run_evaluation(
     labels_name: str | None = None,
     labels_dir: Path = SHIPPED_LABELS,
     save_labels: bool = False,
-    score: bool = True,
-    executor: Executor | None = None,
 ) -> Evaluation:
     """Run every controller on the same scenario set of one suspension setting.
 
@@ -427,14 +425,10 @@ def run_evaluation(
     :data:`DEFAULT_CONTROLLERS` (without ``passive`` for ``undamped``, where it is the reference).
     The oracle's labels are ``labels_dir/<labels_name>`` (default: the shipped labels of the
     suspension) when they are for this set; otherwise they are planned (and, with
-    ``save_labels``, written there). Nothing else is written. With ``score=False`` the scores,
-    feasible-only success and common-set medians are left to :func:`scored` (the bootstrap
-    intervals need ``scipy.stats``, whose import alone takes 1-2 s; :func:`evaluate` computes
-    them in a worker process). With an ``executor`` (a process pool), the trained policies are
-    evaluated in its workers while the rest is evaluated here (the same results: each
-    controller's episodes depend only on the controller and the scenarios).
+    ``save_labels``, written there). Nothing else is written. :func:`start_evaluation` is the
+    same in two steps, which lets the trained policies run in worker processes.
     """
-    pending = start_evaluation(
+    return start_evaluation(
         controllers,
         scenarios,
         seed,
@@ -448,9 +442,7 @@ def run_evaluation(
         labels_name,
         labels_dir,
         save_labels,
-        executor,
-    )
-    return pending.finish(score)
+    ).finish()
 
 
 def is_policy(spec: str) -> bool:
@@ -548,8 +540,12 @@ def start_evaluation(
     executor: Executor | None = None,
 ) -> PendingEvaluation:
     """Start :func:`run_evaluation` (its arguments): everything is run here except, with an
-    ``executor``, the trained policies, which are submitted to it (:func:`evaluate_controller`);
-    :meth:`PendingEvaluation.finish` collects them."""
+    ``executor`` (a process pool), the trained policies, which are submitted to it
+    (:func:`evaluate_controller`; the same results, as each controller's episodes depend only
+    on the controller and the scenarios); :meth:`PendingEvaluation.finish` collects them. With
+    ``finish(score=False)`` the scores, feasible-only success and common-set medians are left to
+    :func:`scored` (its bootstrap intervals need ``scipy.stats``, whose import alone takes 1-2 s;
+    :func:`evaluate` computes them in a worker process)."""
     check_suspension(suspension)
     if controllers is None:
         controllers = [c for c in DEFAULT_CONTROLLERS if not (suspension == "undamped" and c == "passive")]
@@ -795,7 +791,7 @@ def evaluate(
     workers = FigureWorkers(out) if figure_workers > 1 and main_reimportable() else None
     results: list[Evaluation] = []
     try:
-        # With workers, every setting is started before any is finished: this process evaluates
+        # Every setting is started before any is finished: with workers, this process evaluates
         # the classical controllers and the oracle of each while the workers run the policies.
         pending = [
             start_evaluation(
@@ -811,26 +807,12 @@ def evaluate(
                 suspension=name,
                 executor=workers.pool if workers is not None else None,
             )
-            for name in (suspensions if workers is not None else [])
+            for name in suspensions
         ]
-        for k, name in enumerate(suspensions):
-            if workers is not None:
-                ev = pending[k].finish(score=False)
-            else:
-                ev = run_evaluation(
-                    controllers,
-                    scenarios,
-                    seed,
-                    project_config,
-                    showcase,
-                    progress,
-                    trust_pickle,
-                    env_kwargs=env_kwargs,
-                    soil=soil,
-                    suspension=name,
-                )
+        for started in pending:
+            ev = started.finish(score=workers is None)
             results.append(ev)
-            out.mkdir(parents=True, exist_ok=True)
+            out.mkdir(parents=True, exist_ok=True)  # once an evaluation has succeeded
             if workers is not None:
                 workers.submit(ev)
         if workers is not None:

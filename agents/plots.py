@@ -38,17 +38,9 @@ def _save(fig, out: Path, dpi: int) -> Path:
     return out
 
 
-_warm = False
-
-
 def warm_up() -> None:
     """Import pyplot and draw a small figure with text and mathtext, so that a worker process
-    pays the first figure's one-off costs (fonts, the mathtext parser) before it has work.
-    Once per process; later calls return at once."""
-    global _warm
-    if _warm:
-        return
-    _warm = True
+    pays the first figure's one-off costs (fonts, the mathtext parser) before it has work."""
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(2, 1.5))
     ax.plot([0, 1], [0, 1], marker="o", label="x")

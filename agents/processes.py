@@ -12,7 +12,6 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
-from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 
 __all__ = ["STOP_TIMEOUT", "available_workers", "ignore_sigint", "process_pool", "stop_pool"]
@@ -31,16 +30,10 @@ def ignore_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def _start_worker(initializer: Callable[[], None] | None) -> None:
-    ignore_sigint()
-    if initializer is not None:
-        initializer()
-
-
-def process_pool(workers: int, initializer: Callable[[], None] | None = None) -> ProcessPoolExecutor:
-    """A ``forkserver`` pool of ``workers`` processes that ignore SIGINT and then run ``initializer``."""
+def process_pool(workers: int) -> ProcessPoolExecutor:
+    """A ``forkserver`` pool of ``workers`` processes that ignore SIGINT."""
     ctx = multiprocessing.get_context("forkserver")
-    return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_start_worker, initargs=(initializer,))
+    return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=ignore_sigint)
 
 
 def stop_pool(pool: ProcessPoolExecutor) -> None:
