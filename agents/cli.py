@@ -30,34 +30,39 @@ import importlib.util
 import sys
 from collections.abc import Sequence
 
-from rover_soil_env import extras
+from rover_soil_env import __version__, extras
 from rover_soil_env.extras import BAD_INPUT, quiet_broken_pipe
 
 #: subcommand -> (module, help, extra, modules it needs before it starts)
 COMMANDS: dict[str, tuple[str, str, str, tuple[str, ...]]] = {
-    "train": ("agents.train", "train PPO or SAC from a config", "rl", ("stable_baselines3", "torch", "yaml", "tqdm")),
+    "train": (
+        "agents.training.train",
+        "train PPO or SAC from a config",
+        "rl",
+        ("stable_baselines3", "torch", "yaml", "tqdm"),
+    ),
     "evaluate": (
-        "agents.evaluate",
+        "agents.evaluation.evaluate",
         "rank controllers against the passive, undamped reference",
         "rl",
         ("stable_baselines3", "torch", "yaml", "tqdm", "matplotlib"),
     ),
     "oracle": (
-        "agents.feasibility",
+        "agents.evaluation.labels",
         "plan the oracle (knows the soil) on an evaluation set: feasibility labels",
         "rl",
         ("yaml", "tqdm"),
     ),
-    "tune": ("agents.tune", "tune the classical controllers on training scenarios", "rl", ("yaml",)),
+    "tune": ("agents.training.tune", "tune the classical controllers on training scenarios", "rl", ("yaml",)),
     "benchmark": ("benchmarks.run", "speed and accuracy benchmarks", "rl", ("stable_baselines3", "torch", "yaml")),
     "sweep": (
-        "agents.sweep",
+        "agents.studies.sweep",
         "multi-seed training and hyperparameter sweeps on Ray Tune",
         "sweep",
         ("stable_baselines3", "torch", "yaml", "ray", "rliable", "matplotlib"),
     ),
     "sweep-report": (
-        "agents.sweep_report",
+        "agents.studies.report",
         "statistics of a sweep: IQM, bootstrap CIs, curves, profiles",
         "sweep",
         ("yaml", "rliable", "matplotlib"),
@@ -94,7 +99,6 @@ def require_extra(command: str) -> None:
 
 
 def _usage() -> str:
-    from rover_soil_env import __version__
 
     lines = [f"rover-soil {__version__}", "usage: rover-soil {" + ",".join(COMMANDS) + "} [options]", ""]
     lines += [f"  {name:10s} {help_}   [extra: {extra}]" for name, (_, help_, extra, _) in COMMANDS.items()]
@@ -169,8 +173,6 @@ def _main(argv: list[str]) -> int:
 
 def _dispatch(argv: list[str]) -> int:
     if argv and argv[0] in ("-V", "--version"):
-        from rover_soil_env import __version__
-
         print(f"rover-soil {__version__}")
         return 0
     if not argv or argv[0] in ("-h", "--help") or argv[0] not in COMMANDS:

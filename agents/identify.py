@@ -22,13 +22,13 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from agents.cli import command_parser
 from rover_soil_env.dynamics import RoverParameters
 from rover_soil_env.extras import MissingExtraError, bad_input, require
 from rover_soil_env.identify import MODELS, check_wheel_size, identify, read_plate_tests, write_outputs
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .cli import command_parser
 
     p = command_parser("identify", __doc__.split("\n\n")[0])
     p.add_argument("csv", nargs="+", metavar="PLATE_CSV", help="plate test CSVs (sinkage_m, force_N)")
@@ -145,6 +145,6 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    from .cli import run_module
+    from agents.cli import run_module
 
     raise SystemExit(run_module("agents.identify"))

@@ -62,7 +62,11 @@ def main_job_table(repeats: int = 3, cold_repeats: int = 1) -> str:
     try:
         env = dict(os.environ, ROVER_SOIL_CACHE_DIR=str(tmp / "labels-cache"))
         cli = [sys.executable, "-m", "agents.cli", "evaluate", "--no-progress"]
-        imports = [sys.executable, "-c", "import agents.evaluate, agents.loading, torch, stable_baselines3"]
+        imports = [
+            sys.executable,
+            "-c",
+            "import agents.evaluation.evaluate, agents.training.loading, torch, stable_baselines3",
+        ]
         _run(imports, tmp, env)  # warm the file cache
         cold: list[tuple[float, float]] = []
         origins: list[str] = []

@@ -52,7 +52,7 @@ def measure(config: Path, out: Path, cpus: int) -> tuple[float, int]:
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
     start = time.perf_counter()
     proc = subprocess.run(
-        [sys.executable, "-m", "agents.sweep", "--config", str(config), "--out", str(out), "--cpus", str(cpus)]
+        [sys.executable, "-m", "agents.studies.sweep", "--config", str(config), "--out", str(out), "--cpus", str(cpus)]
         + ["--no-report"],
         cwd=ROOT,
         env=env,

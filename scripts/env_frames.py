@@ -16,8 +16,8 @@ import numpy as np
 from PIL import Image
 
 import rover_soil_env  # noqa: F401  (registers the env)
-from agents.config import tuned_controller_params
-from agents.controllers import make_controller
+from agents.control.controllers import tuned_controller_params
+from agents.training.policies import make_controller
 from rover_soil_env.envs.spec import ENV_ID
 
 ROOT = Path(__file__).resolve().parents[1]

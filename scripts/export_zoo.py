@@ -17,7 +17,9 @@ from pathlib import Path
 
 import yaml
 
-from agents.loading import POLICY_DIR, load_normalization, read_run_config
+from agents.training.loading import read_run_config
+from agents.training.normalization import load_normalization
+from agents.training.policies import POLICY_DIR
 from rover_soil_env.envs.spec import ENV_ID
 
 OUT = POLICY_DIR / "zoo"

@@ -17,7 +17,7 @@ import shutil
 import sys
 from pathlib import Path
 
-from agents.loading import write_checksums
+from agents.files import write_checksums
 from agents.plots import training_curves
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -4,7 +4,7 @@
 # normalisation statistics, config and evaluation history into agents/policies/<name>/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-train() { /usr/bin/time -f "$1: %e s wall" python -m agents.train "${@:2}" --seed 0 --no-progress; }
+train() { /usr/bin/time -f "$1: %e s wall" python -m agents.training.train "${@:2}" --seed 0 --no-progress; }
 train ppo --algo ppo --config configs/ppo.yml --out runs/ppo-main --eval-freq 100000 --force
 train ppo-undamped --algo ppo --config configs/ppo_undamped.yml --out runs/ppo-undamped --eval-freq 100000 --force
 train sac --algo sac --config configs/sac_native.yml --out runs/sac-main --eval-freq 5000 --force

@@ -13,9 +13,12 @@ import pytest
 import yaml
 
 import rover_soil_env  # noqa: F401
-from agents.config import ConfigError, load_project_config, load_train_config
-from agents.controllers import CLASSICAL, Controller, make_controller
-from agents.evaluate import POLICY_DIR, evaluate, scenario_set
+from agents.control.controllers import CLASSICAL, Controller
+from agents.control.scenarios import scenario_set
+from agents.evaluation.evaluate import evaluate
+from agents.training.config import ConfigError, load_train_config
+from agents.training.policies import POLICY_DIR, make_controller
+from agents.training.project import load_project_config
 
 ROOT = Path(__file__).resolve().parents[1]
 pytest.importorskip("stable_baselines3")
@@ -95,7 +98,7 @@ def test_pump_beats_passive_on_training_scenarios():
 
     Regression value (measured here: pump 80.0 %, passive 23.3 % on 30 training scenarios, seed 1000).
     """
-    from agents.tune import score
+    from agents.training.tune import score
 
     passive = score("passive", {}, 30, 1000, {})[0]
     pump = score("pump", {"push": 1.0, "pull": 1.0, "margin": 0.01}, 30, 1000, {})[0]
@@ -105,10 +108,11 @@ def test_pump_beats_passive_on_training_scenarios():
 def test_scenario_set_fixed_and_distinct_from_training():
     a = scenario_set(5, 2024)
     b = scenario_set(5, 2024)
-    assert a == b and scenario_set(5, 2025) != a
+    c = scenario_set(5, 2025)
+    assert all(np.array_equal(x, y) for x, y in zip(a, b)) and not any(np.array_equal(x, y) for x, y in zip(a, c))
     env = gym.make("RoverSoilDrop-v0")
     _, info = env.reset(seed=2024)
-    assert info["soil_k2"] != a[0].k2
+    assert info["soil_k2"] != a.k2[0]
 
 
 def _small_config(tmp_path, algo):
@@ -130,7 +134,7 @@ def _small_config(tmp_path, algo):
 @pytest.mark.slow
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
 def test_train_writes_every_artefact(tmp_path, algo):
-    from agents.train import train
+    from agents.training.train import train
 
     run = train(
         algo,
@@ -160,7 +164,7 @@ def test_train_writes_every_artefact(tmp_path, algo):
 
 @pytest.mark.slow
 def test_resume_continues_the_run(tmp_path):
-    from agents.train import train
+    from agents.training.train import train
 
     cfg = _small_config(tmp_path, "ppo")
     run = train("ppo", cfg, timesteps=128, out=tmp_path / "run", eval_freq=10_000, progress_bar=False)
@@ -176,7 +180,7 @@ def test_train_vec_env_choices(tmp_path, kind):
     """``--vec-env`` builds the chosen VecEnv kind, wrapped by VecNormalize as the config says."""
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
 
-    from agents.train import main, make_envs
+    from agents.training.train import main, make_envs
     from rover_soil_env.sb3 import RoverSoilVecEnv
 
     venv = make_envs(2, 0, {}, vec_env=kind)
@@ -199,7 +203,7 @@ def test_train_vec_env_choices(tmp_path, kind):
 def test_train_cli_reports_config_errors(tmp_path):
     bad = _write(tmp_path, "RoverSoilDrop-v0:\n  n_timesteps: 10\n  policy: MlpPolicy\n  verbose: 1\n")
     proc = subprocess.run(
-        [sys.executable, "-m", "agents.train", "--algo", "ppo", "--config", str(bad), "--no-progress"],
+        [sys.executable, "-m", "agents.training.train", "--algo", "ppo", "--config", str(bad), "--no-progress"],
         capture_output=True,
         text=True,
         cwd=ROOT,
@@ -212,7 +216,9 @@ def test_evaluation_is_deterministic_and_writes_outputs(tmp_path):
     a = evaluate(names, scenarios=5, seed=7, out=tmp_path / "a", progress=False, figure_workers=2)
     # b: all in this process (the default); a: the policy evaluated, the scores computed and the
     # figures drawn by two worker processes
-    with mock.patch("agents.evaluate.figure_pool", side_effect=AssertionError("no pool with one figure worker")):
+    with mock.patch(
+        "agents.evaluation.evaluate.figure_pool", side_effect=AssertionError("no pool with one figure worker")
+    ):
         evaluate(names, scenarios=5, seed=7, out=tmp_path / "b", progress=False)
     for table in ("results.csv", "results.md", "per_scenario.csv"):  # a: scored in a worker, b: here
         assert (tmp_path / "a" / table).read_text() == (tmp_path / "b" / table).read_text(), table
@@ -239,7 +245,7 @@ def test_evaluation_finishes_in_process_when_the_figure_workers_die(tmp_path):
     import os
     import types
 
-    from agents import evaluate as ev
+    from agents.evaluation import evaluate as ev
 
     real_pool = ev.figure_pool
 
@@ -282,7 +288,7 @@ def test_shipped_policies_beat_passive_on_held_out_scenarios(tmp_path):
 def test_policy_trained_for_another_observation_spec_is_refused(tmp_path):
     import shutil
 
-    from agents.controllers import PolicyController
+    from agents.training.policies import PolicyController
     from rover_soil_env.envs import EnvConfig
 
     run = tmp_path / "run"
@@ -379,10 +385,10 @@ def test_rl_zoo_enjoy_record_video_and_evaluate_on_zoo_folders(tmp_path):
 
 
 def test_evaluation_on_one_soil_and_the_ood_table():
-    from agents.evaluate import run_evaluation
-    from agents.ood import CASES, ood_table
+    from agents.evaluation.evaluate import run_evaluation
+    from agents.evaluation.ood import CASES, ood_table
 
     result = run_evaluation(["passive"], scenarios=3, seed=1, progress=False, soil="cmu_sandbox_sand")
-    assert {s.n for s in result.scenarios} == {1.371} and len({s.drop_height for s in result.scenarios}) == 3
+    assert set(result.scenarios.n) == {1.371} and len(set(result.scenarios.drop_height)) == 3
     table = ood_table(scenarios=2, controllers=["passive"])
     assert len(table.splitlines()) == 2 + len(CASES) and "preset cmu_sandbox_sand" in table

@@ -23,9 +23,13 @@ pytest.importorskip("stable_baselines3")
 
 from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
 
-from agents.config import ConfigError  # noqa: E402
-from agents.controllers import make_controller  # noqa: E402
-from agents.loading import POLICY_DIR, load_policy, model_path  # noqa: E402
+from agents.training.config import ConfigError  # noqa: E402
+from agents.training.loading import model_path  # noqa: E402
+from agents.training.policies import (
+    POLICY_DIR,
+    load_policy,
+    make_controller,  # noqa: E402
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV_ID = rover_soil_env.ENV_ID
@@ -58,7 +62,7 @@ class _InterruptAt(BaseCallback):
 
 def _interrupted_run(tmp_path: Path) -> Path:
     """A PPO run of 256 timesteps (the config says 1024) interrupted by SIGINT at 64."""
-    from agents.train import train
+    from agents.training.train import train
 
     run = train(
         "ppo", _tiny_ppo(tmp_path), timesteps=256, out=tmp_path / "run", extra_callbacks=[_InterruptAt(64)], **QUIET
@@ -75,7 +79,7 @@ def _interrupted_run(tmp_path: Path) -> Path:
 
 
 def test_resume_trains_on_to_the_runs_total_not_that_many_more(tmp_path):
-    from agents.train import train
+    from agents.training.train import train
 
     run = _interrupted_run(tmp_path)
     train("ppo", None, resume=run, **QUIET)
@@ -91,7 +95,7 @@ def test_resume_trains_on_to_the_runs_total_not_that_many_more(tmp_path):
 
 
 def test_resume_cli_reads_the_algorithm_and_records_resumed_from(tmp_path, capsys):
-    from agents.train import main
+    from agents.training.train import main
 
     run = _interrupted_run(tmp_path)
     quiet = ["--eval-freq", "10000", "--checkpoint-freq", "10000", "--no-progress"]
@@ -143,8 +147,8 @@ def test_zoo_run_folder_with_a_best_model_loads_the_final_model(tmp_path):
 
 
 def test_best_model_is_saved_with_its_normalisation(tmp_path):
-    from agents.loading import load_normalization
-    from agents.train import train
+    from agents.training.normalization import load_normalization
+    from agents.training.train import train
 
     every_64 = {"eval_freq": 64, "eval_episodes": 2, "checkpoint_freq": 64, "progress_bar": False}
     run = train("ppo", _tiny_ppo(tmp_path), timesteps=256, out=tmp_path / "run", **every_64)
@@ -201,7 +205,7 @@ def test_every_shipped_policy_loads_by_name(name):
 def test_the_policy_built_to_act_gives_the_full_models_actions(name):
     """load_policy builds only SB3's policy network (no optimizer); its actions are those of the
     whole algorithm that load_model (training's loader) returns, on normalised observations."""
-    from agents.loading import load_model
+    from agents.training.loading import load_model
 
     policy = load_policy(name)
     full = load_model(policy.algo, policy.run_dir, policy.config, device="cpu")

@@ -27,8 +27,12 @@ from rover_soil_env.envs import RoverSoilDropVectorEnv
 
 pytest.importorskip("stable_baselines3")
 
-from agents.controllers import make_controller  # noqa: E402
-from agents.loading import POLICY_DIR, UnsafeFileError, load_policy  # noqa: E402
+from agents.files import UnsafeFileError  # noqa: E402
+from agents.training.policies import (
+    POLICY_DIR,
+    load_policy,
+    make_controller,  # noqa: E402
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV_ID = rover_soil_env.ENV_ID
@@ -222,7 +226,7 @@ def _small_ppo(tmp_path: Path) -> Path:
 @pytest.mark.slow
 def test_sigint_saves_a_resumable_state_and_resume_appends_history(tmp_path):
     cfg, run = _small_ppo(tmp_path), tmp_path / "run"
-    cmd = [sys.executable, "-m", "agents.train", "--algo", "ppo", "--config", str(cfg), "--out", str(run)]
+    cmd = [sys.executable, "-m", "agents.training.train", "--algo", "ppo", "--config", str(cfg), "--out", str(run)]
     cmd += ["--eval-freq", "256", "--eval-episodes", "2", "--checkpoint-freq", "512", "--no-progress"]
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 240
@@ -238,7 +242,17 @@ def test_sigint_saves_a_resumable_state_and_resume_appends_history(tmp_path):
     before = np.load(run / "evaluations.npz")["timesteps"].tolist()
     steps = yaml.safe_load((run / "config.yml").read_text())["total_timesteps"]
     assert before and steps > 0
-    cmd = [sys.executable, "-m", "agents.train", "--algo", "ppo", "--resume", str(run), "--timesteps", str(steps + 512)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "agents.training.train",
+        "--algo",
+        "ppo",
+        "--resume",
+        str(run),
+        "--timesteps",
+        str(steps + 512),
+    ]
     cmd += ["--eval-freq", "256", "--eval-episodes", "2", "--no-progress"]
     proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
@@ -251,9 +265,9 @@ def test_sigint_saves_a_resumable_state_and_resume_appends_history(tmp_path):
 
 @pytest.mark.slow
 def test_resume_from_the_latest_checkpoint_and_failed_runs_marked(tmp_path, monkeypatch):
-    from agents import runs
-    from agents.config import ConfigError
-    from agents.train import train
+    from agents.training import runs
+    from agents.training.config import ConfigError
+    from agents.training.train import train
 
     cfg, run = _small_ppo(tmp_path), tmp_path / "run"
     original = runs.RunCheckpoint._on_step
@@ -287,7 +301,7 @@ def test_resume_from_the_latest_checkpoint_and_failed_runs_marked(tmp_path, monk
 
 
 def test_evaluate_refuses_an_existing_results_folder(tmp_path):
-    from agents.evaluate import evaluate
+    from agents.evaluation.evaluate import evaluate
 
     out = tmp_path / "ev"
     evaluate(["passive"], scenarios=1, out=out, progress=False)
@@ -396,7 +410,7 @@ def test_same_step_final_info_masks_mark_only_the_ended_envs():
     ],
 )
 def test_train_config_values_checked_with_file_and_key(tmp_path, line, match):
-    from agents.config import ConfigError, load_train_config
+    from agents.training.config import ConfigError, load_train_config
 
     path = tmp_path / "cfg.yml"
     path.write_text(f"RoverSoilDrop-v0:\n  n_timesteps: 1000\n  policy: MlpPolicy\n  {line}\n")
@@ -415,7 +429,8 @@ def test_train_config_values_checked_with_file_and_key(tmp_path, line, match):
     ],
 )
 def test_project_config_nested_keys_and_values(tmp_path, text, match):
-    from agents.config import ConfigError, load_project_config
+    from agents.training.config import ConfigError
+    from agents.training.project import load_project_config
 
     path = tmp_path / "project.yml"
     path.write_text(text + "\n")
@@ -466,8 +481,7 @@ def test_simulation_error_is_not_hidden():
 
 
 def test_load_policy_applies_its_normalisation_as_the_evaluator_does():
-    from agents import load_policy
-    from agents.controllers import PolicyController
+    from agents.training.policies import PolicyController, load_policy
 
     env = gym.make(ENV_ID)
     obs, _ = env.reset(seed=4)

@@ -49,7 +49,7 @@ def test_alias_bomb_in_a_soil_file_is_refused_at_once(tmp_path, name):
 
 
 def test_alias_bomb_in_a_training_config_is_refused_at_once(tmp_path):
-    from agents.config import ConfigError, load_train_config
+    from agents.training.config import ConfigError, load_train_config
 
     path = tmp_path / "cfg.yml"
     path.write_text(
@@ -134,7 +134,7 @@ def test_a_zip_bomb_is_refused_before_anything_is_inflated(tmp_path):
 def _shipped_labels_copy(tmp_path: Path) -> Path:
     import shutil
 
-    from agents.feasibility import SHIPPED_LABELS
+    from agents.evaluation.labels import SHIPPED_LABELS
 
     for suffix in (".json", ".npz"):
         shutil.copy(SHIPPED_LABELS / f"undamped{suffix}", tmp_path / f"undamped{suffix}")
@@ -152,7 +152,7 @@ def _shipped_labels_copy(tmp_path: Path) -> Path:
     ],
 )
 def test_malformed_label_files_name_the_file(tmp_path, corrupt, match):
-    from agents.feasibility import load_labels
+    from agents.evaluation.labels import load_labels
 
     jpath = _shipped_labels_copy(tmp_path)
     jpath.write_text(json.dumps(corrupt(json.loads(jpath.read_text()))))
@@ -161,7 +161,7 @@ def test_malformed_label_files_name_the_file(tmp_path, corrupt, match):
 
 
 def test_deep_label_json_and_labels_without_actions_name_the_file(tmp_path):
-    from agents.feasibility import load_labels
+    from agents.evaluation.labels import load_labels
 
     jpath = _shipped_labels_copy(tmp_path)
     npath = jpath.with_suffix(".npz")
@@ -177,8 +177,8 @@ def test_deep_label_json_and_labels_without_actions_name_the_file(tmp_path):
 
 def test_the_shipped_files_still_load():
     """The limits refuse nothing the project ships: every soil file, config and label file."""
-    from agents.config import load_yaml
-    from agents.feasibility import SHIPPED_LABELS, load_labels
+    from agents.evaluation.labels import SHIPPED_LABELS, load_labels
+    from agents.training.config import load_yaml
 
     for path in sorted((ROOT / "configs").glob("*.yml")) + sorted((ROOT / "agents" / "configs").glob("*.yml")):
         assert load_yaml(path) is not None, path
@@ -283,7 +283,7 @@ def _policy_copy(tmp_path: Path) -> Path:
 
 def test_a_zip_bomb_model_is_refused_before_it_is_inflated(tmp_path):
     """The audit's case: a small model.zip whose data entry inflates to 1.5 GB (it took 38 s and 4.8 GB)."""
-    from agents.loading import load_policy
+    from agents.training.policies import load_policy
 
     run = _policy_copy(tmp_path)
     with zipfile.ZipFile(run / "model.zip", "w", compression=zipfile.ZIP_DEFLATED) as archive:
@@ -308,7 +308,7 @@ def test_a_zip_bomb_model_is_refused_before_it_is_inflated(tmp_path):
     ],
 )
 def test_nonsense_normalisation_settings_are_refused_naming_the_file(tmp_path, entry, value, match):
-    from agents.loading import load_policy
+    from agents.training.policies import load_policy
 
     run = _policy_copy(tmp_path)
     path = run / "vecnormalize.npz"
@@ -321,7 +321,7 @@ def test_nonsense_normalisation_settings_are_refused_naming_the_file(tmp_path, e
 
 
 def test_a_run_config_with_an_alias_or_a_duplicate_key_is_refused(tmp_path):
-    from agents.loading import load_policy
+    from agents.training.policies import load_policy
 
     run = _policy_copy(tmp_path)
     text = (run / "config.yml").read_text()
@@ -459,8 +459,8 @@ def test_identify_refuses_a_huge_wheel_and_a_file_as_out_before_the_fit(tmp_path
 def test_resume_of_a_bad_run_config_is_one_error_naming_the_file(tmp_path, edit, match):
     import yaml
 
-    from agents.config import ConfigError
-    from agents.train import train
+    from agents.training.config import ConfigError
+    from agents.training.train import train
 
     run = _policy_copy(tmp_path)
     doc = yaml.safe_load((run / "config.yml").read_text())
@@ -557,7 +557,8 @@ def test_a_pickled_policy_pth_is_refused_naming_the_file_and_runs_nothing(tmp_pa
         assert advice not in done.stderr
     assert not marker.exists(), "the pickle ran"
     assert not (tmp_path / "out").exists()
-    from agents.loading import UnsafeFileError, load_model  # train --resume loads the whole model: the same
+    from agents.files import UnsafeFileError
+    from agents.training.loading import load_model  # train --resume loads the whole model: the same
     from rover_soil_env.envs.config import EnvConfig
 
     with pytest.raises(UnsafeFileError, match=r"entry 'policy.pth' is not a torch file of weights only"):
@@ -609,10 +610,10 @@ def test_too_many_envs_are_refused_before_they_are_built(tmp_path, hyperparamete
 
 
 def test_buffer_bytes_is_what_sb3_allocates_and_the_shipped_configs_are_far_below_the_bound():
-    """The bound's arithmetic (agents.config.buffer_bytes) against SB3's buffers, and its margin."""
+    """The bound's arithmetic (agents.training.config.buffer_bytes) against SB3's buffers, and its margin."""
     from stable_baselines3.common.vec_env import VecFrameStack
 
-    from agents.config import MAX_BUFFER_BYTES, TrainConfig, algo_class, buffer_bytes, load_train_config
+    from agents.training.config import MAX_BUFFER_BYTES, TrainConfig, algo_class, buffer_bytes, load_train_config
     from rover_soil_env.sb3 import make_native_vec_env
 
     cases = [
@@ -660,8 +661,8 @@ def test_a_hostile_policy_kwargs_string_is_one_line_naming_the_file_and_the_key(
 @pytest.mark.parametrize(
     "module, args",
     [
-        ("agents.evaluate", ["--controllers", "passive", "--suspension", "damped", "--scenarios", "1"]),
-        ("agents.train", ["--algo", "ppo", "--config", "ppo_fast", "--timesteps", "64"]),
+        ("agents.evaluation.evaluate", ["--controllers", "passive", "--suspension", "damped", "--scenarios", "1"]),
+        ("agents.training.train", ["--algo", "ppo", "--config", "ppo_fast", "--timesteps", "64"]),
     ],
 )
 def test_python_dash_m_of_a_command_module_has_the_same_one_line_errors(tmp_path, module, args):

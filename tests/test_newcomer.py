@@ -79,7 +79,9 @@ def test_zoo_extra_alone_walks_the_readme(tmp_path):
         proc = _run(env_dir, [py, "-c", code], tmp_path)
         assert proc.returncode == 0, f"README snippet {k}:\n{code}\n{proc.stderr[-2000:]}"
     assert list((tmp_path / "videos").glob("*.mp4")), "RecordVideo wrote no video"
-    zoo = _run(env_dir, [py, "-c", "import agents.loading as l; print(l.POLICY_DIR / 'zoo')"], tmp_path).stdout.strip()
+    zoo = _run(
+        env_dir, [py, "-c", "import agents.training.loading as l; print(l.POLICY_DIR / 'zoo')"], tmp_path
+    ).stdout.strip()
     enjoy = [
         py,
         "-m",

@@ -5,37 +5,33 @@ from __future__ import annotations
 import csv
 import dataclasses
 import math
+from types import SimpleNamespace
 
 import gymnasium as gym
 import numpy as np
 import pytest
 from scipy import stats
 
-import agents.evaluate as evaluate_module
-from agents.evaluate import (
-    ORACLE,
-    PER_SCENARIO_COLUMNS,
-    PlanReplay,
-    evaluate,
-    run_batch,
-    run_evaluation,
-    scenario_arrays,
-    scenario_recipe,
-    scenario_set,
-)
-from agents.feasibility import (
+import agents.evaluation.evaluate as evaluate_module
+from agents.control.oracle import OracleSettings, plan_scenarios, record_closed_loop, seed_controllers
+from agents.control.rollout import rollout
+from agents.control.scenarios import scenario_set, take
+from agents.control.suspensions import SUSPENSIONS
+from agents.evaluation.evaluate import evaluate, run_evaluation
+from agents.evaluation.labels import (
     RETURN_ATOL,
     SCENARIO_RTOL,
-    SUSPENSIONS,
     StaleLabels,
     check_replay,
     load_labels,
     oracle_labels,
     save_labels,
+    scenario_recipe,
     shipped_labels,
 )
-from agents.oracle import OracleSettings, plan_scenarios, record_closed_loop, rollout, seed_controllers
-from agents.scores import bootstrap_interval, iqm, normalized_scores, score_summary
+from agents.evaluation.report import PER_SCENARIO_COLUMNS
+from agents.evaluation.results import ORACLE
+from agents.evaluation.scores import bootstrap_interval, iqm, normalized_scores, score_summary
 from rover_soil_env.envs.config import EnvConfig, Scenarios
 from rover_soil_env.envs.spec import ENV_ID
 
@@ -48,8 +44,7 @@ HARD = 26
 
 
 def _one(index: int) -> Scenarios:
-    scen = scenario_set(200, 2024, SUSPENSIONS["damped"])
-    return scenario_arrays([scen[index]])
+    return take(scenario_set(200, 2024, SUSPENSIONS["damped"]), np.array([index]))
 
 
 def _replay_in_plain_env(scen: Scenarios, actions: np.ndarray, **env_kwargs) -> tuple[float, bool, int]:
@@ -85,7 +80,7 @@ def test_oracle_solves_a_known_feasible_scenario_that_passive_and_every_controll
 
 
 def test_plans_do_not_depend_on_workers_or_batching():
-    scen = scenario_arrays(scenario_set(4, 11))
+    scen = scenario_set(4, 11)
     one = plan_scenarios(scen, {}, SMALL, workers=1, chunk=4)
     two = plan_scenarios(scen, {}, SMALL, workers=2, chunk=1)
     for a, b in zip(one, two):
@@ -94,7 +89,7 @@ def test_plans_do_not_depend_on_workers_or_batching():
 
 def test_failed_scenarios_report_the_closest_approach():
     """On a soil no rover escapes, the shortfalls are positive, finite and in millimetres."""
-    scen = scenario_arrays(scenario_set(2, 3, soil="mars_dlr_simulant"))
+    scen = scenario_set(2, 3, soil="mars_dlr_simulant")
     plans = plan_scenarios(scen, SUSPENSIONS["damped"], SMALL, workers=1)
     for p in plans:
         o = p.outcome
@@ -106,8 +101,7 @@ def test_failed_scenarios_report_the_closest_approach():
 
 
 def test_labels_round_trip_match_and_stale_detection(tmp_path):
-    scen_list = scenario_set(3, 5)
-    scen = scenario_arrays(scen_list)
+    scen = scenario_set(3, 5)
     recipe = scenario_recipe(3, 5)
     labels = oracle_labels(recipe, scen, {"damping_ratio": 0.3}, SMALL, workers=1, meta={"command": "test"})
     save_labels(labels, tmp_path, "damped")
@@ -116,13 +110,21 @@ def test_labels_round_trip_match_and_stale_detection(tmp_path):
     assert back.recipe == recipe
     assert back.matches(recipe, scen, {"damping_ratio": 0.3}) and back.matches(recipe, scen, {})  # 0.3 is the default
     assert not back.matches(recipe, scen, {"damping_ratio": 0.0})
-    assert not back.matches(scenario_recipe(3, 6), scenario_arrays(scenario_set(3, 6)), {})
+    assert not back.matches(scenario_recipe(3, 6), (scenario_set(3, 6)), {})
     assert not back.matches(scenario_recipe(3, 6), scen, {})  # same values, other recipe
-    replay = run_batch(PlanReplay(back, "oracle"), lambda: None, scen_list, {"damping_ratio": 0.3})  # type: ignore[arg-type,return-value]
-    check = check_replay(labels, replay)  # the evaluation's vector env replays to the labels
+
+    def plain_env(plans: np.ndarray) -> list[SimpleNamespace]:
+        """Each plan stepped through gym.make(ENV_ID): a path independent of the rollout engine."""
+        episodes = []
+        for i in range(3):
+            ret, ok, steps = _replay_in_plain_env(take(scen, np.array([i])), plans[i], damping_ratio=0.3)
+            episodes.append(SimpleNamespace(ret=ret, success=ok, steps=steps))
+        return episodes
+
+    check = check_replay(labels, plain_env(back.actions))  # the plain env replays to the labels
     assert check.differing == () and check.reproduced == check.labelled == int(labels.success.sum())
     back.actions[:, :] = 0.0  # other plans (zero force) no longer replay to the labels
-    other = run_batch(PlanReplay(back, "oracle"), lambda: None, scen_list, {"damping_ratio": 0.3})  # type: ignore[arg-type,return-value]
+    other = plain_env(back.actions)
     with pytest.raises(StaleLabels, match="stale"):
         check_replay(labels, other)
 
@@ -253,7 +255,7 @@ def test_shipped_labels_are_for_the_default_set_and_replay(suspension):
     assert labels is not None, "ship the oracle labels: rover-soil oracle --help"
     env_kwargs = SUSPENSIONS[suspension]
     recipe = scenario_recipe(200, 2024, env_kwargs)
-    assert labels.mismatch(recipe, scenario_arrays(scenario_set(200, 2024, env_kwargs)), env_kwargs) is None
+    assert labels.mismatch(recipe, (scenario_set(200, 2024, env_kwargs)), env_kwargs) is None
     ev = run_evaluation([ORACLE], progress=False, suspension=suspension)
     assert ev.oracle is not None and ev.oracle.origin == "shipped plans"
     assert ev.descriptions[ORACLE] == "oracle (knows the soil; shipped plans)"

@@ -191,7 +191,7 @@ def test_frame_shows_the_actuator_force():
 
 
 def test_frame_shows_success():
-    from agents.controllers import make_controller
+    from agents.training.policies import make_controller
     from rover_soil_env.envs.rendering import SUCCESS_RGB
 
     ctl = make_controller("pump", {})

@@ -38,8 +38,8 @@ _KILL_MID_CHECKPOINT = """
 import os, signal, sys
 from pathlib import Path
 
-import agents.runs as runs
-from agents.train import train
+import agents.training.runs as runs
+from agents.training.train import train
 
 config, out, after = sys.argv[1], sys.argv[2], sys.argv[3]
 saves = {"n": 0}
@@ -87,8 +87,8 @@ train("ppo", config, timesteps=256, out=out, eval_freq=10_000, checkpoint_freq=3
 def test_sigkill_at_each_step_of_a_checkpoint_save_leaves_a_resumable_run(tmp_path, after):
     """Killed after the model, the statistics, the config, the checksums or the status of checkpoint 2:
     ``--resume`` continues from checkpoint 1 (the newest complete one) and completes."""
-    from agents.runs import latest_checkpoint
-    from agents.train import train
+    from agents.training.runs import latest_checkpoint
+    from agents.training.train import train
 
     run = tmp_path / "run"
     script = tmp_path / "child.py"
@@ -118,14 +118,14 @@ def test_sigkill_at_each_step_of_a_checkpoint_save_leaves_a_resumable_run(tmp_pa
 def test_a_killed_resume_never_goes_back_further_than_the_state_it_resumed(tmp_path):
     """The audit's sequence: SIGINT at 96, --resume, SIGKILL during it: the next --resume starts
     from the 96-step state (saved as a checkpoint when the resume began), not an older checkpoint."""
-    from agents.runs import latest_checkpoint
+    from agents.training.runs import latest_checkpoint
 
     run = tmp_path / "run"
     config = _tiny_ppo(tmp_path)
     code = (
         "import os, signal, sys\n"
         "from stable_baselines3.common.callbacks import BaseCallback\n"
-        "from agents.train import train\n"
+        "from agents.training.train import train\n"
         "class At(BaseCallback):\n"
         "    def __init__(self, steps, sig):\n"
         "        super().__init__(); self.steps, self.sig, self.sent = steps, sig, False\n"
@@ -156,9 +156,9 @@ def test_a_killed_resume_never_goes_back_further_than_the_state_it_resumed(tmp_p
 
 def test_one_writer_per_run_folder_and_force_or_resume_on_a_live_run_are_refused(tmp_path):
     """A live run holds an OS lock: a second `train --out`, `--force` and `--resume` are refused, naming its PID."""
-    from agents.config import ConfigError
-    from agents.runs import RunLock
-    from agents.train import train
+    from agents.training.config import ConfigError
+    from agents.training.runs import RunLock
+    from agents.training.train import train
 
     run = tmp_path / "run"
     config = _tiny_ppo(tmp_path)
@@ -167,7 +167,7 @@ def test_one_writer_per_run_folder_and_force_or_resume_on_a_live_run_are_refused
         [
             sys.executable,
             "-c",
-            "import sys, time\nfrom agents.runs import RunLock\n"
+            "import sys, time\nfrom agents.training.runs import RunLock\n"
             "lock = RunLock(sys.argv[1]).acquire(); print('locked', flush=True); time.sleep(120)",
             str(run),
         ],
@@ -196,7 +196,7 @@ def test_resume_keeps_the_evaluation_settings_and_a_changed_episode_count_is_pad
     at the first evaluation ("inhomogeneous shape") and mark the run failed."""
     import numpy as np
 
-    from agents.train import train
+    from agents.training.train import train
 
     config = _tiny_ppo(tmp_path)
     run = train("ppo", config, timesteps=64, out=tmp_path / "run", eval_freq=32, eval_episodes=2, progress_bar=False)

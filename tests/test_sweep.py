@@ -20,9 +20,9 @@ import yaml
 pytest.importorskip("stable_baselines3")
 pytest.importorskip("rliable")
 
-from agents.config import ConfigError  # noqa: E402
-from agents.sweep_config import SweepConfig, load_sweep_config  # noqa: E402
-from agents.sweep_report import interval_estimates, mean_and_iqm, write_report  # noqa: E402
+from agents.studies.config import SweepConfig, load_sweep_config  # noqa: E402
+from agents.studies.report import interval_estimates, mean_and_iqm, write_report  # noqa: E402
+from agents.training.config import ConfigError  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ROOT / "tests" / "data" / "sweep_tiny.yml"
@@ -220,10 +220,10 @@ def test_report_aggregation_matches_a_hand_computation(tmp_path):
 
 
 def _driver(args: list[str], log: Path, **env: str) -> subprocess.Popen:
-    """``python -m agents.sweep ARGS`` in a session of its own (its Ray processes with it)."""
+    """``python -m agents.studies.sweep ARGS`` in a session of its own (its Ray processes with it)."""
     environ = {**os.environ, "PYTHONPATH": str(ROOT), **env}
     return subprocess.Popen(
-        [sys.executable, "-m", "agents.sweep", *args],
+        [sys.executable, "-m", "agents.studies.sweep", *args],
         cwd=ROOT,
         env=environ,
         stdout=log.open("w"),
@@ -325,7 +325,7 @@ def test_two_trial_sweep_retries_a_crash_from_its_checkpoint_and_writes_the_repo
         assert (study / "report" / name).is_file(), name
     assert "| ppo | 2 |" in (study / "report" / "report.md").read_text()
     # a trial folder is a training run folder: the evaluator loads it
-    from agents.evaluate import run_evaluation
+    from agents.evaluation.evaluate import run_evaluation
 
     result = run_evaluation([f"ppo:{study / 'trials' / rows[0]['trial']}"], scenarios=5, seed=1, progress=False)
     assert len(next(iter(result.per_scenario.values()))) == 5
@@ -383,7 +383,7 @@ def test_embedded_ray_runs_trials_at_the_drivers_priority():
     """Ray's default worker niceness (15) starved trials next to other work; the embedded instance uses 0."""
     code = (
         "import os, ray\n"
-        "from agents.sweep import _init_ray\n"
+        "from agents.studies.sweep import _init_ray\n"
         "_init_ray(None, 1)\n"
         "print('nice', ray.get(ray.remote(lambda: os.nice(0)).remote()))\n"
         "ray.shutdown()\n"
@@ -396,14 +396,14 @@ def test_embedded_ray_runs_trials_at_the_drivers_priority():
 
 def test_embedded_ray_dies_with_a_killed_driver(tmp_path):
     """SIGKILL of a driver (not of its process group) that started an embedded Ray instance:
-    every process below it ends, the agents that Ray 2.61 leaks included (agents.ray_reaper)."""
+    every process below it ends, the agents that Ray 2.61 leaks included (agents.studies.ray_reaper)."""
     if os.name != "posix":
         pytest.skip("the reaper is POSIX only")
     import select
 
     code = (
         "import os, time, ray\n"
-        "from agents.sweep import _init_ray\n"
+        "from agents.studies.sweep import _init_ray\n"
         "_init_ray(None, 1)\n"
         "ray.get(ray.remote(lambda: os.getpid()).remote())\n"
         "print('ready', flush=True)\n"
@@ -438,12 +438,12 @@ def test_embedded_ray_dies_with_a_killed_driver(tmp_path):
 
 
 def test_reaper_stops_the_tree_it_watches_and_nothing_else():
-    """agents.ray_reaper.reap: SIGTERM, then SIGKILL for what ignores it (as Ray's agents do),
+    """agents.studies.ray_reaper.reap: SIGTERM, then SIGKILL for what ignores it (as Ray's agents do),
     to the watched process and its descendants only; a PID whose start time differs (reused) and
     a process outside the tree are left alone."""
     if os.name != "posix":
         pytest.skip("the reaper is POSIX only")
-    from agents import ray_reaper
+    from agents.studies import ray_reaper
 
     assert ray_reaper.start(ray_reaper.children_of_self()) is None  # no new child: nothing to watch
     tree = subprocess.Popen(["sh", "-c", "sleep 300 & (trap '' TERM; sleep 300; :) & wait"])

@@ -28,10 +28,12 @@ from stable_baselines3.common.vec_env import (  # noqa: E402
     VecNormalize,
 )
 
-from agents.config import ConfigError, load_train_config  # noqa: E402
-from agents.controllers import make_controller  # noqa: E402
-from agents.loading import load_policy  # noqa: E402
-from agents.train import build_vec_env, train  # noqa: E402
+from agents.training.config import ConfigError, load_train_config  # noqa: E402
+from agents.training.policies import (
+    load_policy,  # noqa: E402
+    make_controller,  # noqa: E402
+)
+from agents.training.train import build_vec_env, train  # noqa: E402
 from rover_soil_env.sb3 import RoverSoilVecEnv  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -281,7 +283,7 @@ def test_yaml_tags_cannot_name_objects(tmp_path):
 
 
 def test_sweep_refuses_a_base_config_whose_wrappers_evaluation_cannot_apply(tmp_path):
-    from agents.sweep_config import load_sweep_config
+    from agents.studies.config import load_sweep_config
 
     _config(tmp_path, "  frame_stack: 2\n")
     sweep = tmp_path / "sweep.yml"
@@ -319,7 +321,7 @@ def test_every_known_wrapper_resolves_to_a_subclass_of_its_base():
 
     from stable_baselines3.common.vec_env import VecEnvWrapper
 
-    from agents.config import KNOWN_WRAPPERS, known_wrapper_names
+    from agents.training.config import KNOWN_WRAPPERS, known_wrapper_names
 
     base = {"env_wrapper": gym.Wrapper, "vec_env_wrapper": VecEnvWrapper}
     for key in KNOWN_WRAPPERS:
@@ -336,7 +338,7 @@ import importlib.util, json, os, pathlib, sys
 marker = pathlib.Path(sys.argv[1])
 names = json.loads(pathlib.Path(sys.argv[2]).read_text())
 import gymnasium, stable_baselines3.common.vec_env  # the keys' base classes: imported in any case
-from agents.config import ConfigError, resolve_wrappers
+from agents.training.config import ConfigError, resolve_wrappers
 
 
 class Marker:
@@ -389,7 +391,7 @@ def test_no_module_of_an_allowed_package_is_imported_unless_it_is_a_known_wrappe
     import subprocess
     import sys
 
-    from agents.config import KNOWN_WRAPPERS
+    from agents.training.config import KNOWN_WRAPPERS
 
     modules = [m for p in ("rl_zoo3", "gymnasium", "stable_baselines3", "sb3_contrib") for m in _modules_of(p)]
     assert "rl_zoo3.benchmark" in modules and len(modules) > 100

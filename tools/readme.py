@@ -110,8 +110,9 @@ def ranges_markdown() -> str:
 
 def evaluation_markdown() -> str:
     """``results.md`` of ``rover-soil evaluate`` on its defaults (both suspensions, 200 scenarios, seed 2024)."""
-    from agents.evaluate import report_markdown, run_evaluation
-    from agents.feasibility import SUSPENSIONS
+    from agents.control.suspensions import SUSPENSIONS
+    from agents.evaluation.evaluate import run_evaluation
+    from agents.evaluation.report import report_markdown
 
     return report_markdown([run_evaluation(progress=False, suspension=name) for name in SUSPENSIONS]).strip()
 
@@ -131,7 +132,7 @@ TABLES: dict[str, Callable[[], str]] = {
 
 
 def _ood() -> str:
-    from agents.ood import ood_table
+    from agents.evaluation.ood import ood_table
 
     return ood_table()
 

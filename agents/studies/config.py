@@ -23,7 +23,7 @@ A sweep file (``configs/sweep.yml``) holds these top-level keys (only ``algorith
 
 A search-space entry is one mapping of ``grid``, ``choice`` (lists of values), ``uniform``,
 ``loguniform`` (``[low, high]``) or ``randint`` (``[low, high)``, integers). Every value and bound is
-checked with the rules of the training configs (:mod:`agents.schema`) and the env's own checks.
+checked with the rules of the training configs (:mod:`agents.training.schema`) and the env's own checks.
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ from typing import Any
 
 from rover_soil_env.envs.spec import ENV_ID
 
-from .config import (
+from agents.training.config import (
     ConfigError,
     check_env_kwargs,
     load_yaml,
@@ -46,7 +46,8 @@ from .config import (
     train_config_from_data,
     unevaluable_wrappers,
 )
-from .schema import HYPERPARAMETERS, Rule, check_value
+from agents.training.schema import HYPERPARAMETERS, Rule, check_value
+from agents.control.controllers import CLASSICAL
 
 __all__ = [
     "ALGORITHMS",
@@ -419,7 +420,6 @@ def load_sweep_config(path: str | Path) -> SweepConfig:
 
 def _load_evaluation(path: Path, doc: Any, cfg: SweepConfig) -> None:
     """The ``evaluation`` mapping into ``cfg`` (episodes, held-out scenarios and seed, baselines)."""
-    from .controllers import CLASSICAL
 
     evaluation = _mapping(path, "evaluation", doc, {*_EVALUATION, "baselines"})
     for key, attr in (("episodes", "eval_episodes"), ("scenarios", "scenarios"), ("seed", "eval_seed")):

@@ -3,7 +3,7 @@
     rover-soil tune [--episodes 200] [--seed 1000] [--write]
 
 Training scenarios are drawn with env seeds ``seed .. seed + episodes - 1`` (the env's own
-sampling), never from the evaluation stream of :mod:`agents.evaluate`. The score is the
+sampling), never from the evaluation stream of :mod:`agents.evaluation.evaluate`. The score is the
 success rate, ties broken by the median time to pull-out. ``--write`` stores the best
 parameters in ``agents/data/controllers.yml`` (package data read by the evaluator).
 """
@@ -13,19 +13,22 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
 import rover_soil_env  # noqa: F401
+from agents import paths
+from agents.cli import command_parser
+from agents.control.controllers import CLASSICAL
+from agents.control.rollout import per_rover, play
+from agents.training.config import ConfigError
+from agents.training.project import load_project_config
+from rover_soil_env.envs.config import EnvConfig, Scenarios
 from rover_soil_env.envs.spec import ENV_ID
 from rover_soil_env.extras import bad_input
 from rover_soil_env.files import dump_yaml
-
-from .config import PACKAGE_DATA, ConfigError, load_project_config
-from .controllers import CLASSICAL
 
 DEFAULT_GRID: dict[str, dict[str, list[float]]] = {
     "pump": {"push": [0.6, 1.0], "pull": [0.3, 0.6, 1.0], "margin": [0.0, 0.01, 0.02, 0.04]},
@@ -33,24 +36,29 @@ DEFAULT_GRID: dict[str, dict[str, list[float]]] = {
 }
 
 
+def training_scenarios(episodes: int, seed: int, env_kwargs: dict[str, Any]) -> Scenarios:
+    """The scenarios that the env draws at ``reset(seed=seed + i)``, ``i < episodes`` (its own sampling)."""
+    env = gym.make(ENV_ID, **env_kwargs)
+    drawn = []
+    for ep in range(episodes):
+        _, info = env.reset(seed=seed + ep)
+        drawn.append([info["soil_n"], info["soil_k1"], info["soil_k2"], info["drop_height"]])
+    env.close()
+    return Scenarios(*np.array(drawn, dtype=float).T)
+
+
 def score(
     name: str, params: dict[str, Any], episodes: int, seed: int, env_kwargs: dict[str, Any]
 ) -> tuple[float, float]:
     """(success rate, median time to pull-out [s]) of one parameter set on training scenarios."""
-    ctl = CLASSICAL[name](**params)
-    env = gym.make(ENV_ID, **{**env_kwargs, **ctl.env_overrides})
-    wins, times = 0, []
-    for ep in range(episodes):
-        obs, _ = env.reset(seed=seed + ep)
-        ctl.reset(env.unwrapped.config)  # type: ignore[attr-defined]
-        while True:
-            obs, _, terminated, truncated, info = env.step(ctl.act(obs))
-            if terminated or truncated:
-                break
-        if info["pulled_out"]:
-            wins += 1
-            times.append(info["t"])
-    return wins / episodes, float(np.median(times)) if times else math.inf
+    kwargs = {**env_kwargs, **CLASSICAL[name](**params).env_overrides}
+    cfg = EnvConfig(**kwargs)
+    copies = [CLASSICAL[name](**params) for _ in range(episodes)]
+    for c in copies:
+        c.reset(cfg)
+    outcome = play(cfg, training_scenarios(episodes, seed, kwargs), per_rover(copies), num_threads=None).outcome
+    times = outcome.time[outcome.success]
+    return float(outcome.success.mean()), float(np.median(times)) if times.size else math.inf
 
 
 def tune(
@@ -78,7 +86,6 @@ def tune(
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from .cli import command_parser
 
     p = command_parser("tune", __doc__.split("\n\n")[0])
     p.add_argument("--episodes", type=int, default=200, help="training scenarios per parameter set (>= 1)")
@@ -105,12 +112,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     text = dump_yaml(doc)
     print(text)
     if args.write:
-        PACKAGE_DATA.mkdir(exist_ok=True)
-        Path(PACKAGE_DATA / "controllers.yml").write_text(text)
+        paths.DATA.mkdir(exist_ok=True)
+        (paths.DATA / "controllers.yml").write_text(text)
     return 0
 
 
 if __name__ == "__main__":
-    from .cli import run_module
+    from agents.cli import run_module
 
-    raise SystemExit(run_module("agents.tune"))
+    raise SystemExit(run_module("agents.training.tune"))

@@ -4,9 +4,9 @@
                      [--cpus N] [--no-report]
     rover-soil sweep --resume STUDY_DIR [--address ...]
 
-A **trial** is one ``rover-soil train`` run (:func:`agents.train.train`, in the Ray worker) of
+A **trial** is one ``rover-soil train`` run (:func:`agents.training.train.train`, in the Ray worker) of
 one algorithm, seed, hyperparameter set and env setting of the sweep file
-(:mod:`agents.sweep_config`), in ``STUDY_DIR/trials/<trial>/`` with the layout of a training
+(:mod:`agents.studies.config`), in ``STUDY_DIR/trials/<trial>/`` with the layout of a training
 run folder (``rover-soil evaluate --controllers ppo:STUDY_DIR/trials/<trial>`` works on it),
 followed by the held-out evaluation (``rover-soil evaluate`` on ``evaluation.scenarios``
 scenarios of ``evaluation.seed`` with the trial's env kwargs) in ``<trial>/heldout/``.
@@ -22,14 +22,14 @@ configs included: ``--resume`` needs nothing else), ``<name>/`` (Tune's experime
 unless ``storage_path`` puts it elsewhere), ``configs/<trial>.yml`` (each trial's zoo config),
 ``trials/<trial>/``, ``records/<trial>.json`` (settings, attempts with wall and CPU time
 [s], outcome), ``results.md`` / ``results.csv`` (one row per trial) and ``report/``
-(:mod:`agents.sweep_report`).
+(:mod:`agents.studies.report`).
 
 Fault tolerance: a crashing trial is retried up to ``failure.max_failures`` times from its
 last checkpoint (Tune's ``FailureConfig``); one that still fails is reported as ``ERROR``
 and the study goes on. After SIGINT (Ctrl-C; Tune saves its state and stops) or SIGKILL of the
 driver, ``--resume STUDY_DIR`` restores the study (``Tuner.restore``): finished trials are not
 rerun, unfinished and errored ones continue from their last checkpoint. The embedded Ray
-instance shares the driver's fate (:mod:`agents.ray_reaper`: Ray's agents outlive a SIGKILLed
+instance shares the driver's fate (:mod:`agents.studies.ray_reaper`: Ray's agents outlive a SIGKILLed
 driver otherwise); ``ray stop --force`` ends leftovers. Test hook: with the environment
 variable ``ROVER_SOIL_SWEEP_FAIL_ONCE=DIR`` every trial raises once, after its first report
 (marker files in ``DIR``), to exercise the retry path.
@@ -55,9 +55,14 @@ import numpy as np
 from rover_soil_env.extras import BAD_INPUT
 from rover_soil_env.files import dump_yaml
 
-from .config import ConfigError
-from .loading import atomic_write_text, read_run_config
-from .sweep_config import METRIC, SweepConfig, grid_points, load_sweep_config, merged_zoo_config
+from agents.training.config import ConfigError
+from agents.files import atomic_write_text
+from agents.training.loading import read_run_config
+from agents.studies.config import METRIC, SweepConfig, grid_points, load_sweep_config, merged_zoo_config
+from agents.training.config import train_config_from_data
+from agents.evaluation.evaluate import evaluate
+from agents.control.suspensions import suspension_for
+from agents.cli import command_parser
 
 __all__ = ["TrialSettings", "param_space", "run_trial", "sweep", "trial_settings", "write_results"]
 
@@ -204,7 +209,7 @@ def _restore_checkpoint(checkpoint: Any, run: Path) -> None:
         if not (folder / "model.zip").is_file():
             return
         steps = _steps_of(folder)
-        from . import runs
+        from agents.training import runs
 
         latest = runs.latest_checkpoint(run)
         if latest is not None and int(latest.name) >= steps:
@@ -219,10 +224,8 @@ def _train_and_evaluate(settings: TrialSettings, cfg: SweepConfig, study: Path, 
     """Train (or continue) the trial's run and evaluate it on the held-out scenarios; the final metrics."""
     from ray import tune
 
-    from . import runs
-    from .config import train_config_from_data
-    from .evaluate import evaluate, suspension_for
-    from .train import train
+    from agents.training import runs
+    from agents.training.train import train
 
     run = study / "trials" / name
     heldout = run / "heldout" / "summary.json"
@@ -312,7 +315,7 @@ def run_trial(config: dict[str, Any], study: str, spec: dict[str, Any]) -> None:
     """
     from ray import tune
 
-    from .runs import failure_text
+    from agents.training.runs import failure_text
 
     cfg = SweepConfig.from_json(spec)
     root = Path(study)
@@ -376,14 +379,14 @@ def _init_ray(address: str | None, cpus: int | None) -> None:
         # the trials got 5 % of a core each. An embedded instance runs them at the driver's
         # priority instead (set RAY_worker_niceness to keep Ray's default).
         os.environ.setdefault("RAY_worker_niceness", "0")
-        from . import ray_reaper
+        from agents.studies import ray_reaper
 
         before = ray_reaper.children_of_self()
     kwargs: dict[str, Any] = {"address": address} if address else {"num_cpus": cpus or os.cpu_count() or 1}
     context = ray.init(log_to_driver=False, **kwargs)
     if before is not None:
         # The embedded instance shares the driver's fate: Ray's agents outlive a SIGKILLed
-        # driver (agents.ray_reaper says why), so a reaper ends what ray.init started.
+        # driver (agents.studies.ray_reaper says why), so a reaper ends what ray.init started.
         session = getattr(context, "address_info", {}).get("session_dir")
         ray_reaper.start(before, Path(session) / "logs" / "ray_reaper.log" if session else None)
     url = getattr(context, "dashboard_url", None)
@@ -477,7 +480,7 @@ def sweep(
 
     ``address`` is a Ray cluster (``auto``, ``ray://HOST:10001``); without it an embedded Ray
     instance uses ``cpus`` CPUs (default: every core of this machine). ``report`` writes
-    ``report/`` (:func:`agents.sweep_report.write_report`) once every trial has ended.
+    ``report/`` (:func:`agents.studies.report.write_report`) once every trial has ended.
     """
     if (config is None) == (resume is None):
         raise ConfigError("give either --config SWEEP_YML or --resume STUDY_DIR")
@@ -506,7 +509,7 @@ def sweep(
     rows = write_results(study, statuses)
     finished = bool(rows) and len(rows) >= len(grid) and all(row["status"] in ENDED for row in rows)
     if report and finished:
-        from .sweep_report import write_report
+        from agents.studies.report import write_report
 
         write_report(study)
     return study
@@ -591,7 +594,6 @@ def write_results(study: Path, statuses: dict[str, str] | None = None) -> list[d
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .cli import command_parser
 
     p = command_parser("sweep", "Multi-seed training and hyperparameter sweeps on Ray Tune.")
     p.add_argument("--config", help="sweep file: a path or a packaged name (sweep)")
@@ -620,6 +622,6 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    from .cli import run_module
+    from agents.cli import run_module
 
-    raise SystemExit(run_module("agents.sweep"))
+    raise SystemExit(run_module("agents.studies.sweep"))

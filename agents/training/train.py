@@ -3,7 +3,7 @@
     rover-soil train --algo ppo --config configs/ppo.yml [--timesteps N] [--seed S]
                      [--n-envs K] [--out DIR] [--resume DIR] [--vec-env native|subproc|dummy]
     rover-soil train --resume DIR [--timesteps N]   (the run's algorithm, config and budget)
-    python -m agents.train ...   (same arguments)
+    python -m agents.training.train ...   (same arguments)
 
 The training and evaluation VecEnvs are built as RL Baselines3 Zoo builds them
 (:func:`build_vec_env`): ``env_wrapper`` around each gym env (inside its ``Monitor``), then
@@ -19,7 +19,7 @@ observation spec), ``checksums.json``, ``status.json``, ``evaluations.npz`` (the
 continued by ``--resume``), ``best/`` (the best evaluated model, ``best_model.zip``, with the
 normalisation statistics of its time, its ``config.yml`` and checksums), ``checkpoints/<steps>/``
 (each a complete resumable run folder), ``tb/`` (TensorBoard) and ``training_curves.png``. SIGINT
-or SIGTERM saves a resumable state (see :mod:`agents.runs`); every file is written atomically.
+or SIGTERM saves a resumable state (see :mod:`agents.training.runs`); every file is written atomically.
 """
 
 from __future__ import annotations
@@ -36,12 +36,10 @@ from typing import Any
 
 import numpy as np
 
-from rover_soil_env.envs.config import EnvConfig
-from rover_soil_env.envs.spec import ENV_ID, observation_signature
-from rover_soil_env.extras import BAD_INPUT
-from rover_soil_env.files import short
-
-from .config import (
+from agents.cli import command_parser
+from agents.plots import training_curves
+from agents.training import runs
+from agents.training.config import (
     MAX_N_ENVS,
     ConfigError,
     TrainConfig,
@@ -51,6 +49,13 @@ from .config import (
     check_n_envs,
     load_train_config,
 )
+from agents.training.loading import ALGOS, load_model, read_run_config
+from agents.training.normalization import load_normalization
+from rover_soil_env.envs.config import EnvConfig
+from rover_soil_env.envs.spec import ENV_ID, observation_signature
+from rover_soil_env.extras import BAD_INPUT
+from rover_soil_env.files import short
+from rover_soil_env.sb3 import make_native_vec_env
 
 ENV_SPEC = f"rover_soil_env:{ENV_ID}"  # importable in subprocess workers
 
@@ -98,7 +103,6 @@ def make_envs(
     if vec_env == "native":
         if env_wrapper is not None:
             raise ConfigError("--vec-env native: per-env gym wrappers (env_wrapper) need --vec-env dummy or subproc")
-        from rover_soil_env.sb3 import make_native_vec_env
 
         return make_native_vec_env(n_envs, seed=seed, num_threads=num_threads, **env_kwargs)
     workers: dict[str, Any] = {"vec_env_cls": DummyVecEnv}
@@ -234,13 +238,10 @@ def train(
     ``num_threads`` is the thread count of the native VecEnv's batch step (default: every core);
     ``extra_callbacks`` (SB3 callbacks) run after the evaluation and checkpoint callbacks of a
     step, so they see that step's ``evaluations.npz`` and ``checkpoints/<steps>/``
-    (:mod:`agents.sweep` reports them to Ray Tune).
+    (:mod:`agents.studies.sweep` reports them to Ray Tune).
     """
     import torch
     from stable_baselines3.common.vec_env import unwrap_vec_normalize
-
-    from . import runs
-    from .loading import ALGOS, load_model, load_normalization, read_run_config
 
     for name, value, low in (
         ("--eval-freq", DEFAULT_EVAL_FREQ if eval_freq is None else eval_freq, 1),
@@ -448,8 +449,6 @@ def train(
             except (EOFError, BrokenPipeError, ConnectionError):
                 pass
         if (run / "evaluations.npz").is_file():
-            from .plots import training_curves
-
             training_curves({algo.upper(): run / "evaluations.npz"}, run / "training_curves.png")
         return run
 
@@ -470,7 +469,6 @@ def _setting(given: int | None, previous: dict[str, Any], key: str, default: int
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .cli import command_parser
 
     p = command_parser("train", "Train PPO or SAC on RoverSoilDrop-v0.")
     p.add_argument(
@@ -544,7 +542,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return BAD_INPUT
     status = json.loads((run / "status.json").read_text())
-    from .loading import read_run_config
 
     resolved = read_run_config(run)
     summary: dict[str, Any] = {
@@ -566,6 +563,6 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    from .cli import run_module
+    from agents.cli import run_module
 
-    raise SystemExit(run_module("agents.train"))
+    raise SystemExit(run_module("agents.training.train"))

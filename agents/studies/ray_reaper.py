@@ -1,6 +1,6 @@
 """Fate sharing for the embedded Ray instance of ``rover-soil sweep`` (POSIX only).
 
-    python -m agents.ray_reaper PID:START [PID:START ...]   (started by :func:`start`)
+    python -m agents.studies.ray_reaper PID:START [PID:START ...]   (started by :func:`start`)
 
 Why: ``ray.init()`` without an address starts a local Ray node (gcs_server, raylet, dashboard,
 monitor, log_monitor; the raylet starts the workers and two agents). When the driver dies
@@ -48,6 +48,7 @@ import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import IO
+from agents import paths
 
 __all__ = ["GRACE_S", "POLL_S", "children_of_self", "descendants", "reap", "start"]
 
@@ -239,9 +240,9 @@ def start(before: Mapping[int, float], log: Path | None = None) -> subprocess.Po
             pass
     try:
         proc = subprocess.Popen(
-            [sys.executable, "-m", "agents.ray_reaper", *(f"{pid}:{t!r}" for pid, t in roots.items())],
+            [sys.executable, "-m", "agents.studies.ray_reaper", *(f"{pid}:{t!r}" for pid, t in roots.items())],
             # the folder holding this package: `-m agents...` finds this one, whatever the cwd
-            cwd=str(Path(__file__).resolve().parents[1]),
+            cwd=str(paths.PACKAGE.parent),
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
             stderr=err,

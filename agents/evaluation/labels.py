@@ -3,7 +3,7 @@
     rover-soil oracle [--suspension damped|undamped] [--scenarios 200] [--seed 2024]
                       [--workers N] [--out DIR]
 
-plans the :mod:`agents.oracle` on an evaluation set and writes ``<suspension>.json`` (the
+plans the :mod:`agents.control.oracle` on an evaluation set and writes ``<suspension>.json`` (the
 labels: their recipe, and per scenario success, return, steps, time, energy, closest approach;
 the settings, command and wall time) and ``<suspension>.npz`` (the scenarios and the plans,
 plain arrays without pickle). The package ships the labels of the default evaluation set (200
@@ -49,24 +49,19 @@ from typing import Any
 
 import numpy as np
 
-from rover_soil_env.envs.config import EnvConfig, Scenarios
+from agents import paths
+from agents.cli import command_parser
+from agents.control.oracle import OraclePlan, OracleSettings, plan_scenarios
+from agents.control.scenarios import scenario_set
+from agents.control.suspensions import SUSPENSION_TITLES, SUSPENSIONS, check_suspension
+from agents.files import atomic_save, atomic_write_text
+from agents.processes import available_workers
+from rover_soil_env import __version__
+from rover_soil_env.envs.config import EnvConfig, Scenarios, resolve_soil
+from rover_soil_env.envs.spec import ENV_ID
 from rover_soil_env.files import FileFormatError, check_zip, load_json, short
 
-from .loading import atomic_save, atomic_write_text
-from .oracle import OraclePlan, OracleSettings, plan_scenarios
-from .processes import available_workers
-
-#: The two suspension settings of the evaluation: env arguments of each.
-SUSPENSIONS: dict[str, dict[str, Any]] = {
-    "damped": {"damping_ratio": 0.3},
-    "undamped": {"damping_ratio": 0.0},
-}
-#: What each setting means, for tables.
-SUSPENSION_TITLES = {
-    "damped": "damping ratio 0.3 with the 200 N actuator",
-    "undamped": "damping ratio 0 with the 200 N actuator",
-}
-SHIPPED_LABELS = Path(__file__).parent / "data" / "oracle"
+SHIPPED_LABELS = paths.ORACLE_LABELS
 #: Version 2: the recipe is recorded and matched (version 1 matched the values bit for bit).
 LABELS_FORMAT = 2
 #: Relative tolerance on scenario values (n, k1, k2, drop height) for labels to match a set:
@@ -80,13 +75,6 @@ RETURN_RTOL = 1e-6
 RETURN_ATOL = 1e-6
 #: Labels whose replay differs on more than this fraction of the scenarios are stale.
 STALE_FRACTION = 0.05
-
-
-def check_suspension(name: str) -> str:
-    """``name`` if it is a suspension setting, else ``ValueError`` naming the known ones."""
-    if name not in SUSPENSIONS:
-        raise ValueError(f"suspension must be one of {list(SUSPENSIONS)}, got {name!r}")
-    return name
 
 
 @dataclass(frozen=True)
@@ -134,6 +122,15 @@ class Recipe:
         return all(math.isclose(self.soil[k], other.soil[k], rel_tol=SCENARIO_RTOL) for k in ("n", "k1", "k2"))
 
 
+def scenario_recipe(count: int, seed: int, env_kwargs: dict[str, Any] | None = None, soil: Any = None) -> Recipe:
+    """The :class:`Recipe` of :func:`agents.control.scenarios.scenario_set` with the same arguments."""
+    fixed = None
+    if soil is not None:
+        s = resolve_soil(soil, EnvConfig(**(env_kwargs or {})).rover.width)
+        fixed = {"n": float(s.n), "k1": float(s.k1), "k2": float(s.k2)}
+    return Recipe(ENV_ID, int(seed), int(count), fixed)
+
+
 @dataclass
 class Labels:
     """The oracle's results on one scenario set.
@@ -142,7 +139,7 @@ class Labels:
         recipe: How the scenario set was drawn.
         scenarios: The scenario set (arrays of shape (S,)).
         actions: (S, 250) float32 plans.
-        results: Per scenario: the outcome fields of :class:`agents.oracle.Outcome`, ``source``
+        results: Per scenario: the outcome fields of :class:`agents.control.rollout.Outcome`, ``source``
             and ``rollouts``.
         env_kwargs: Env arguments of the plans.
         meta: Settings, command, wall time of the planning.
@@ -247,7 +244,7 @@ def check_replay(labels: Labels, results: Sequence[Any]) -> ReplayCheck:
             f"oracle labels are stale: {len(differing)} of {len(results)} scenarios replay differently; scenario {i} "
             f"replays to success={res.success}, {res.steps} steps, return {res.ret:.6f}, labelled "
             f"success={lab['success']}, {int(lab['steps'])} steps, return {lab['ret']:.6f}; regenerate them "
-            "(rover-soil oracle --help, agents/feasibility.py)"
+            "(rover-soil oracle --help, agents/evaluation/labels.py)"
         )
     return check
 
@@ -346,7 +343,6 @@ def cache_dir() -> Path:
 
 def cache_name(name: str, recipe: Recipe, env_kwargs: dict[str, Any], settings: OracleSettings) -> str:
     """File stem of cached labels: ``name`` and a digest of everything the plans depend on."""
-    from rover_soil_env import __version__
 
     key = {
         "recipe": recipe.to_json(),
@@ -385,7 +381,6 @@ def oracle_labels(
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .cli import command_parser
 
     p = command_parser(
         "oracle", "Plan the oracle (an upper bound that knows the soil) on an evaluation set and write its labels."
@@ -402,14 +397,12 @@ def build_parser() -> argparse.ArgumentParser:
             f"--{name.replace('_', '-')}",
             type=int,
             default=getattr(defaults, name),
-            help="search budget (agents.oracle.OracleSettings)",
+            help="search budget (agents.control.oracle.OracleSettings)",
         )
     return p
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from .evaluate import scenario_arrays, scenario_recipe, scenario_set
-
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.scenarios < 1:
@@ -426,7 +419,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as exc:
         parser.error(str(exc))
     env_kwargs = SUSPENSIONS[args.suspension]
-    scen = scenario_arrays(scenario_set(args.scenarios, args.seed, env_kwargs))
+    scen = scenario_set(args.scenarios, args.seed, env_kwargs)
     recipe = scenario_recipe(args.scenarios, args.seed, env_kwargs)
     command = "rover-soil oracle " + " ".join(sys.argv[1:] if argv is None else argv)
     meta = {"suspension": args.suspension, "scenario_count": args.scenarios, "scenario_seed": args.seed}
@@ -441,6 +434,6 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    from .cli import run_module
+    from agents.cli import run_module
 
-    raise SystemExit(run_module("agents.feasibility"))
+    raise SystemExit(run_module("agents.evaluation.labels"))

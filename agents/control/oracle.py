@@ -33,19 +33,19 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from agents.control.controllers import CapacityPump, Passive, Pump, tuned_controller_params
+from agents.control.rollout import Outcome, per_rover, play, rollout
+from agents.control.scenarios import repeat, take
+from agents.processes import available_workers, process_pool, stop_pool
 from rover_soil_env.dynamics import RoverSimulator
 from rover_soil_env.envs.config import EnvConfig, Scenarios
 from rover_soil_env.envs.spec import DEFAULT_MAX_EPISODE_STEPS, observation_index
 from rover_soil_env.soil import SoilParameters
-
-from .controllers import CapacityPump, Passive, Pump
-from .episodes import EpisodeMetrics
-from .processes import available_workers, process_pool, stop_pool
 
 BODY_ACCELERATION = observation_index("body_acceleration")
 CONTACT = observation_index("contact")
@@ -100,146 +100,10 @@ class OracleSettings:
             raise ValueError(f"horizon must be <= {DEFAULT_MAX_EPISODE_STEPS}, got {self.horizon}")
 
 
-@dataclass
-class Outcome:
-    """What the rollouts of a batch of action sequences gave, one entry per sequence.
-
-    Attributes:
-        ret: Episode return (undiscounted sum of rewards) [-].
-        success: Pulled out.
-        buried: Wheel buried.
-        steps: Control periods until the episode ended (250 if truncated).
-        time: Time of the end [s].
-        energy: Actuator energy ``int |u d'| dt`` [J].
-        peak_accel: Largest control-period mean body acceleration [m/s^2].
-        impact_sinkage: Rut depth when the first sinkage stage ended [m].
-        final_rut: Rut depth at the end [m].
-        clearance_shortfall: Wheel clearance missing at the closest approach [m] (0 on success):
-            ``max(0, z_us + success_clearance)`` at the state after the impact (the first
-            sinkage stage) that comes closest to success, by the sum of both shortfalls.
-        cm_shortfall: Centre-of-mass height missing there [m] (0 on success):
-            ``max(0, z_cm - z_cm_standing)``.
-    """
-
-    ret: np.ndarray
-    success: np.ndarray
-    buried: np.ndarray
-    steps: np.ndarray
-    time: np.ndarray
-    energy: np.ndarray
-    peak_accel: np.ndarray
-    impact_sinkage: np.ndarray
-    final_rut: np.ndarray
-    clearance_shortfall: np.ndarray
-    cm_shortfall: np.ndarray
-
-    def rank(self) -> np.ndarray:
-        """Search rank: return among successes, above every failure; failures by closest approach."""
-        approach = -(self.clearance_shortfall + self.cm_shortfall)
-        return np.where(self.success, SUCCESS_RANK + self.ret, -SUCCESS_RANK + approach + 1e-3 * self.ret)
-
-    def arrays(self) -> dict[str, np.ndarray]:
-        """The fields by name (the arrays themselves, not copies)."""
-        return {f.name: getattr(self, f.name) for f in fields(self)}
-
-    def row(self, i: int) -> dict[str, float]:
-        """Entry ``i`` as a dict of Python floats and bools."""
-        return {k: (bool(v[i]) if v.dtype == bool else float(v[i])) for k, v in self.arrays().items()}
-
-
-def _quantize(actions: np.ndarray) -> np.ndarray:
-    """Actions as the env applies them: float32, clipped to [-1, 1], then float64."""
-    return np.clip(np.asarray(actions, dtype=np.float32), -1.0, 1.0).astype(np.float64)
-
-
-def rollout(
-    cfg: EnvConfig,
-    scenarios: Scenarios,
-    actions: np.ndarray,
-    max_steps: int = DEFAULT_MAX_EPISODE_STEPS,
-) -> Outcome:
-    """Roll out open-loop action sequences, one per scenario, in one batch.
-
-    Args:
-        cfg: Env configuration.
-        scenarios: One scenario per sequence (arrays of shape (N,)).
-        actions: (N, T) normalised actions; periods past ``T`` use 0.
-        max_steps: Truncation (the env's 250 periods).
-    """
-    from rover_soil_env.envs import RoverBatch
-
-    n_seq = actions.shape[0]
-    batch = RoverBatch(cfg, n_seq, num_threads=1)
-    batch.reset(np.arange(n_seq), scenarios.n, scenarios.k1, scenarios.k2, scenarios.drop_height)
-    r = cfg.rover
-    zc_star = r.m_s * r.static_compression / r.total_mass
-    clear = cfg.success_clearance
-    plan = _quantize(actions)
-    done = np.zeros(n_seq, dtype=bool)
-    success = np.zeros(n_seq, dtype=bool)
-    buried = np.zeros(n_seq, dtype=bool)
-    steps = np.full(n_seq, max_steps)
-    metrics = EpisodeMetrics(n_seq)
-    best_short = np.full(n_seq, np.inf)
-    clear_short = np.full(n_seq, np.nan)
-    cm_short = np.full(n_seq, np.nan)
-    a = np.zeros(n_seq)
-    sinkage_code = _stage_code("sinkage")
-    for t in range(max_steps):
-        live = ~done
-        a[:] = plan[:, t] if t < plan.shape[1] else 0.0
-        batch.step(a, live)
-        metrics.update(
-            live,
-            batch.reward(),
-            batch.obs[:, BODY_ACCELERATION],
-            batch.stage_index() == sinkage_code,
-            batch.rut_depth(),
-        )
-        # the approach is measured once the impact is over (the first sinkage stage ended):
-        # at the touchdown itself the wheel is at the surface, which says nothing of an escape
-        info = batch.info_arrays()
-        zc = (r.m_s * info["z_s"] + r.m_us * info["z_us"]) / r.total_mass
-        cs = np.maximum(0.0, info["z_us"] + clear)
-        ms = np.maximum(0.0, zc - zc_star)
-        closer = live & metrics.impact_over & (cs + ms < best_short)
-        best_short[closer] = (cs + ms)[closer]
-        clear_short[closer] = cs[closer]
-        cm_short[closer] = ms[closer]
-        ended = live & batch.terminated()
-        success |= ended & batch.success()
-        buried |= ended & batch.buried()
-        steps[ended] = t + 1
-        done |= ended
-        if done.all():
-            break
-    clear_short[success] = 0.0
-    cm_short[success] = 0.0
-    no_contact = np.isnan(clear_short)  # never landed within the horizon
-    info = batch.info_arrays()
-    return Outcome(
-        ret=metrics.ret,
-        success=success,
-        buried=buried,
-        steps=steps,
-        time=info["t"],
-        energy=info["actuator_work"],
-        peak_accel=metrics.peak_accel,
-        impact_sinkage=metrics.impact_sinkage(info["rut_depth"]),
-        final_rut=info["rut_depth"],
-        clearance_shortfall=np.where(no_contact, np.inf, clear_short),
-        cm_shortfall=np.where(no_contact, np.inf, cm_short),
-    )
-
-
-def _stage_code(name: str) -> int:
-    from rover_soil_env.envs.core import STAGE_NAME_ARRAY
-
-    return int(list(STAGE_NAME_ARRAY).index(name))
-
-
-def _repeat(scenarios: Scenarios, counts: np.ndarray) -> Scenarios:
-    return Scenarios(*(np.repeat(np.asarray(x, dtype=float), counts) for x in scenarios))
+def search_rank(outcome: Outcome) -> np.ndarray:
+    """Search rank: return among successes, above every failure; failures by closest approach."""
+    approach = -(outcome.clearance_shortfall + outcome.cm_shortfall)
+    return np.where(outcome.success, SUCCESS_RANK + outcome.ret, -SUCCESS_RANK + approach + 1e-3 * outcome.ret)
 
 
 # --------------------------------------------------------------------------------------
@@ -302,8 +166,6 @@ def seed_controllers(params: dict[str, dict[str, Any]] | None = None) -> list[tu
     Returns ``(label, factory)`` pairs; ``factory(loading_force)`` builds a fresh controller for
     a scenario, given its soil's loading curve ``F(z)`` (only the known-capacity family reads it).
     """
-    from .config import tuned_controller_params
-
     tuned = tuned_controller_params() if params is None else params
     pump = tuned.get("pump", {})
     cap = tuned.get("capacity-pump", {})
@@ -341,14 +203,8 @@ def record_closed_loop(cfg: EnvConfig, scenarios: Scenarios, factories: Sequence
 
     ``factories[k](loading_force)`` builds controller ``k`` for a scenario (see :func:`seed_controllers`).
     """
-    from rover_soil_env.envs import RoverBatch
-
     n_scen = len(scenarios.n)
     k = len(factories)
-    reps = np.full(n_scen, k)
-    batch = RoverBatch(cfg, n_scen * k, num_threads=1)
-    sc = _repeat(scenarios, reps)
-    batch.reset(np.arange(n_scen * k), sc.n, sc.k1, sc.k2, sc.drop_height)
     # one compiled loading curve per scenario, shared by its controllers
     forces = [
         RoverSimulator(cfg.rover, SoilParameters(n=float(a), k1=float(b), k2=float(c)), cfg.law).loading_force
@@ -357,18 +213,9 @@ def record_closed_loop(cfg: EnvConfig, scenarios: Scenarios, factories: Sequence
     ctls = [factories[j % k](forces[j // k]) for j in range(n_scen * k)]
     for c in ctls:
         c.reset(cfg)
-    horizon = DEFAULT_MAX_EPISODE_STEPS
-    seq = np.zeros((n_scen * k, horizon), dtype=np.float32)
-    done = np.zeros(n_scen * k, dtype=bool)
-    for t in range(horizon):
-        obs = batch.obs.astype(np.float32)
-        for j in np.nonzero(~done)[0]:
-            seq[j, t] = float(ctls[j].act(obs[j])[0])
-        batch.step(_quantize(seq[:, t]), ~done)
-        done |= batch.terminated()
-        if done.all():
-            break
-    return seq.reshape(n_scen, k, horizon).transpose(1, 0, 2)
+    played = play(cfg, repeat(scenarios, np.full(n_scen, k)), per_rover(ctls), record=True)
+    assert played.actions is not None
+    return played.actions.reshape(n_scen, k, -1).transpose(1, 0, 2)
 
 
 # --------------------------------------------------------------------------------------
@@ -405,7 +252,7 @@ class _Incumbents:
 
     def __init__(self, plans: np.ndarray, outcome: Outcome, labels: list[str]) -> None:
         self.rank_plan = plans.copy()
-        self.rank = outcome.rank()
+        self.rank = search_rank(outcome)
         self.ret_plan = plans.copy()
         self.ret = outcome.ret.copy()
         self.source = list(labels)
@@ -413,7 +260,7 @@ class _Incumbents:
 
     def offer(self, owners: np.ndarray, plans: np.ndarray, outcome: Outcome, label: str) -> None:
         """Candidates ``plans`` (one row each) of scenarios ``owners``."""
-        rank = outcome.rank()
+        rank = search_rank(outcome)
         for s in np.unique(owners):
             mine = np.nonzero(owners == s)[0]
             j = mine[rank[mine].argmax()]
@@ -443,13 +290,13 @@ def plan_batch(
     seeds = record_closed_loop(cfg, scenarios, [f for _, f in factories])[:, :, :horizon]  # (K, S, T)
     k = seeds.shape[0]
     flat = seeds.transpose(1, 0, 2).reshape(n_scen * k, horizon).astype(np.float64)
-    out = rollout(cfg, _repeat(scenarios, np.full(n_scen, k)), flat)
+    out = rollout(cfg, repeat(scenarios, np.full(n_scen, k)), flat)
     owners = np.repeat(np.arange(n_scen), k)
     first = np.arange(n_scen) * k  # passive: the first seed of every scenario
-    inc = _Incumbents(flat[first], _subset(out, first), [labels[0]] * n_scen)
+    inc = _Incumbents(flat[first], out.subset(first), [labels[0]] * n_scen)
     for j in range(1, k):
         rows = first + j
-        inc.offer(owners[rows], flat[rows], _subset(out, rows), labels[j])
+        inc.offer(owners[rows], flat[rows], out.subset(rows), labels[j])
     solved = out.success.reshape(n_scen, k).any(axis=1)
     counts = np.full(n_scen, k)
 
@@ -475,10 +322,10 @@ def plan_batch(
             cand[a_i] = np.clip(mean[sc] + std[sc] * noise, -1.0, 1.0)
             cand[a_i, 0] = inc.rank_plan[sc]  # the incumbent stays in the population
         flat_c = cand.reshape(-1, horizon)
-        o = rollout(cfg, _repeat(_take(scenarios, act), np.full(act.size, pop)), flat_c)
+        o = rollout(cfg, repeat(take(scenarios, act), np.full(act.size, pop)), flat_c)
         counts[act] += pop
         inc.offer(np.repeat(act, pop), flat_c, o, "cem")
-        r = o.rank().reshape(act.size, pop)
+        r = search_rank(o).reshape(act.size, pop)
         for a_i, sc in enumerate(act):
             elites = cand[a_i, np.argsort(-r[a_i], kind="stable")[:n_elite]]
             mean[sc] = elites.mean(axis=0)
@@ -503,7 +350,7 @@ def plan_batch(
             break
         own = np.array(owner_list)
         before = inc.rank.copy()
-        o = rollout(cfg, _repeat(scenarios, np.bincount(own, minlength=n_scen)), np.stack(cands))
+        o = rollout(cfg, repeat(scenarios, np.bincount(own, minlength=n_scen)), np.stack(cands))
         counts += np.bincount(own, minlength=n_scen)
         inc.offer(own, np.stack(cands), o, "refine")
         if not (inc.rank > before).any():
@@ -527,14 +374,6 @@ def plan_batch(
             )
         )
     return plans
-
-
-def _subset(outcome: Outcome, rows: np.ndarray) -> Outcome:
-    return Outcome(**{k: v[rows].copy() for k, v in outcome.arrays().items()})
-
-
-def _take(scenarios: Scenarios, idx: np.ndarray) -> Scenarios:
-    return Scenarios(*(np.asarray(x, dtype=float)[idx] for x in scenarios))
 
 
 def _plan_chunk(args: tuple[dict[str, Any], tuple[np.ndarray, ...], list[int], OracleSettings]) -> list[OraclePlan]:

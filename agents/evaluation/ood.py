@@ -1,13 +1,13 @@
 """Out-of-distribution evaluation: every controller on soils, drops and gravities outside training.
 
-    python -m agents.ood [--scenarios 100] [--seed 2024]
+    python -m agents.evaluation.ood [--scenarios 100] [--seed 2024]
 
 Each case changes one thing against the default evaluation (damping 0.3, Mars, the default
 soil and drop ranges) and runs every default controller on ``--scenarios`` scenarios of the
 evaluation stream. The table gives the success rate per case and controller.
 
 Reading it: every case has an ``oracle`` column, an upper bound that knows the soil and
-plans the episode (:mod:`agents.oracle`). A case that the oracle fails too is a physics limit
+plans the episode (:mod:`agents.control.oracle`). A case that the oracle fails too is a physics limit
 of this rover (as far as the oracle's search can tell); one that the oracle solves and the
 controllers fail is a controller limit. The oracle's plans for every case ship as labels
 (``agents/data/oracle/ood-*.json``); ``--plan-oracle`` plans missing or stale ones and writes
@@ -20,10 +20,10 @@ import argparse
 from collections.abc import Sequence
 from typing import Any
 
+from agents.evaluation.evaluate import run_evaluation
+from agents.evaluation.labels import SHIPPED_LABELS
+from agents.evaluation.results import DEFAULT_CONTROLLERS
 from rover_soil_env.soil import SOIL_PRESETS
-
-from .evaluate import DEFAULT_CONTROLLERS, run_evaluation
-from .feasibility import SHIPPED_LABELS
 
 #: name -> (env kwargs, fixed soil or None, what changes)
 CASES: dict[str, tuple[dict[str, Any], str | None, str]] = {

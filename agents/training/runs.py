@@ -31,20 +31,11 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 
+from agents.files import atomic_save, atomic_write_text, verify_checksums, write_checksums
+from agents.training.config import ConfigError
+from agents.training.normalization import NORM_FILE, save_normalization
+from agents.training.status import RUN_FILES, STATUS, looks_like_run, read_status
 from rover_soil_env.files import dump_yaml
-
-from .loading import (
-    NORM_FILE,
-    RUN_FILES,
-    STATUS,
-    atomic_save,
-    atomic_write_text,
-    looks_like_run,
-    read_status,
-    save_normalization,
-    verify_checksums,
-    write_checksums,
-)
 
 __all__ = [
     "RUN_FILES",
@@ -88,8 +79,6 @@ class RunLock:
     def acquire(self) -> RunLock:
         """Take the lock, or raise ``ConfigError`` naming the process that has it."""
         from filelock import Timeout
-
-        from .config import ConfigError
 
         try:
             self._lock.acquire()

@@ -1,4 +1,4 @@
-"""Preloaded by the forkserver of the evaluation's workers (:func:`agents.evaluate.figure_pool`).
+"""Preloaded by the forkserver of the evaluation's workers (:func:`agents.evaluation.evaluate.figure_pool`).
 
 Importing this module imports what the workers need: torch (on one thread: small MLPs on 200
 observations) and Stable-Baselines3's policies for the trained controllers, ``scipy.stats``
@@ -25,8 +25,8 @@ import sys
 import scipy.stats  # noqa: F401
 import torch
 
-from . import controllers, loading  # noqa: F401
-from .plots import warm_up
+from agents.plots import warm_up
+from agents.training import loading  # noqa: F401
 
 torch.set_num_threads(1)
 import stable_baselines3.ppo.policies  # noqa: E402, F401

@@ -5,7 +5,7 @@ The normalised score of a controller on a scenario is
     (R - R_passive) / (R_oracle - R_passive)
 
 with ``R`` the episode return, ``R_passive`` the return of zero actuator force on the same
-rover and scenario, and ``R_oracle`` the oracle's (:mod:`agents.oracle`): 0 is doing
+rover and scenario, and ``R_oracle`` the oracle's (:mod:`agents.control.oracle`): 0 is doing
 nothing, 1 is the oracle. A scenario where the oracle gains less than :data:`MIN_HEADROOM`
 (0.5) over zero force has no score and is left out of the aggregates (their number is
 reported): there zero force already escapes (or nothing does) and only the fine terms of the
@@ -14,7 +14,7 @@ default damped set the oracle's gain is either below 0.1 or above 9 (scenarios t
 fails and the oracle solves), so any threshold in [0.1, 9] gives the same scores there; with a
 purely numerical threshold (1e-6) the means are dominated by those ill-conditioned scenarios.
 How controllers compare on the fine terms is reported directly (energy and time against the
-oracle's, :func:`agents.evaluate.oracle_table`). Aggregates are the mean and the interquartile mean (IQM, the mean
+oracle's, :func:`agents.evaluation.evaluate.oracle_table`). Aggregates are the mean and the interquartile mean (IQM, the mean
 of the middle 50 %, Agarwal et al. 2021) over scenarios, with 95 % percentile bootstrap
 intervals from :func:`scipy.stats.bootstrap` (seeded, so tables are reproducible).
 """

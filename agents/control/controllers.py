@@ -12,15 +12,16 @@ Controllers read the observation by name: the indices come from the env's observ
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from pathlib import Path
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
 
+from agents import paths
 from rover_soil_env.checks import check_range
 from rover_soil_env.envs.config import EnvConfig
 from rover_soil_env.envs.spec import observation_index
+from rover_soil_env.files import load_yaml
 
 STROKE = observation_index("stroke")
 STROKE_RATE = observation_index("stroke_rate")
@@ -218,60 +219,14 @@ class CapacityPump(Pump):
         )
 
 
-@dataclass
-class PolicyController(Controller):
-    """A trained Stable-Baselines3 policy (PPO or SAC) with its frozen normalisation statistics.
-
-    ``run_dir`` is a run folder of ``rover-soil train`` or a shipped policy; it is loaded by
-    :func:`agents.loading.load_policy`, which runs no code from its files (``trust_pickle``
-    allows old pickled statistics, with a warning). At ``reset`` the env's observation spec and
-    spaces must equal the policy's (an error names the difference). Actions are deterministic.
-    """
-
-    algo: str = "ppo"
-    run_dir: str | Path = ""
-    name: str = ""
-    trust_pickle: bool = False
-    policy: Any = field(default=None, repr=False)
-
-    def __post_init__(self) -> None:
-        from .loading import load_policy
-
-        if self.algo not in ("ppo", "sac"):
-            raise ValueError(f"algo must be one of ['ppo', 'sac'], got {self.algo!r}")
-        self.policy = load_policy(self.run_dir, self.algo, trust_pickle=self.trust_pickle)
-        if not self.name:
-            self.name = f"{self.algo}:{self.run_dir}"
-
-    def reset(self, config: EnvConfig) -> None:
-        self.policy.check_env(config)
-        super().reset(config)
-
-    batched: ClassVar[bool] = True
-
-    def act(self, obs: np.ndarray) -> np.ndarray:
-        return np.asarray(self.policy.predict(obs), dtype=np.float32).reshape(1)
-
-    def act_batch(self, obs: np.ndarray) -> np.ndarray:
-        return np.asarray(self.policy.predict(obs), dtype=np.float32).reshape(-1, 1)
-
-
 CLASSICAL = {"passive": Passive, "passive-undamped": PassiveUndamped, "pump": Pump, "capacity-pump": CapacityPump}
 
 
-def make_controller(
-    spec: str, params: dict[str, dict[str, Any]] | None = None, trust_pickle: bool = False
-) -> Controller:
-    """Controller from a command-line spec: a classical name, or ``ppo:RUN_DIR`` / ``sac:RUN_DIR``.
+def make_classical(spec: str, params: dict[str, dict[str, Any]] | None = None) -> Controller:
+    """A classical controller by name (:data:`CLASSICAL`), with ``params[spec]`` as keyword arguments.
 
-    ``params`` maps classical names to keyword arguments (the tuned values of the project config);
-    ``trust_pickle`` lets a trained policy's folder hold pickled files (warns).
+    ``params`` maps classical names to keyword arguments (the tuned values of the project config).
     """
-    if ":" in spec:
-        algo, run_dir = spec.split(":", 1)
-        if algo in ("ppo", "sac"):
-            return PolicyController(algo=algo, run_dir=run_dir, name=spec, trust_pickle=trust_pickle)
-        raise ValueError(f"unknown controller {spec!r}: trained policies are 'ppo:RUN_DIR' or 'sac:RUN_DIR'")
     if spec not in CLASSICAL:
         raise ValueError(
             f"unknown controller {spec!r}; known: {sorted(CLASSICAL)}, 'ppo' and 'sac' (shipped), "
@@ -283,3 +238,16 @@ def make_controller(
         return cls(**kwargs)
     except TypeError as exc:
         raise ValueError(f"bad parameters for controller {spec!r}: {exc}") from None
+
+
+#: Largest tuned-parameter file read [bytes] (package data of a few hundred bytes).
+TUNED_MAX_BYTES = 1 * 2**20
+
+
+def tuned_controller_params() -> dict[str, dict[str, Any]]:
+    """Parameters of the classical controllers as tuned by ``rover-soil tune`` (package data)."""
+    path = paths.DATA / "controllers.yml"
+    if not path.is_file():
+        return {}
+    data = load_yaml(path, "tuned parameters", max_bytes=TUNED_MAX_BYTES) or {}
+    return dict(data.get("controllers", {}))

@@ -35,7 +35,13 @@ import numpy as np
 
 from rover_soil_env.extras import BAD_INPUT
 
-from .config import ConfigError
+from agents.training.config import ConfigError
+from agents.evaluation.evaluate import run_evaluation
+from agents.control.suspensions import suspension_for
+from agents.files import atomic_write_text
+from rover_soil_env.extras import pyplot
+from agents.plots import pretty_label, style
+from agents.cli import command_parser
 
 __all__ = [
     "Configuration",
@@ -255,8 +261,6 @@ def improvement(
 def evaluate_baselines(study: Path, configs: Sequence[Configuration]) -> dict[str, dict[str, float]]:
     """``{env kwargs (JSON): {baseline: held-out success}}``: the sweep's ``evaluation.baselines``
     on the study's scenarios at each env setting; cached in ``STUDY_DIR/baselines.json``."""
-    from .evaluate import run_evaluation, suspension_for
-    from .loading import atomic_write_text
 
     spec = json.loads((study / "study.json").read_text())
     names = list(spec.get("baselines", []))
@@ -287,9 +291,7 @@ def evaluate_baselines(study: Path, configs: Sequence[Configuration]) -> dict[st
 def _plots(configs: Sequence[Configuration], out: Path, seed: int, reps: int = CURVE_REPS) -> None:
     from rliable import library as rly
 
-    from rover_soil_env.extras import pyplot
 
-    from .plots import pretty_label, style
 
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(8, 4.5))
@@ -426,7 +428,6 @@ def write_report(
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from .cli import command_parser
 
     p = command_parser("sweep-report", __doc__.split("\n\n")[0])
     p.add_argument("study", help="study folder of rover-soil sweep")
@@ -447,6 +448,6 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    from .cli import run_module
+    from agents.cli import run_module
 
-    raise SystemExit(run_module("agents.sweep_report"))
+    raise SystemExit(run_module("agents.studies.report"))

@@ -31,10 +31,20 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from agents import paths
+from agents.training.schema import (
+    HYPERPARAMETERS,
+    NORMALIZE,
+    POLICY_KWARGS,
+    Rule,
+    check_mapping,
+    check_net_arch,
+    check_value,
+)
+from rover_soil_env.envs.config import EnvConfig, check_config_kwargs
+from rover_soil_env.envs.rover_soil_drop import env_spaces
 from rover_soil_env.envs.spec import ENV_ID
 from rover_soil_env.files import MAX_DEPTH, FileFormatError, parse_yaml, read_text, short
-
-from .schema import HYPERPARAMETERS, NORMALIZE, POLICY_KWARGS, Rule, check_mapping, check_net_arch, check_value
 
 ZOO_KEYS = {
     "n_envs",
@@ -128,9 +138,9 @@ OBSERVATION_NEUTRAL_WRAPPERS = frozenset(
 FRAME_STACK = Rule("int", 1, 1000)
 _DOTTED = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)+")
 FORBIDDEN_KEYS = {"seed", "device", "verbose", "tensorboard_log", "env"}
-PACKAGE_DATA = Path(__file__).parent / "data"
+PACKAGE_DATA = paths.DATA
 #: The configs shipped with the package (``configs/`` in the source tree links here).
-PACKAGED_CONFIGS = Path(__file__).resolve().parent / "configs"
+PACKAGED_CONFIGS = paths.CONFIGS
 
 
 def resolve_config_path(value: str | Path) -> Path:
@@ -451,7 +461,7 @@ def load_train_config(path: str | Path, algo: str) -> TrainConfig:
 def train_config_from_data(data: Any, path: Path, algo: str) -> TrainConfig:
     """Validate the parsed content ``data`` of a zoo hyperparameter file ``path`` for ``algo``.
 
-    ``path`` names the file in errors (:mod:`agents.sweep_config` validates merged configs of a
+    ``path`` names the file in errors (:mod:`agents.studies.config` validates merged configs of a
     sweep this way before writing them).
 
     Raises:
@@ -609,8 +619,6 @@ def buffer_bytes(cfg: TrainConfig) -> tuple[int, int, int]:
 
     With the default 7 observations and 1 action: 56 bytes per PPO transition, 72 per SAC one.
     """
-    from rover_soil_env.envs.config import EnvConfig, check_config_kwargs
-    from rover_soil_env.envs.rover_soil_drop import env_spaces
 
     obs_space, act_space = env_spaces(EnvConfig(**check_config_kwargs(dict(cfg.env_kwargs))))
     obs = int(obs_space.shape[0]) * (cfg.frame_stack or 1) * obs_space.dtype.itemsize
@@ -693,86 +701,8 @@ def _check_policy_kwargs(algo: str, policy_kwargs: dict[str, Any]) -> None:
 
 def check_env_kwargs(path: str | Path, key: str, env_kwargs: dict[str, Any]) -> None:
     """Build the env configuration once so that a bad env argument fails now, naming file and key."""
-    from rover_soil_env.envs.config import EnvConfig, check_config_kwargs
 
     try:
         EnvConfig(**check_config_kwargs(dict(env_kwargs)))
     except (ValueError, TypeError) as exc:
         raise ConfigError(f"{path}: key {key!r}: {exc}") from None
-
-
-def load_project_config(path: str | Path | None) -> dict[str, Any]:
-    """Project settings; ``None`` reads the packaged ``configs/project.yml``."""
-    if path is None:
-        candidate = PACKAGED_CONFIGS / "project.yml"
-        if not candidate.is_file():
-            return {}
-        path = candidate
-    path = resolve_config_path(path)
-    data = load_yaml(path)
-    if data is None:
-        return {}
-    if not isinstance(data, dict):
-        raise ConfigError(f"{path}: expected a mapping at the top level")
-    allowed = {"evaluation", "controllers", "tuning"}
-    unknown = sorted(set(data) - allowed)
-    if unknown:
-        raise ConfigError(f"{path}: unknown top-level key(s) {unknown}; allowed: {sorted(allowed)}")
-    for key in allowed:
-        if key in data and not isinstance(data[key], dict):
-            raise ConfigError(f"{path}: key {key!r} must hold a mapping")
-    _check_project(Path(path), data)
-    return data
-
-
-#: ``evaluation`` keys of the project config.
-EVALUATION_KEYS = {"scenarios": Rule("int", 1, 1e6), "seed": Rule("int", 0, 2**63 - 1)}
-
-
-def _check_project(path: Path, data: dict[str, Any]) -> None:
-    """Nested keys and values of the project config (file and key named in every error)."""
-    from .controllers import CLASSICAL, make_controller
-
-    evaluation = data.get("evaluation", {})
-    try:
-        check_mapping("evaluation.", {k: v for k, v in evaluation.items() if k != "env_kwargs"}, EVALUATION_KEYS)
-    except ValueError as exc:
-        raise ConfigError(f"{path}: {exc}".replace("allowed: [", "allowed: ['env_kwargs', ")) from None
-    env_kwargs = evaluation.get("env_kwargs", {}) or {}
-    if not isinstance(env_kwargs, dict):
-        raise ConfigError(f"{path}: key 'evaluation.env_kwargs' must be a mapping, got {short(env_kwargs)}")
-    check_env_kwargs(path, "evaluation.env_kwargs", env_kwargs)
-    for name, params in data.get("controllers", {}).items():
-        if name not in CLASSICAL or not isinstance(params, dict):
-            raise ConfigError(
-                f"{path}: key 'controllers.{name}' must name a classical controller {sorted(CLASSICAL)} "
-                f"and hold a mapping of its parameters"
-            )
-        try:
-            make_controller(name, {name: params})
-        except ValueError as exc:
-            raise ConfigError(f"{path}: key 'controllers.{name}': {exc}") from None
-    tuning = data.get("tuning", {})
-    unknown = sorted(set(tuning) - {"grid"})
-    if unknown:
-        raise ConfigError(f"{path}: unknown key(s) {[f'tuning.{k}' for k in unknown]}; allowed: ['grid']")
-    for name, axes in (tuning.get("grid") or {}).items():
-        if name not in CLASSICAL or not isinstance(axes, dict):
-            raise ConfigError(f"{path}: key 'tuning.grid.{name}' must name a classical controller with a mapping")
-        for param, values in axes.items():
-            if not isinstance(values, list) or not values:
-                raise ConfigError(f"{path}: key 'tuning.grid.{name}.{param}' must be a non-empty list")
-            for value in values:
-                try:
-                    make_controller(name, {name: {param: value}})
-                except ValueError as exc:
-                    raise ConfigError(f"{path}: key 'tuning.grid.{name}.{param}': {exc}") from None
-
-
-def tuned_controller_params() -> dict[str, dict[str, Any]]:
-    """Parameters of the classical controllers as tuned by ``rover-soil tune`` (package data)."""
-    path = PACKAGE_DATA / "controllers.yml"
-    if not path.is_file():
-        return {}
-    data = load_yaml(path) or {}
-    return dict(data.get("controllers", {}))

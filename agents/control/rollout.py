@@ -1,0 +1,284 @@
+"""The one episode runner: a batch of scenarios, each played once by an actor, on ``RoverBatch``.
+
+Used by every part of the application that needs episodes: the evaluation (one controller or
+a plan replay on every scenario), the oracle (its candidate plans and the recorded seeds of
+the closed-loop controllers) and the tuning of the classical controllers.
+
+An episode is the env's: it starts from rest at the scenario's drop height, advances one
+control period per step with the action clipped to [-1, 1] (as ``RoverSoilDrop-v0`` clips it),
+and ends at its first termination (pull-out or burial) or after ``max_steps`` periods (the
+env's 250, a truncation). What a rover does after its end is neither simulated nor recorded.
+Controllers see the float32 observation the env returns; the metrics below use it too.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, fields
+from typing import Any, Protocol
+
+import numpy as np
+
+from rover_soil_env.envs import RoverBatch
+from rover_soil_env.envs.config import EnvConfig, Scenarios
+from rover_soil_env.envs.spec import DEFAULT_MAX_EPISODE_STEPS, observation_index
+
+BODY_ACCELERATION = observation_index("body_acceleration")
+#: The info keys of a trace, one value per control period from the reset on (plus ``action``).
+TRACE_KEYS = ("t", "z_s", "z_us", "soil_force", "stage", "rut_depth")
+
+
+class Actor(Protocol):
+    """What plays a batch: ``actor(step, obs, live)`` gives the actions of control period ``step``.
+
+    ``obs`` is the (N, n_obs) float32 observation of every rover and ``live`` (N,) marks the
+    episodes still running; the result has N actions (shape (N,) or (N, 1)), normalised (the
+    runner clips them to [-1, 1]); actions of ended episodes are ignored.
+    """
+
+    def __call__(self, step: int, obs: np.ndarray, live: np.ndarray) -> np.ndarray: ...
+
+
+class ResettableController(Protocol):
+    """A controller as :class:`agents.control.controllers.Controller` defines it."""
+
+    def reset(self, config: EnvConfig) -> None: ...
+
+    def act(self, obs: np.ndarray) -> np.ndarray: ...
+
+
+def open_loop(actions: np.ndarray) -> Actor:
+    """Fixed plans, one row per scenario: ``actions`` (N, T); periods past ``T`` use 0."""
+    plans = np.asarray(actions, dtype=np.float32)
+    zeros = np.zeros(plans.shape[0], dtype=np.float32)
+
+    def act(step: int, obs: np.ndarray, live: np.ndarray) -> np.ndarray:
+        return plans[:, step] if step < plans.shape[1] else zeros
+
+    return act
+
+
+def per_rover(controllers: Sequence[ResettableController]) -> Actor:
+    """One controller per scenario, each acting on its own observation (0 once its episode ended)."""
+    zero = np.zeros(1, dtype=np.float32)
+
+    def act(step: int, obs: np.ndarray, live: np.ndarray) -> np.ndarray:
+        return np.stack([c.act(o) if alive else zero for c, o, alive in zip(controllers, obs, live)])
+
+    return act
+
+
+def batched(act_batch: Callable[[np.ndarray], np.ndarray]) -> Actor:
+    """A controller that acts on the whole (N, n_obs) batch in one call (a trained policy)."""
+
+    def act(step: int, obs: np.ndarray, live: np.ndarray) -> np.ndarray:
+        return act_batch(obs)
+
+    return act
+
+
+@dataclass
+class Outcome:
+    """What the episodes of a batch gave, one entry per scenario (arrays of shape (N,)).
+
+    Attributes:
+        ret: Episode return (undiscounted sum of rewards) [-].
+        success: Pulled out.
+        buried: Wheel buried.
+        steps: Control periods until the episode ended (``max_steps`` if truncated).
+        time: Time of the end [s].
+        energy: Actuator energy ``int |u d'| dt`` [J].
+        peak_accel: Largest control-period mean body acceleration (absolute) [m/s^2].
+        impact_sinkage: Rut depth when the first sinkage stage ended [m] (the rut at the end
+            if it never ended).
+        final_rut: Rut depth at the end [m].
+        clearance_shortfall: Wheel clearance missing at the closest approach [m] (0 on success):
+            ``max(0, z_us + success_clearance)`` at the state after the impact (the first
+            sinkage stage) that comes closest to success, by the sum of both shortfalls;
+            infinite if the impact never ended.
+        cm_shortfall: Centre-of-mass height missing there [m] (0 on success):
+            ``max(0, z_cm - z_cm_standing)``.
+    """
+
+    ret: np.ndarray
+    success: np.ndarray
+    buried: np.ndarray
+    steps: np.ndarray
+    time: np.ndarray
+    energy: np.ndarray
+    peak_accel: np.ndarray
+    impact_sinkage: np.ndarray
+    final_rut: np.ndarray
+    clearance_shortfall: np.ndarray
+    cm_shortfall: np.ndarray
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The fields by name (the arrays themselves, not copies)."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    def row(self, i: int) -> dict[str, float]:
+        """Entry ``i`` as a dict of Python floats and bools."""
+        return {k: (bool(v[i]) if v.dtype == bool else float(v[i])) for k, v in self.arrays().items()}
+
+    def subset(self, rows: np.ndarray) -> Outcome:
+        """The entries ``rows`` (an index or boolean array)."""
+        return Outcome(**{k: v[rows] for k, v in self.arrays().items()})
+
+
+class EpisodeMetrics:
+    """Return, peak body acceleration, impact sinkage and closest approach, step by step.
+
+    Attributes:
+        ret: Sum of rewards so far, shape (N,).
+        peak_accel: Largest absolute control-period mean body acceleration so far [m/s^2].
+        impact: Rut depth when the first sinkage stage ended [m]; NaN before that.
+        clearance_shortfall, cm_shortfall: At the closest approach so far after the impact [m];
+            NaN before the impact ended (see :class:`Outcome`).
+    """
+
+    def __init__(self, cfg: EnvConfig, count: int) -> None:
+        r = cfg.rover
+        self._m_s, self._m_us, self._mass = r.m_s, r.m_us, r.total_mass
+        self._cm_standing = r.m_s * r.static_compression / r.total_mass
+        self._clearance = cfg.success_clearance
+        self.ret = np.zeros(count)
+        self.peak_accel = np.zeros(count)
+        self.impact = np.full(count, np.nan)
+        self._was_sinking = np.zeros(count, dtype=bool)
+        self._best = np.full(count, np.inf)
+        self.clearance_shortfall = np.full(count, np.nan)
+        self.cm_shortfall = np.full(count, np.nan)
+
+    def update(self, live: np.ndarray, reward: np.ndarray, body_accel: np.ndarray, info: dict[str, Any]) -> None:
+        """Add one control period of the ``live`` episodes (arrays of shape (N,); ``info`` the batch's)."""
+        self.ret[live] += reward[live]
+        self.peak_accel[live] = np.maximum(self.peak_accel[live], np.abs(body_accel[live]))
+        sinking = info["stage"] == "sinkage"
+        first_end = live & self._was_sinking & ~sinking & np.isnan(self.impact)
+        self.impact[first_end] = info["rut_depth"][first_end]
+        self._was_sinking |= sinking & live
+        # the approach is measured once the impact is over (the first sinkage stage ended):
+        # at the touchdown itself the wheel is at the surface, which says nothing of an escape
+        z_cm = (self._m_s * info["z_s"] + self._m_us * info["z_us"]) / self._mass
+        clear = np.maximum(0.0, info["z_us"] + self._clearance)
+        cm = np.maximum(0.0, z_cm - self._cm_standing)
+        closer = live & ~np.isnan(self.impact) & (clear + cm < self._best)
+        self._best[closer] = (clear + cm)[closer]
+        self.clearance_shortfall[closer] = clear[closer]
+        self.cm_shortfall[closer] = cm[closer]
+
+    def impact_sinkage(self, rut_depth: np.ndarray) -> np.ndarray:
+        """Impact sinkage [m], the current rut depth where the first sinkage has not ended."""
+        return np.where(np.isnan(self.impact), rut_depth, self.impact)
+
+
+@dataclass
+class Played:
+    """What :func:`play` returns: the outcome, and what was asked to be kept.
+
+    Attributes:
+        outcome: Per-scenario results.
+        trace: Time series of the traced scenario (``TRACE_KEYS`` and ``action``), or None.
+        actions: (N, max_steps) float32 actions as the actor gave them (before clipping; 0
+            after an episode ended), or None.
+    """
+
+    outcome: Outcome
+    trace: dict[str, list] | None = None
+    actions: np.ndarray | None = None
+
+
+def checked_actions(actions: np.ndarray, count: int, live: np.ndarray) -> np.ndarray:
+    """An actor's actions as float32 of shape (N,), else ``ValueError`` naming what is wrong."""
+    a = np.asarray(actions, dtype=np.float32)
+    if a.shape not in ((count,), (count, 1)):
+        raise ValueError(f"actions must have shape ({count}, 1), got {a.shape}")
+    a = a.reshape(count)
+    bad = live & ~np.isfinite(a)
+    if np.any(bad):
+        raise ValueError(f"actions must be finite, got non-finite values at scenarios {np.nonzero(bad)[0].tolist()}")
+    return a
+
+
+def play(
+    cfg: EnvConfig,
+    scenarios: Scenarios,
+    actor: Actor,
+    max_steps: int = DEFAULT_MAX_EPISODE_STEPS,
+    *,
+    num_threads: int | None = 1,
+    trace: int | None = None,
+    record: bool = False,
+    steps: Callable[[Iterable[int]], Iterable[int]] | None = None,
+) -> Played:
+    """One episode per scenario, all in one batch, played by ``actor``.
+
+    Args:
+        cfg: Env configuration (the controllers' env overrides already applied).
+        scenarios: Soil and drop height per episode (arrays of shape (N,)).
+        actor: Gives each period's actions (:func:`open_loop`, :func:`per_rover`, :func:`batched`).
+        max_steps: Truncation [control periods] (the env's 250).
+        num_threads: Threads of the compiled step (None: every core); results do not depend on it.
+        trace: Index of a scenario whose time series to keep.
+        record: Keep the actions the actor gave.
+        steps: Wraps the step range (a progress bar).
+    """
+
+    count = len(scenarios.n)
+    batch = RoverBatch(cfg, count, num_threads=num_threads)
+    batch.reset(np.arange(count), scenarios.n, scenarios.k1, scenarios.k2, scenarios.drop_height)
+    done = np.zeros(count, dtype=bool)
+    success = np.zeros(count, dtype=bool)
+    buried = np.zeros(count, dtype=bool)
+    ended_at = np.full(count, max_steps)
+    metrics = EpisodeMetrics(cfg, count)
+    played = np.zeros((count, max_steps), dtype=np.float32) if record else None
+    info = batch.info_arrays()
+    series = None if trace is None else {**{k: [info[k][trace]] for k in TRACE_KEYS}, "action": [0.0]}
+    periods: Iterable[int] = range(max_steps) if steps is None else steps(range(max_steps))
+    for t in periods:
+        live = ~done
+        obs = batch.obs.astype(np.float32)
+        a = checked_actions(actor(t, obs, live), count, live)
+        if played is not None:
+            played[live, t] = a[live]
+        batch.step(np.clip(a, -1.0, 1.0).astype(np.float64), live)
+        obs = batch.obs.astype(np.float32)
+        info = batch.info_arrays()
+        metrics.update(live, batch.reward(), obs[:, BODY_ACCELERATION].astype(float), info)
+        if series is not None and trace is not None and live[trace]:
+            for k in TRACE_KEYS:
+                series[k].append(info[k][trace])
+            series["action"].append(float(np.clip(a[trace], -1, 1)))
+        ending = live & batch.terminated()
+        success |= ending & batch.success()
+        buried |= ending & batch.buried()
+        ended_at[ending] = t + 1
+        done |= ending
+        if done.all():
+            break
+    clear, cm = metrics.clearance_shortfall, metrics.cm_shortfall
+    clear[success] = 0.0
+    cm[success] = 0.0
+    never = np.isnan(clear)  # the impact never ended within the horizon
+    outcome = Outcome(
+        ret=metrics.ret,
+        success=success,
+        buried=buried,
+        steps=ended_at,
+        time=info["t"],
+        energy=info["actuator_work"],
+        peak_accel=metrics.peak_accel,
+        impact_sinkage=metrics.impact_sinkage(info["rut_depth"]),
+        final_rut=info["rut_depth"],
+        clearance_shortfall=np.where(never, np.inf, clear),
+        cm_shortfall=np.where(never, np.inf, cm),
+    )
+    return Played(outcome, series, played)
+
+
+def rollout(
+    cfg: EnvConfig, scenarios: Scenarios, actions: np.ndarray, max_steps: int = DEFAULT_MAX_EPISODE_STEPS
+) -> Outcome:
+    """Open-loop action sequences, one per scenario: ``actions`` (N, T), periods past ``T`` use 0."""
+    return play(cfg, scenarios, open_loop(actions), max_steps).outcome

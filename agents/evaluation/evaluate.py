@@ -1,0 +1,554 @@
+"""Rank controllers against the paper's passive, undamped suspension and against the oracle.
+
+    rover-soil evaluate [--controllers passive-undamped passive pump capacity-pump ppo sac oracle
+                         ppo:RUN_DIR sac:RUN_DIR] [--suspension damped undamped]
+                        [--scenarios 200] [--seed 2024] [--out DIR]
+
+Every controller runs the same scenario set: soils and drop heights drawn once from the
+evaluation stream ``numpy.random.default_rng([seed, 0x5EED])`` (a two-word seed, which no
+training env uses: those are seeded with single integers), passed to ``reset(options=...)``.
+Trained policies act deterministically with their VecNormalize statistics frozen. ``ppo``
+and ``sac`` alone mean the policies shipped in the package for the suspension evaluated.
+
+Two suspension settings (``--suspension``, default both): ``damped``, damping ratio 0.3 with
+the 200 N actuator, and ``undamped``, damping ratio 0 with the actuator; each table also has
+the paper's reference, the passive undamped rover (no actuator), and the ``oracle``
+(:mod:`agents.control.oracle`: an upper bound that knows the soil and plans the episode; its shipped
+per-scenario results, :mod:`agents.evaluation.labels`, are replayed when the scenario set is the
+default one, and planned anew otherwise).
+
+Metrics per controller:
+
+* success on all scenarios, and on the oracle-feasible ones (those where the oracle succeeds);
+* the normalised score ``(R - R_passive) / (R_oracle - R_passive)`` per scenario
+  (:mod:`agents.evaluation.scores`; R the episode return, R_passive that of zero force on the same
+  rover), aggregated as mean and interquartile mean with 95 % bootstrap intervals;
+* time to pull-out, actuator energy ``int |u d'| dt`` [J], peak body acceleration (the largest
+  control-period mean) [m/s^2] and final rut depth [m], as medians over the scenarios that
+  every actuated controller of the table and the oracle solve (zero-force rows over those of
+  them they solve too), so that failures do not leak into the figures;
+* against the oracle: on the scenarios both solve, the ratio of median energies and the
+  difference of median times.
+
+Written to ``--out``: ``results.md``, ``results.csv`` (one row per suspension and controller,
+also the older means over all scenarios), ``per_scenario.csv`` (one row per suspension,
+scenario and controller), ``success_vs_soil.png`` and ``timeseries.png`` per suspension.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import Executor, Future
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import rover_soil_env  # noqa: F401  (registers the env)
+from agents.cli import command_parser
+from agents.control.controllers import tuned_controller_params
+from agents.control.oracle import OracleSettings
+from agents.control.rollout import batched, open_loop, per_rover, play, rollout
+from agents.control.scenarios import scenario_set
+from agents.control.suspensions import SUSPENSIONS, check_suspension
+from agents.evaluation.labels import (
+    SHIPPED_LABELS,
+    Labels,
+    Recipe,
+    ReplayCheck,
+    StaleLabels,
+    cache_dir,
+    cache_name,
+    check_replay,
+    load_labels,
+    oracle_labels,
+    save_labels,
+    scenario_recipe,
+)
+from agents.evaluation.report import draw_figures, write_tables
+from agents.evaluation.results import (
+    DEFAULT_CONTROLLERS,
+    ORACLE,
+    EpisodeResult,
+    Evaluation,
+    episode_results,
+    scored,
+    summarise,
+)
+from agents.evaluation.workers import FigureWorkers, main_reimportable
+from agents.processes import available_workers
+from agents.training.config import ConfigError
+from agents.training.policies import POLICY_DIR, make_controller
+from agents.training.project import load_project_config
+from agents.training.status import looks_like_run
+from rover_soil_env.envs.config import EnvConfig, Scenarios
+from rover_soil_env.extras import BAD_INPUT
+
+#: Shipped policy folder of each algorithm per suspension.
+SHIPPED_POLICIES = {"damped": {"ppo": "ppo", "sac": "sac"}, "undamped": {"ppo": "ppo-undamped", "sac": "sac-undamped"}}
+
+
+def progress_bar(label: str | None) -> Callable[[Iterable[int]], Iterable[int]] | None:
+    """A tqdm bar labelled ``label`` around the control periods of :func:`agents.control.rollout.play`; None: none."""
+    if not label:
+        return None
+
+    def wrap(steps: Iterable[int]) -> Iterable[int]:
+        from tqdm.auto import tqdm  # only when a bar is shown
+
+        return tqdm(steps, desc=label, unit="step", leave=False)
+
+    return wrap
+
+
+def controller_label(spec: str) -> str:
+    """Table label of a resolved spec: the classical name, ``ppo (shipped)`` or ``ppo (RUN_DIR name)``."""
+    if ":" not in spec:
+        return spec
+    algo, run_dir = spec.split(":", 1)
+    shipped = Path(run_dir).resolve().parent == POLICY_DIR.resolve()
+    return f"{algo} ({'shipped' if shipped else Path(run_dir).name})"
+
+
+def resolve_specs(specs: Sequence[str], suspension: str = "damped") -> list[str]:
+    """``ppo``/``sac`` become the shipped policy of ``suspension``; other specs stay as they are."""
+    out = []
+    for spec in specs:
+        if spec in ("ppo", "sac"):
+            path = POLICY_DIR / SHIPPED_POLICIES[suspension][spec]
+            if not (path / "model.zip").is_file():
+                raise ConfigError(f"no shipped {spec.upper()} policy in {path}; train one or pass {spec}:RUN_DIR")
+            out.append(f"{spec}:{path}")
+        else:
+            out.append(spec)
+    return out
+
+
+def find_oracle(
+    recipe: Recipe,
+    scenarios: Scenarios,
+    env_kwargs: dict[str, Any],
+    labels_name: str,
+    plan: bool,
+    progress: bool,
+    labels_dir: Path = SHIPPED_LABELS,
+    save: bool = False,
+    replan: bool = False,
+) -> Labels | None:
+    """The oracle's labels for this set: shipped, else cached, else planned now.
+
+    ``labels_dir/<labels_name>`` (the shipped labels) is used when it matches
+    (:meth:`agents.evaluation.labels.Labels.mismatch`), then the user's cache (:func:`agents.evaluation.labels.cache_dir`).
+    Otherwise plans are made only if ``plan`` (else None) and kept in the cache, or written to
+    ``labels_dir`` if ``save``. ``replan`` skips the cache (its plans replayed stale).
+    """
+    arrays = scenarios
+    stored = load_labels(labels_dir, labels_name)
+    if stored is not None and stored.matches(recipe, arrays, env_kwargs):
+        return stored
+    settings = OracleSettings()
+    folder = cache_dir() / "oracle"
+    stem = cache_name(labels_name, recipe, env_kwargs, settings)
+
+    def cached() -> Labels | None:
+        try:
+            found = load_labels(folder, stem, origin="cached plans")
+        except (OSError, ValueError):
+            return None  # an unreadable cache entry is planned again
+        return found if found is not None and found.matches(recipe, arrays, env_kwargs) else None
+
+    if not save and not replan and (hit := cached()) is not None:
+        return hit
+    if not plan:
+        return None
+    from filelock import FileLock
+
+    folder.mkdir(parents=True, exist_ok=True)
+    with FileLock(str(folder / f"{stem}.lock")):  # one process plans, another waiting replays its plans
+        if not save and not replan and (hit := cached()) is not None:
+            return hit
+        labels = oracle_labels(
+            recipe, arrays, env_kwargs, settings=settings, progress=progress, meta={"labels": labels_name}
+        )
+        save_labels(labels, labels_dir if save else folder, labels_name if save else stem)
+    return labels
+
+
+def run_evaluation(
+    controllers: Sequence[str] | None = None,
+    scenarios: int = 200,
+    seed: int = 2024,
+    project_config: str | Path | None = None,
+    showcase: int = 0,
+    progress: bool = True,
+    trust_pickle: bool = False,
+    env_kwargs: dict[str, Any] | None = None,
+    soil: Any = None,
+    suspension: str = "damped",
+    labels_name: str | None = None,
+    labels_dir: Path = SHIPPED_LABELS,
+    save_labels: bool = False,
+) -> Evaluation:
+    """Run every controller on the same scenario set of one suspension setting.
+
+    The suspension's env arguments are merged over the project config's, and ``env_kwargs``
+    over both;
+    ``soil`` fixes every scenario's soil. ``controllers`` defaults to
+    :data:`DEFAULT_CONTROLLERS` (without ``passive`` for ``undamped``, where it is the reference).
+    The oracle's labels are ``labels_dir/<labels_name>`` (default: the shipped labels of the
+    suspension) when they are for this set; otherwise they are planned (and, with
+    ``save_labels``, written there). Nothing else is written. :func:`start_evaluation` is the
+    same in two steps, which lets the trained policies run in worker processes.
+    """
+    return start_evaluation(
+        controllers,
+        scenarios,
+        seed,
+        project_config,
+        showcase,
+        progress,
+        trust_pickle,
+        env_kwargs,
+        soil,
+        suspension,
+        labels_name,
+        labels_dir,
+        save_labels,
+    ).finish()
+
+
+def is_policy(spec: str) -> bool:
+    """Whether a resolved controller spec is a trained policy (``ppo:RUN_DIR``, ``sac:RUN_DIR``)."""
+    return spec.split(":", 1)[0] in ("ppo", "sac") and ":" in spec
+
+
+def _evaluate_here(
+    spec: str,
+    params: dict[str, dict[str, Any]],
+    trust_pickle: bool,
+    scen: Scenarios,
+    env_kwargs: dict[str, Any],
+    showcase: int,
+    progress: str | None,
+) -> tuple[list[EpisodeResult], str]:
+    """One controller on every scenario (:func:`run_batch`) and its description."""
+    if is_policy(spec):
+        import torch
+
+        torch.set_num_threads(1)  # small MLPs on 200 observations: threads only add overhead
+    ctl = make_controller(spec, params, trust_pickle=trust_pickle)
+    cfg = EnvConfig(**{**env_kwargs, **ctl.env_overrides})
+    if ctl.batched:
+        ctl.reset(cfg)
+        actor = batched(ctl.act_batch)
+    else:
+        copies = [make_controller(spec, params, trust_pickle=trust_pickle) for _ in range(len(scen.n))]
+        for c in copies:
+            c.reset(cfg)
+        actor = per_rover(copies)
+    played = play(cfg, scen, actor, num_threads=None, trace=showcase, steps=progress_bar(progress))
+    results = episode_results(played, showcase)
+    return results, ctl.describe() if ":" not in spec else controller_label(spec)
+
+
+def evaluate_controller(
+    spec: str,
+    params: dict[str, dict[str, Any]],
+    trust_pickle: bool,
+    scen: Scenarios,
+    env_kwargs: dict[str, Any],
+    showcase: int,
+) -> list[EpisodeResult]:
+    """:func:`_evaluate_here` without a progress bar, for a worker process."""
+    return _evaluate_here(spec, params, trust_pickle, scen, env_kwargs, showcase, None)[0]
+
+
+@dataclass
+class PendingEvaluation:
+    """An :class:`Evaluation` whose rows are results or, for policies run by an executor, futures."""
+
+    result: Evaluation
+    rows: list[tuple[str, list[EpisodeResult] | Future[list[EpisodeResult]], tuple[Any, ...]]] = field(
+        default_factory=list
+    )
+
+    def add(
+        self,
+        label: str,
+        results: list[EpisodeResult] | Future[list[EpisodeResult]],
+        job: tuple[Any, ...] = (),
+    ) -> None:
+        self.rows.append((label, results, job))
+
+    def finish(self, score: bool = True) -> Evaluation:
+        """The evaluation, its rows in controller order; scored unless ``score=False``.
+
+        A row whose worker died (a broken pool) is evaluated here instead, with a warning.
+        """
+        result = self.result
+        for label, rows, job in self.rows:
+            if isinstance(rows, Future):
+                try:
+                    rows = rows.result()
+                except BrokenProcessPool as exc:
+                    warnings.warn(f"the worker evaluating {label} stopped ({exc}); evaluating it here", stacklevel=2)
+                    rows = evaluate_controller(*job)
+            trace = rows[result.showcase].trace
+            assert trace is not None
+            result.traces[label] = trace
+            result.per_scenario[label] = rows
+            result.summary[label] = summarise(rows)
+        return scored(result) if score else result
+
+
+def start_evaluation(
+    controllers: Sequence[str] | None = None,
+    scenarios: int = 200,
+    seed: int = 2024,
+    project_config: str | Path | None = None,
+    showcase: int = 0,
+    progress: bool = True,
+    trust_pickle: bool = False,
+    env_kwargs: dict[str, Any] | None = None,
+    soil: Any = None,
+    suspension: str = "damped",
+    labels_name: str | None = None,
+    labels_dir: Path = SHIPPED_LABELS,
+    save_labels: bool = False,
+    executor: Executor | None = None,
+) -> PendingEvaluation:
+    """Start :func:`run_evaluation` (its arguments): everything is run here except, with an
+    ``executor`` (a process pool), the trained policies, which are submitted to it
+    (:func:`evaluate_controller`; the same results, as each controller's episodes depend only
+    on the controller and the scenarios); :meth:`PendingEvaluation.finish` collects them. With
+    ``finish(score=False)`` the scores, feasible-only success and common-set medians are left to
+    :func:`scored` (its bootstrap intervals need ``scipy.stats``, whose import alone takes 1-2 s;
+    :func:`evaluate` computes them in a worker process)."""
+    check_suspension(suspension)
+    if controllers is None:
+        controllers = [c for c in DEFAULT_CONTROLLERS if not (suspension == "undamped" and c == "passive")]
+    project = load_project_config(project_config)
+    ev_cfg = project.get("evaluation", {})
+    env_kwargs = {**ev_cfg.get("env_kwargs", {}), **SUSPENSIONS[suspension], **(env_kwargs or {})}
+    params = tuned_controller_params()
+    params.update(project.get("controllers", {}))
+    scen = scenario_set(scenarios, seed, env_kwargs, soil)
+    if not 0 <= showcase < len(scen.n):
+        raise ValueError(f"--showcase must index a scenario in [0, {len(scen.n) - 1}], got {showcase}")
+    result = Evaluation({}, {}, {}, {}, scen, seed, showcase, suspension, env_kwargs)
+    result.passive_returns = rollout(EnvConfig(**env_kwargs), scen, np.zeros((len(scen.n), 1))).ret
+    recipe = scenario_recipe(scenarios, seed, env_kwargs, soil)
+    name = labels_name or suspension
+
+    def oracle(replan: bool = False) -> Labels | None:
+        return find_oracle(
+            recipe, scen, env_kwargs, name, ORACLE in controllers, progress, labels_dir, save_labels, replan
+        )
+
+    result.oracle = oracle()
+    pending = PendingEvaluation(result)
+    for spec in resolve_specs(controllers, suspension):
+        label = controller_label(spec)
+        if spec == ORACLE:
+            assert result.oracle is not None
+            try:
+                results, result.oracle_replay = _replay(result.oracle, scen, env_kwargs, showcase, progress)
+            except StaleLabels:
+                if result.oracle.origin != "cached plans":
+                    raise
+                result.oracle = oracle(replan=True)  # cached plans of an older physics: plan them again
+                assert result.oracle is not None
+                results, result.oracle_replay = _replay(result.oracle, scen, env_kwargs, showcase, progress)
+            result.descriptions[label] = f"oracle (knows the soil; {result.oracle.origin})"
+            pending.add(label, results)
+            continue
+        if executor is not None and is_policy(spec):
+            job = (spec, params, trust_pickle, scen, env_kwargs, showcase)
+            try:
+                pending.add(label, executor.submit(evaluate_controller, *job), job)
+                result.descriptions[label] = label
+                continue
+            except BrokenProcessPool:  # a worker died: evaluated here
+                pass
+        results, result.descriptions[label] = _evaluate_here(
+            spec, params, trust_pickle, scen, env_kwargs, showcase, label if progress else None
+        )
+        pending.add(label, results)
+    return pending
+
+
+def _replay(
+    labels: Labels, scen: Scenarios, env_kwargs: dict[str, Any], showcase: int, progress: bool
+) -> tuple[list[EpisodeResult], ReplayCheck]:
+    """The oracle's plans replayed open loop, and how they compare with their labels."""
+    cfg = EnvConfig(**env_kwargs)
+    played = play(
+        cfg,
+        scen,
+        open_loop(labels.actions),
+        num_threads=None,
+        trace=showcase,
+        steps=progress_bar(ORACLE if progress else None),
+    )
+    results = episode_results(played, showcase)
+    return results, check_replay(labels, results)
+
+
+def evaluate(
+    controllers: Sequence[str] | None = None,
+    scenarios: int = 200,
+    seed: int = 2024,
+    out: str | Path | None = None,
+    project_config: str | Path | None = None,
+    showcase: int = 0,
+    progress: bool = True,
+    force: bool = False,
+    trust_pickle: bool = False,
+    soil: Any = None,
+    suspensions: Sequence[str] = tuple(SUSPENSIONS),
+    env_kwargs: dict[str, Any] | None = None,
+    figure_workers: int = 1,
+) -> dict[str, dict[str, dict[str, float]]]:
+    """Run the evaluation; returns ``{suspension: {controller: metrics}}`` and writes the files into ``out``.
+
+    ``out`` defaults to a new ``results/eval-<time>`` folder; an existing results or run folder
+    is refused unless ``force``. ``env_kwargs`` are merged over the project config's and the
+    setting's (a sweep trial evaluates on its own env setting; see :func:`suspension_for`).
+
+    ``figure_workers`` (1 or 2): with 2, two worker processes import matplotlib while the first
+    setting is evaluated and draw each setting's figures while the next one is evaluated (the
+    same files; ``rover-soil evaluate`` does this when it has two cores). They are
+    ``forkserver`` processes, which import the caller's main module: a script that passes 2
+    must guard its entry point with ``if __name__ == "__main__":``, as for any
+    ``multiprocessing`` code. With 1, the figures are drawn in this process after the evaluation.
+    """
+    if figure_workers not in (1, 2):
+        raise ValueError(f"figure_workers must be 1 or 2, got {figure_workers!r}")
+    for name in suspensions:
+        check_suspension(name)
+    out = Path(out) if out is not None else default_out()
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out}: exists and is not a folder")
+    if looks_like_run(out) and not force:
+        raise ValueError(f"--out {out}: already holds results or a run; pass --force to overwrite its results")
+    # The figures take half of the main job's time on one core.
+    workers = FigureWorkers(out) if figure_workers > 1 and main_reimportable() else None
+    results: list[Evaluation] = []
+    try:
+        # Every setting is started before any is finished: with workers, this process evaluates
+        # the classical controllers and the oracle of each while the workers run the policies.
+        pending = [
+            start_evaluation(
+                controllers,
+                scenarios,
+                seed,
+                project_config,
+                showcase,
+                progress,
+                trust_pickle,
+                env_kwargs=env_kwargs,
+                soil=soil,
+                suspension=name,
+                executor=workers.pool if workers is not None else None,
+            )
+            for name in suspensions
+        ]
+        for started in pending:
+            ev = started.finish(score=workers is None)
+            results.append(ev)
+            out.mkdir(parents=True, exist_ok=True)  # once an evaluation has succeeded
+            if workers is not None:
+                workers.submit(ev)
+        if workers is not None:
+            results = workers.collect(results)
+        else:
+            draw_figures(out, results)
+        write_tables(out, results)
+    except BaseException:  # Ctrl-C or a failure: stop the workers now
+        if workers is not None:
+            workers.stop()
+        raise
+    return {ev.suspension: ev.summary for ev in results}
+
+
+def default_out() -> Path:
+    """A new results folder ``results/eval-<YYYYmmdd-HHMMSS>`` under the current directory."""
+    import time
+
+    return Path("results") / f"eval-{time.strftime('%Y%m%d-%H%M%S')}"
+
+
+def build_parser() -> argparse.ArgumentParser:
+
+    p = command_parser("evaluate", __doc__.split("\n\n")[0])
+    p.add_argument(
+        "--controllers",
+        nargs="+",
+        metavar="NAME",
+        help="classical: passive, passive-undamped, pump, capacity-pump; trained: ppo, sac (shipped), "
+        "ppo:RUN_DIR, sac:RUN_DIR; oracle (default: all of "
+        + ", ".join(DEFAULT_CONTROLLERS)
+        + "; passive is the reference in the undamped setting)",
+    )
+    p.add_argument(
+        "--suspension",
+        nargs="+",
+        choices=list(SUSPENSIONS),
+        default=list(SUSPENSIONS),
+        help="damped: damping 0.3 with the actuator; undamped: damping 0 with the actuator",
+    )
+    p.add_argument("--scenarios", type=int, help="number of scenarios (default: project config, else 200)")
+    p.add_argument("--seed", type=int, help="evaluation seed (default: project config, else 2024)")
+    p.add_argument("--out", help="results folder (default: a new results/eval-<time>)")
+    p.add_argument("--force", action="store_true", help="overwrite the results already in --out")
+    p.add_argument(
+        "--trust-pickle", action="store_true", help="allow pickled files in policy folders (runs their code)"
+    )
+    p.add_argument("--project-config", help="project config (default: configs/project.yml when present)")
+    p.add_argument("--showcase", type=int, default=0, help="index of the scenario plotted as time series")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.add_argument("--soil", help="fix every scenario's soil: a preset name or a soil file (.yml/.json)")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    for name in ("scenarios", "seed"):
+        value = getattr(args, name)
+        if value is not None and value < (1 if name == "scenarios" else 0):
+            parser.error(f"--{name} must be >= {1 if name == 'scenarios' else 0}, got {value}")
+    out = Path(args.out) if args.out else default_out()
+    try:
+        ev_cfg = load_project_config(args.project_config).get("evaluation", {})
+        evaluate(
+            args.controllers,
+            args.scenarios if args.scenarios is not None else int(ev_cfg.get("scenarios", 200)),
+            args.seed if args.seed is not None else int(ev_cfg.get("seed", 2024)),
+            out,
+            args.project_config,
+            args.showcase,
+            progress=not args.no_progress,
+            force=args.force,
+            trust_pickle=args.trust_pickle,
+            soil=args.soil,
+            suspensions=list(dict.fromkeys(args.suspension)),
+            figure_workers=min(2, available_workers()),
+        )
+    except (ConfigError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return BAD_INPUT
+    print((out / "results.md").read_text())
+    print(f"written to {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    from agents.cli import run_module
+
+    raise SystemExit(run_module("agents.evaluation.evaluate"))
