@@ -24,78 +24,15 @@ Exit status, the same for every subcommand:
 
 from __future__ import annotations
 
-import argparse
 import importlib
 import importlib.util
 import sys
 from collections.abc import Sequence
 
-from rover_soil_env import __version__, extras
+from agents import paths
+from agents.commandline import COMMANDS, guarded, require_extra
+from rover_soil_env import __version__
 from rover_soil_env.extras import BAD_INPUT, quiet_broken_pipe
-
-#: subcommand -> (module, help, extra, modules it needs before it starts)
-COMMANDS: dict[str, tuple[str, str, str, tuple[str, ...]]] = {
-    "train": (
-        "agents.training.train",
-        "train PPO or SAC from a config",
-        "rl",
-        ("stable_baselines3", "torch", "yaml", "tqdm"),
-    ),
-    "evaluate": (
-        "agents.evaluation.evaluate",
-        "rank controllers against the passive, undamped reference",
-        "rl",
-        ("stable_baselines3", "torch", "yaml", "tqdm", "matplotlib"),
-    ),
-    "oracle": (
-        "agents.evaluation.labels",
-        "plan the oracle (knows the soil) on an evaluation set: feasibility labels",
-        "rl",
-        ("yaml", "tqdm"),
-    ),
-    "tune": ("agents.training.tune", "tune the classical controllers on training scenarios", "rl", ("yaml",)),
-    "benchmark": ("benchmarks.run", "speed and accuracy benchmarks", "rl", ("stable_baselines3", "torch", "yaml")),
-    "sweep": (
-        "agents.studies.sweep",
-        "multi-seed training and hyperparameter sweeps on Ray Tune",
-        "sweep",
-        ("stable_baselines3", "torch", "yaml", "ray", "rliable", "matplotlib"),
-    ),
-    "sweep-report": (
-        "agents.studies.report",
-        "statistics of a sweep: IQM, bootstrap CIs, curves, profiles",
-        "sweep",
-        ("yaml", "rliable", "matplotlib"),
-    ),
-    "identify": (
-        "agents.identify",
-        "fit soil parameters to plate-sinkage tests, with uncertainty",
-        "plot",
-        (),  # matplotlib only for the figures: agents.identify checks it unless --no-plots
-    ),
-}
-
-
-def command_parser(command: str, description: str | None = None) -> argparse.ArgumentParser:
-    """The argument parser of ``rover-soil COMMAND``: defaults shown in ``--help``, ``--version``."""
-    return extras.command_parser(f"rover-soil {command}", description)
-
-
-def missing_modules(modules: Sequence[str]) -> list[str]:
-    """The modules of ``modules`` that cannot be imported here (checked without importing them)."""
-    return [m for m in modules if importlib.util.find_spec(m) is None]
-
-
-def require_extra(command: str) -> None:
-    """Exit with the install command of the extra that ``command`` needs when a module is missing."""
-    _, _, extra, modules = COMMANDS[command]
-    missing = missing_modules(modules)
-    if missing:
-        print(
-            f'error: `rover-soil {command}` needs: pip install "rover-soil-env[{extra}]" (missing: {", ".join(missing)})',
-            file=sys.stderr,
-        )
-        raise SystemExit(BAD_INPUT)
 
 
 def _usage() -> str:
@@ -111,64 +48,7 @@ def _usage() -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    return quiet_broken_pipe(lambda: _main(list(sys.argv[1:] if argv is None else argv)))
-
-
-def run_module(module: str) -> int:
-    """``python -m <module>`` of a command's module: the same as ``rover-soil <command>``, so its
-    errors get the same one-line style and exit codes."""
-    (command,) = [name for name, spec in COMMANDS.items() if spec[0] == module]
-    return main([command, *sys.argv[1:]])
-
-
-#: Longest error line printed [characters].
-MAX_MESSAGE = 500
-#: Exit status after Ctrl-C (128 + SIGINT, as shells report it).
-INTERRUPTED = 130
-
-
-def input_errors() -> tuple[type[BaseException], ...]:
-    """The exception types that mean bad input when they reach the command line (see the module doc)."""
-    import pickle
-    import zipfile
-
-    types: list[type[BaseException]] = [
-        ValueError,
-        OSError,
-        EOFError,
-        RecursionError,
-        MemoryError,
-        zipfile.BadZipFile,
-        pickle.UnpicklingError,
-    ]
-    if "yaml" in sys.modules:
-        types.append(sys.modules["yaml"].YAMLError)
-    return tuple(types)
-
-
-def error_line(exc: BaseException) -> str:
-    """One line for ``exc``: its message (with its type unless a ``ValueError``), cut to :data:`MAX_MESSAGE`."""
-    text = " ".join(str(exc).split()) or type(exc).__name__
-    if not isinstance(exc, ValueError) or type(exc).__module__.startswith(("yaml", "json")):
-        text = f"{type(exc).__name__}: {text}"
-    return text if len(text) <= MAX_MESSAGE else text[: MAX_MESSAGE - 3] + "..."
-
-
-def _main(argv: list[str]) -> int:
-    debug = "--debug" in argv
-    argv = [a for a in argv if a != "--debug"]
-    try:
-        return _dispatch(argv)
-    except KeyboardInterrupt:
-        if debug:
-            raise
-        print("interrupted", file=sys.stderr)
-        return INTERRUPTED
-    except Exception as exc:
-        if debug or not isinstance(exc, input_errors()):
-            raise
-        print(f"error: {error_line(exc)} (--debug shows the traceback)", file=sys.stderr)
-        return BAD_INPUT
+    return quiet_broken_pipe(lambda: guarded(_dispatch, list(sys.argv[1:] if argv is None else argv)))
 
 
 def _dispatch(argv: list[str]) -> int:
@@ -181,8 +61,26 @@ def _dispatch(argv: list[str]) -> int:
             print(f"\nerror: unknown command {argv[0]!r}", file=sys.stderr)
         return 0 if argv and argv[0] in ("-h", "--help") else BAD_INPUT
     require_extra(argv[0])
-    module = importlib.import_module(COMMANDS[argv[0]][0])
+    name = COMMANDS[argv[0]][0]
+    if name.startswith("benchmarks."):
+        find_repository_benchmarks()
+    module = importlib.import_module(name)
     return int(module.main(argv[1:]) or 0)
+
+
+def find_repository_benchmarks() -> None:
+    """Make the repository's ``benchmarks/`` importable: it is not installed with the package (a
+    top-level ``benchmarks`` could collide with another distribution's), so ``rover-soil benchmark``
+    runs from a clone (an editable install) and says so elsewhere."""
+    if importlib.util.find_spec("benchmarks") is not None:
+        return
+    root = paths.PACKAGE.parent
+    if not (root / "benchmarks" / "run.py").is_file():
+        raise FileNotFoundError(
+            "rover-soil benchmark runs the repository's benchmarks/, which the package does not install: "
+            "run it from a clone (git clone ..., pip install -e .)"
+        )
+    sys.path.insert(0, str(root))
 
 
 if __name__ == "__main__":

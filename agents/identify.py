@@ -22,7 +22,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from agents.cli import command_parser
+from agents.commandline import command_parser, run_command
 from rover_soil_env.dynamics import RoverParameters
 from rover_soil_env.extras import MissingExtraError, bad_input, require
 from rover_soil_env.identify import MODELS, check_wheel_size, identify, read_plate_tests, write_outputs
@@ -145,6 +145,4 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    from agents.cli import run_module
-
-    raise SystemExit(run_module("agents.identify"))
+    raise SystemExit(run_command("identify", main))

@@ -344,7 +344,7 @@ def run(quick: bool = False, training_runs: dict[str, Path] | None = None, basel
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from agents.cli import command_parser
+    from agents.commandline import command_parser
 
     p = command_parser("benchmark", "Speed and accuracy benchmarks.")
     p.add_argument("--quick", action="store_true", help="fewer repeats and scenarios")

@@ -16,9 +16,10 @@ import rover_soil_env  # noqa: F401
 from agents.control.controllers import CLASSICAL, Controller
 from agents.control.scenarios import scenario_set
 from agents.evaluation.evaluate import evaluate
-from agents.training.config import ConfigError, load_train_config
+from agents.training.config import load_train_config
 from agents.training.policies import POLICY_DIR, make_controller
 from agents.training.project import load_project_config
+from agents.training.schema import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 pytest.importorskip("stable_baselines3")

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from agents import cli
+from agents import cli, commandline
 from rover_soil_env import __version__
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -19,7 +19,7 @@ COMMANDS = list(cli.COMMANDS)
 
 
 def _available(command: str) -> None:
-    missing = cli.missing_modules(cli.COMMANDS[command][3])
+    missing = commandline.missing_modules(cli.COMMANDS[command][3])
     if missing:
         pytest.skip(f"rover-soil {command} needs {missing}")
 
@@ -46,7 +46,7 @@ def _parser_of(main, monkeypatch) -> argparse.ArgumentParser:
 def _parsers(monkeypatch):
     """(program, parser) of every command of ``rover-soil`` and of ``rover-soil-figures``."""
     for command in COMMANDS:
-        if cli.missing_modules(cli.COMMANDS[command][3]):
+        if commandline.missing_modules(cli.COMMANDS[command][3]):
             continue
         yield f"rover-soil {command}", _parser_of(lambda c=command: cli.main([c]), monkeypatch)
     from rover_soil_env.validation import figures

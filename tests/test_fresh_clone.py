@@ -23,13 +23,13 @@ pytest.importorskip("stable_baselines3")
 
 from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
 
-from agents.training.config import ConfigError  # noqa: E402
 from agents.training.loading import model_path  # noqa: E402
 from agents.training.policies import (
     POLICY_DIR,
     load_policy,
     make_controller,  # noqa: E402
 )
+from agents.training.schema import ConfigError  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV_ID = rover_soil_env.ENV_ID

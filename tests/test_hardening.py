@@ -266,7 +266,7 @@ def test_sigint_saves_a_resumable_state_and_resume_appends_history(tmp_path):
 @pytest.mark.slow
 def test_resume_from_the_latest_checkpoint_and_failed_runs_marked(tmp_path, monkeypatch):
     from agents.training import runs
-    from agents.training.config import ConfigError
+    from agents.training.schema import ConfigError
     from agents.training.train import train
 
     cfg, run = _small_ppo(tmp_path), tmp_path / "run"
@@ -410,7 +410,8 @@ def test_same_step_final_info_masks_mark_only_the_ended_envs():
     ],
 )
 def test_train_config_values_checked_with_file_and_key(tmp_path, line, match):
-    from agents.training.config import ConfigError, load_train_config
+    from agents.training.config import load_train_config
+    from agents.training.schema import ConfigError
 
     path = tmp_path / "cfg.yml"
     path.write_text(f"RoverSoilDrop-v0:\n  n_timesteps: 1000\n  policy: MlpPolicy\n  {line}\n")
@@ -429,8 +430,8 @@ def test_train_config_values_checked_with_file_and_key(tmp_path, line, match):
     ],
 )
 def test_project_config_nested_keys_and_values(tmp_path, text, match):
-    from agents.training.config import ConfigError
     from agents.training.project import load_project_config
+    from agents.training.schema import ConfigError
 
     path = tmp_path / "project.yml"
     path.write_text(text + "\n")

@@ -49,7 +49,8 @@ def test_alias_bomb_in_a_soil_file_is_refused_at_once(tmp_path, name):
 
 
 def test_alias_bomb_in_a_training_config_is_refused_at_once(tmp_path):
-    from agents.training.config import ConfigError, load_train_config
+    from agents.training.config import load_train_config
+    from agents.training.schema import ConfigError
 
     path = tmp_path / "cfg.yml"
     path.write_text(
@@ -231,7 +232,7 @@ def test_the_command_line_reports_parse_errors_in_one_line_and_debug_shows_the_t
     """A RecursionError, MemoryError or OSError reaching the CLI is one line, exit 2; --debug re-raises."""
     import types
 
-    from agents import cli
+    from agents import cli, commandline
 
     errors = (
         RecursionError("maximum recursion depth exceeded"),
@@ -250,8 +251,8 @@ def test_the_command_line_reports_parse_errors_in_one_line_and_debug_shows_the_t
         assert err.count("\n") == 1 and type(exc).__name__ in err and "Traceback" not in err
         with pytest.raises(type(exc)):
             cli.main(["fake", "--debug"])
-    line = cli.error_line(MemoryError("Unable to allocate " + "x" * 5000))
-    assert line.startswith("MemoryError: Unable to allocate") and len(line) <= cli.MAX_MESSAGE
+    line = commandline.error_line(MemoryError("Unable to allocate " + "x" * 5000))
+    assert line.startswith("MemoryError: Unable to allocate") and len(line) <= commandline.MAX_MESSAGE
 
 
 def test_a_rover_dict_is_checked_at_the_envs_gravity_and_the_gravity_bound_is_stated():
@@ -459,7 +460,7 @@ def test_identify_refuses_a_huge_wheel_and_a_file_as_out_before_the_fit(tmp_path
 def test_resume_of_a_bad_run_config_is_one_error_naming_the_file(tmp_path, edit, match):
     import yaml
 
-    from agents.training.config import ConfigError
+    from agents.training.schema import ConfigError
     from agents.training.train import train
 
     run = _policy_copy(tmp_path)

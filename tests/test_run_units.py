@@ -156,8 +156,8 @@ def test_a_killed_resume_never_goes_back_further_than_the_state_it_resumed(tmp_p
 
 def test_one_writer_per_run_folder_and_force_or_resume_on_a_live_run_are_refused(tmp_path):
     """A live run holds an OS lock: a second `train --out`, `--force` and `--resume` are refused, naming its PID."""
-    from agents.training.config import ConfigError
     from agents.training.runs import RunLock
+    from agents.training.schema import ConfigError
     from agents.training.train import train
 
     run = tmp_path / "run"

@@ -104,12 +104,136 @@ def test_the_library_imports_nothing_of_the_application():
     assert not offenders
 
 
-def test_the_tools_are_not_in_the_wheel():
-    """tools/ is for the repository (python -m tools.readme), not installed with the package."""
+def test_the_tools_and_benchmarks_are_not_in_the_wheel():
+    """tools/ and benchmarks/ are for the repository (python -m tools.readme, rover-soil benchmark
+    from a clone), not installed as top-level packages that could collide with others."""
     line = re.search(r"^include = \[(.*)\]$", (ROOT / "pyproject.toml").read_text(), re.M)
     assert line is not None  # [tool.setuptools.packages.find]
     include = re.findall(r'"([^"]+)"', line.group(1))
-    assert "rover_soil_env*" in include and not any(p.startswith("tools") for p in include), include
+    assert sorted(include) == ["agents*", "rover_soil_env*"], include
+
+
+def _module_name(path: Path) -> str:
+    return ".".join(path.relative_to(ROOT).with_suffix("").parts).removesuffix(".__init__")
+
+
+def import_graph() -> dict[str, set[str]]:
+    """Module -> the modules of agents/ and rover_soil_env/ it imports, from the AST at any depth
+    (inside functions too), plus agents.cli's dispatch by name (its COMMANDS table).
+
+    ``from pkg import mod`` is an edge to ``pkg.mod`` when that is a module; a package's
+    ``__init__`` runs before its modules anyway and is not counted as their import.
+    """
+    from agents.commandline import COMMANDS
+
+    files = {_module_name(p): p for folder in ("agents", "rover_soil_env") for p in (ROOT / folder).rglob("*.py")}
+    graph: dict[str, set[str]] = {}
+    for module, path in files.items():
+        package = module if path.name == "__init__.py" else module.rpartition(".")[0]
+        edges: set[str] = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                targets = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                base = node.module or ""
+                if node.level:
+                    parts = package.split(".")[: len(package.split(".")) - node.level + 1]
+                    base = ".".join(parts + ([base] if base else []))
+                targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in files else base for a in node.names]
+            else:
+                continue
+            edges |= {t for t in targets if t in files and t != module}
+        graph[module] = edges
+    graph["agents.cli"] |= {spec[0] for spec in COMMANDS.values() if spec[0] in files}
+    return graph
+
+
+def import_cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components of more than one module (Tarjan), each sorted."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    cycles: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                cycles.append(sorted(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return cycles
+
+
+def test_the_import_graph_has_no_cycles():
+    """Issue 21: 0 import cycles, counting imports inside functions (so none can be dodged there)."""
+    assert import_cycles(import_graph()) == []
+
+
+def test_the_cycle_finder_finds_a_cycle():
+    assert import_cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+
+
+#: The application's rooms from the bottom up: a module imports its own room and those below.
+ROOMS = ("base", "agents.control", "agents.training", "agents.evaluation", "agents.studies", "agents.cli")
+BASE = {"agents", "agents.paths", "agents.files", "agents.processes", "agents.plots", "agents.commandline"}
+
+
+def _room(module: str) -> int:
+    if module in BASE:
+        return 0
+    return max(k for k, room in enumerate(ROOMS) if k == 0 or module == room or module.startswith(room + "."))
+
+
+def test_the_rooms_of_agents_import_only_downwards():
+    """control <- training <- evaluation <- studies <- cli, over the shared base modules; the
+    base imports nothing of the rooms (``agents/__init__`` loads ``load_policy`` lazily, a re-export)."""
+    graph = import_graph()
+    upward = [
+        f"{m} -> {t}"
+        for m, targets in graph.items()
+        if m.startswith("agents") and m != "agents"
+        for t in targets
+        if t.startswith("agents") and _room(t) > _room(m)
+    ]
+    assert not upward
+    assert all(_room(m) > 0 for m in graph if m.startswith("agents.") and m not in BASE and m != "agents.identify")
+
+
+def _compiled(node: ast.AST) -> bool:
+    return any("jit" in ast.unparse(d) for d in getattr(node, "decorator_list", []))
+
+
+def test_no_module_over_700_lines_and_no_function_over_80():
+    """Issue 21's limits: modules outside kernel/ at most 700 lines; functions outside compiled
+    (numba) kernels at most 80."""
+    long_modules, long_functions = [], []
+    for folder in ("rover_soil_env", "agents", "tools", "benchmarks"):
+        for path in sorted((ROOT / folder).rglob("*.py")):
+            text = path.read_text()
+            if "kernel" not in path.parts and text.count("\n") > 700:
+                long_modules.append(f"{path.relative_to(ROOT)}: {text.count(chr(10))}")
+            for node in ast.walk(ast.parse(text)):
+                if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and not _compiled(node):
+                    length = node.end_lineno - node.lineno + 1  # type: ignore[operator]
+                    if length > 80:
+                        long_functions.append(f"{path.relative_to(ROOT)}:{node.lineno} {node.name}: {length}")
+    assert not long_modules and not long_functions, (long_modules, long_functions)
 
 
 def test_no_private_names_cross_modules_inside_the_package():

@@ -22,7 +22,7 @@ pytest.importorskip("rliable")
 
 from agents.studies.config import SweepConfig, load_sweep_config  # noqa: E402
 from agents.studies.report import interval_estimates, mean_and_iqm, write_report  # noqa: E402
-from agents.training.config import ConfigError  # noqa: E402
+from agents.training.schema import ConfigError  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ROOT / "tests" / "data" / "sweep_tiny.yml"

@@ -28,11 +28,12 @@ from stable_baselines3.common.vec_env import (  # noqa: E402
     VecNormalize,
 )
 
-from agents.training.config import ConfigError, load_train_config  # noqa: E402
+from agents.training.config import load_train_config  # noqa: E402
 from agents.training.policies import (
     load_policy,  # noqa: E402
     make_controller,  # noqa: E402
 )
+from agents.training.schema import ConfigError
 from agents.training.train import build_vec_env, train  # noqa: E402
 from rover_soil_env.sb3 import RoverSoilVecEnv  # noqa: E402
 
@@ -321,7 +322,7 @@ def test_every_known_wrapper_resolves_to_a_subclass_of_its_base():
 
     from stable_baselines3.common.vec_env import VecEnvWrapper
 
-    from agents.training.config import KNOWN_WRAPPERS, known_wrapper_names
+    from agents.training.wrappers import KNOWN_WRAPPERS, known_wrapper_names
 
     base = {"env_wrapper": gym.Wrapper, "vec_env_wrapper": VecEnvWrapper}
     for key in KNOWN_WRAPPERS:
@@ -391,7 +392,7 @@ def test_no_module_of_an_allowed_package_is_imported_unless_it_is_a_known_wrappe
     import subprocess
     import sys
 
-    from agents.training.config import KNOWN_WRAPPERS
+    from agents.training.wrappers import KNOWN_WRAPPERS
 
     modules = [m for p in ("rl_zoo3", "gymnasium", "stable_baselines3", "sb3_contrib") for m in _modules_of(p)]
     assert "rl_zoo3.benchmark" in modules and len(modules) > 100

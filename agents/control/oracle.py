@@ -283,8 +283,16 @@ def plan_batch(
     settings: OracleSettings,
 ) -> list[OraclePlan]:
     """Plan scenarios ``indices`` (their positions in the full set seed their generators)."""
+    inc, solved, counts = _seeded(cfg, scenarios, settings.horizon)
+    _cross_entropy(cfg, scenarios, indices, settings, inc, solved, counts)
+    _refine(cfg, scenarios, settings, inc, counts)
+    return _final_plans(cfg, scenarios, settings, inc, counts)
+
+
+def _seeded(cfg: EnvConfig, scenarios: Scenarios, horizon: int) -> tuple[_Incumbents, np.ndarray, np.ndarray]:
+    """The incumbents after the seeds (the recorded classical controllers), which scenarios a seed
+    solves, and the rollouts so far per scenario."""
     n_scen = len(scenarios.n)
-    horizon = settings.horizon
     factories = seed_controllers()
     labels = [label for label, _ in factories]
     seeds = record_closed_loop(cfg, scenarios, [f for _, f in factories])[:, :, :horizon]  # (K, S, T)
@@ -297,10 +305,20 @@ def plan_batch(
     for j in range(1, k):
         rows = first + j
         inc.offer(owners[rows], flat[rows], out.subset(rows), labels[j])
-    solved = out.success.reshape(n_scen, k).any(axis=1)
-    counts = np.full(n_scen, k)
+    return inc, np.asarray(out.success.reshape(n_scen, k).any(axis=1)), np.full(n_scen, k)
 
-    # cross-entropy rounds, all scenarios of this batch in one physics batch per round
+
+def _cross_entropy(
+    cfg: EnvConfig,
+    scenarios: Scenarios,
+    indices: Sequence[int],
+    settings: OracleSettings,
+    inc: _Incumbents,
+    solved: np.ndarray,
+    counts: np.ndarray,
+) -> None:
+    """Cross-entropy rounds, all scenarios of this batch in one physics batch per round (in place)."""
+    n_scen, horizon = len(scenarios.n), settings.horizon
     rngs = [np.random.default_rng([settings.seed, int(i)]) for i in indices]
     mean = inc.rank_plan.copy()
     std = np.full((n_scen, horizon), settings.initial_std)
@@ -331,7 +349,12 @@ def plan_batch(
             mean[sc] = elites.mean(axis=0)
             std[sc] = np.maximum(elites.std(axis=0), settings.min_std)
 
-    # refinement of the best plan by rank: every step up to its end, a few values each
+
+def _refine(
+    cfg: EnvConfig, scenarios: Scenarios, settings: OracleSettings, inc: _Incumbents, counts: np.ndarray
+) -> None:
+    """Refinement of the best plan by rank: every step up to its end, a few values each (in place)."""
+    n_scen, horizon = len(scenarios.n), settings.horizon
     for _ in range(settings.refine_passes):
         final = rollout(cfg, scenarios, inc.rank_plan)
         counts += 1
@@ -356,11 +379,16 @@ def plan_batch(
         if not (inc.rank > before).any():
             break
 
+
+def _final_plans(
+    cfg: EnvConfig, scenarios: Scenarios, settings: OracleSettings, inc: _Incumbents, counts: np.ndarray
+) -> list[OraclePlan]:
+    """The best plan by return of each scenario, replayed, with its closest approach if it fails."""
     final = rollout(cfg, scenarios, inc.ret_plan)
     counts += 1
-    pad = np.zeros(DEFAULT_MAX_EPISODE_STEPS - horizon)
+    pad = np.zeros(DEFAULT_MAX_EPISODE_STEPS - settings.horizon)
     plans = []
-    for s in range(n_scen):
+    for s in range(len(scenarios.n)):
         row = final.row(s)
         if not row["success"]:  # the closest approach of any candidate
             row["clearance_shortfall"] = float(inc.approach.clearance_shortfall[s])

@@ -32,8 +32,8 @@ def scenario_set(count: int, seed: int, env_kwargs: dict[str, Any] | None = None
 
 
 def row(scenarios: Scenarios, i: int) -> Scenarios:
-    """Scenario ``i`` as a tuple of floats."""
-    return Scenarios(*(float(x[i]) for x in scenarios))
+    """Scenario ``i`` as a tuple of floats (the same named tuple, its fields scalars)."""
+    return Scenarios(*(float(x[i]) for x in scenarios))  # type: ignore[arg-type]
 
 
 def rows(scenarios: Scenarios) -> list[Scenarios]:

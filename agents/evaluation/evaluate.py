@@ -50,7 +50,7 @@ from typing import Any
 import numpy as np
 
 import rover_soil_env  # noqa: F401  (registers the env)
-from agents.cli import command_parser
+from agents.commandline import command_parser, run_command
 from agents.control.controllers import tuned_controller_params
 from agents.control.oracle import OracleSettings
 from agents.control.rollout import batched, open_loop, per_rover, play, rollout
@@ -82,9 +82,9 @@ from agents.evaluation.results import (
 )
 from agents.evaluation.workers import FigureWorkers, main_reimportable
 from agents.processes import available_workers
-from agents.training.config import ConfigError
 from agents.training.policies import POLICY_DIR, make_controller
 from agents.training.project import load_project_config
+from agents.training.schema import ConfigError
 from agents.training.status import looks_like_run
 from rover_soil_env.envs.config import EnvConfig, Scenarios
 from rover_soil_env.extras import BAD_INPUT
@@ -549,6 +549,4 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    from agents.cli import run_module
-
-    raise SystemExit(run_module("agents.evaluation.evaluate"))
+    raise SystemExit(run_command("evaluate", main))

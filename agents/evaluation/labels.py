@@ -50,7 +50,7 @@ from typing import Any
 import numpy as np
 
 from agents import paths
-from agents.cli import command_parser
+from agents.commandline import command_parser, run_command
 from agents.control.oracle import OraclePlan, OracleSettings, plan_scenarios
 from agents.control.scenarios import scenario_set
 from agents.control.suspensions import SUSPENSION_TITLES, SUSPENSIONS, check_suspension
@@ -434,6 +434,4 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    from agents.cli import run_module
-
-    raise SystemExit(run_module("agents.evaluation.labels"))
+    raise SystemExit(run_command("oracle", main))

@@ -38,14 +38,9 @@ from typing import Any
 
 from rover_soil_env.envs.spec import ENV_ID
 
-from agents.training.config import (
-    ConfigError,
-    check_env_kwargs,
-    load_yaml,
-    resolve_config_path,
-    train_config_from_data,
-    unevaluable_wrappers,
-)
+from agents.training.schema import ConfigError
+from agents.training.config import check_env_kwargs, load_yaml, resolve_config_path, train_config_from_data
+from agents.training.wrappers import unevaluable_wrappers
 from agents.training.schema import HYPERPARAMETERS, Rule, check_value
 from agents.control.controllers import CLASSICAL
 

@@ -35,13 +35,14 @@ import numpy as np
 
 from rover_soil_env.extras import BAD_INPUT
 
-from agents.training.config import ConfigError
+from agents.training.schema import ConfigError
 from agents.evaluation.evaluate import run_evaluation
 from agents.control.suspensions import suspension_for
 from agents.files import atomic_write_text
 from rover_soil_env.extras import pyplot
 from agents.plots import pretty_label, style
-from agents.cli import command_parser
+from agents.commandline import command_parser
+from agents.commandline import run_command
 
 __all__ = [
     "Configuration",
@@ -448,6 +449,4 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    from agents.cli import run_module
-
-    raise SystemExit(run_module("agents.studies.report"))
+    raise SystemExit(run_command('sweep-report', main))

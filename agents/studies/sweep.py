@@ -55,14 +55,15 @@ import numpy as np
 from rover_soil_env.extras import BAD_INPUT
 from rover_soil_env.files import dump_yaml
 
-from agents.training.config import ConfigError
+from agents.training.schema import ConfigError
 from agents.files import atomic_write_text
 from agents.training.loading import read_run_config
 from agents.studies.config import METRIC, SweepConfig, grid_points, load_sweep_config, merged_zoo_config
 from agents.training.config import train_config_from_data
 from agents.evaluation.evaluate import evaluate
 from agents.control.suspensions import suspension_for
-from agents.cli import command_parser
+from agents.commandline import command_parser
+from agents.commandline import run_command
 
 __all__ = ["TrialSettings", "param_space", "run_trial", "sweep", "trial_settings", "write_results"]
 
@@ -622,6 +623,4 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    from agents.cli import run_module
-
-    raise SystemExit(run_module("agents.studies.sweep"))
+    raise SystemExit(run_command('sweep', main))

@@ -11,10 +11,11 @@ import numpy as np
 from agents import paths
 from agents.control.controllers import CLASSICAL, Controller
 from agents.files import verify_checksums
-from agents.training.config import OBSERVATION_NEUTRAL_WRAPPERS, ConfigError, unevaluable_wrappers
 from agents.training.loading import ALGOS, load_inference_policy, read_run_config, zoo_stats_dir
 from agents.training.normalization import NORM_FILE, PICKLE_NORM_FILE, Normalization, load_normalization
+from agents.training.schema import ConfigError
 from agents.training.status import read_status
+from agents.training.wrappers import OBSERVATION_NEUTRAL_WRAPPERS, unevaluable_wrappers
 from rover_soil_env.envs.config import EnvConfig
 from rover_soil_env.envs.rover_soil_drop import env_spaces
 from rover_soil_env.envs.spec import check_observation_signature, observation_signature

@@ -12,8 +12,8 @@ from pathlib import Path
 from typing import Any
 
 from agents.control.controllers import CLASSICAL, make_classical
-from agents.training.config import PACKAGED_CONFIGS, ConfigError, check_env_kwargs, load_yaml, resolve_config_path
-from agents.training.schema import Rule, check_mapping
+from agents.training.config import PACKAGED_CONFIGS, check_env_kwargs, load_yaml, resolve_config_path
+from agents.training.schema import ConfigError, Rule, check_mapping
 from rover_soil_env.files import short
 
 

@@ -32,8 +32,8 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 
 from agents.files import atomic_save, atomic_write_text, verify_checksums, write_checksums
-from agents.training.config import ConfigError
 from agents.training.normalization import NORM_FILE, save_normalization
+from agents.training.schema import ConfigError
 from agents.training.status import RUN_FILES, STATUS, looks_like_run, read_status
 from rover_soil_env.files import dump_yaml
 

@@ -25,6 +25,10 @@ __all__ = [
 ]
 
 
+class ConfigError(ValueError):
+    """A malformed configuration file; the message names the file and the key."""
+
+
 @dataclass(frozen=True)
 class Rule:
     """An allowed value: ``kind`` is ``int``, ``float``, ``bool``, ``schedule`` (a float or

@@ -36,21 +36,21 @@ from typing import Any
 
 import numpy as np
 
-from agents.cli import command_parser
+from agents.commandline import command_parser, run_command
 from agents.plots import training_curves
 from agents.training import runs
 from agents.training.config import (
     MAX_N_ENVS,
-    ConfigError,
     TrainConfig,
     algo_class,
-    apply_wrappers,
     check_buffer_size,
     check_n_envs,
     load_train_config,
 )
 from agents.training.loading import ALGOS, load_model, read_run_config
 from agents.training.normalization import load_normalization
+from agents.training.schema import ConfigError
+from agents.training.wrappers import apply_wrappers
 from rover_soil_env.envs.config import EnvConfig
 from rover_soil_env.envs.spec import ENV_ID, observation_signature
 from rover_soil_env.extras import BAD_INPUT
@@ -563,6 +563,4 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    from agents.cli import run_module
-
-    raise SystemExit(run_module("agents.training.train"))
+    raise SystemExit(run_command("train", main))

@@ -20,11 +20,11 @@ import numpy as np
 
 import rover_soil_env  # noqa: F401
 from agents import paths
-from agents.cli import command_parser
+from agents.commandline import command_parser, run_command
 from agents.control.controllers import CLASSICAL
 from agents.control.rollout import per_rover, play
-from agents.training.config import ConfigError
 from agents.training.project import load_project_config
+from agents.training.schema import ConfigError
 from rover_soil_env.envs.config import EnvConfig, Scenarios
 from rover_soil_env.envs.spec import ENV_ID
 from rover_soil_env.extras import bad_input
@@ -118,6 +118,4 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    from agents.cli import run_module
-
-    raise SystemExit(run_module("agents.training.tune"))
+    raise SystemExit(run_command("tune", main))
