@@ -218,7 +218,7 @@ def test_evaluation_is_deterministic_and_writes_outputs(tmp_path):
     # b: all in this process (the default); a: the policy evaluated, the scores computed and the
     # figures drawn by two worker processes
     with mock.patch(
-        "agents.evaluation.evaluate.figure_pool", side_effect=AssertionError("no pool with one figure worker")
+        "agents.evaluation.workers.figure_pool", side_effect=AssertionError("no pool with one figure worker")
     ):
         evaluate(names, scenarios=5, seed=7, out=tmp_path / "b", progress=False)
     for table in ("results.csv", "results.md", "per_scenario.csv"):  # a: scored in a worker, b: here
@@ -246,7 +246,7 @@ def test_evaluation_finishes_in_process_when_the_figure_workers_die(tmp_path):
     import os
     import types
 
-    from agents.evaluation import evaluate as ev
+    from agents.evaluation import workers as ev
 
     real_pool = ev.figure_pool
 
