@@ -10,27 +10,37 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
 
 from ..checks import check_finite, check_range
-from ..dynamics import GRAVITY, GRAVITY_RANGE, RoverParameters
-from ..laws import law_names
+from ..dynamics import GRAVITY, RoverParameters
 from ..soil import SoilParameters, load_soil, soil_preset
-from .spec import REWARD_TERMS, ObservationField, observation_bounds, observation_fields
+from .spec import (
+    CONTROL_PERIOD_RANGE,
+    DROP_HEIGHT_MAX,
+    FORCE_LIMIT_MAX,
+    PARAMETER_DEFAULTS,
+    PROGRESS_SCALE_RANGE,
+    REWARD_TERMS,
+    REWARD_WEIGHT_MAX,
+    ObservationField,
+    observation_bounds,
+    observation_fields,
+    parameter,
+)
 
-#: Accepted control period [s]: a 10 kHz controller (faster than any rover actuator loop) to 1 s.
-CONTROL_PERIOD_RANGE: tuple[float, float] = (1e-4, 1.0)
-#: Accepted progress_scale [m]: the potential divides ruts of mm to dm by it.
-PROGRESS_SCALE_RANGE: tuple[float, float] = (1e-4, 10.0)
-#: Largest reward weight (keeps every reward term finite for any accepted state).
-REWARD_WEIGHT_MAX = 1e6
-#: Largest actuator force [N] (a thousand times the default 200 N).
-FORCE_LIMIT_MAX = 2e5
+# The named limits live in .spec (the parameter table); they are re-exported here, where
+# the README generator and older code import them.
 
 __all__ = [
+    "CONTROL_PERIOD_RANGE",
+    "DROP_HEIGHT_MAX",
+    "FORCE_LIMIT_MAX",
+    "PROGRESS_SCALE_RANGE",
+    "REWARD_WEIGHT_MAX",
     "check_scenarios",
     "CONFIG_KEYS",
     "EnvConfig",
@@ -42,8 +52,17 @@ __all__ = [
 ]
 
 
-def _range_pair(name: str, value: Any, low: float, high: float, positive: bool = False) -> tuple[float, float]:
-    """Validate a (lo, hi) pair inside [low, high]."""
+def _number(name: str, value: Any) -> float:
+    """``value`` checked against the interval of parameter ``name`` in :data:`~.spec.PARAMETERS`."""
+    p = parameter(name)
+    assert p.low is not None and p.high is not None
+    return check_range(name, value, p.low, p.high, low_open=p.low_open, high_open=p.high_open, unit=p.unit_text)
+
+
+def _range_pair(name: str, value: Any) -> tuple[float, float]:
+    """A (lo, hi) pair with lo <= hi, both in the interval of parameter ``name`` in :data:`~.spec.PARAMETERS`."""
+    p = parameter(name)
+    assert p.low is not None and p.high is not None
     try:
         lo, hi = value
     except (TypeError, ValueError):
@@ -51,38 +70,51 @@ def _range_pair(name: str, value: Any, low: float, high: float, positive: bool =
     lo, hi = check_finite(f"{name}[0]", lo), check_finite(f"{name}[1]", hi)
     if lo > hi:
         raise ValueError(f"{name} must have low <= high, got {value!r}")
-    if lo < low or hi > high or (positive and lo <= 0.0):
-        lo_txt = f"({low:g}" if positive else f"[{low:g}"
-        raise ValueError(f"{name} must lie in {lo_txt}, {high:g}], got {value!r}")
+    bad_low = lo <= p.low if p.low_open else lo < p.low
+    bad_high = hi >= p.high if p.high_open else hi > p.high
+    if bad_low or bad_high:
+        lo_txt, hi_txt = "(" if p.low_open else "[", ")" if p.high_open else "]"
+        unit = f" {p.unit_text}" if p.unit_text else ""
+        raise ValueError(f"{name} must lie in {lo_txt}{p.low:g}, {p.high:g}{hi_txt}{unit}, got {value!r}")
     return lo, hi
+
+
+def _choice(name: str, value: Any) -> str:
+    """``value`` if it is one of the choices of parameter ``name``, else ``ValueError`` listing them."""
+    choices = parameter(name).choices
+    if value not in choices:
+        allowed = f"{choices[0]!r} or {choices[1]!r}" if len(choices) == 2 else f"one of {list(choices)}"
+        raise ValueError(f"{name} must be {allowed}, got {value!r}")
+    return value
 
 
 @dataclass(frozen=True)
 class EnvConfig:
     """Validated constructor arguments of ``RoverSoilDrop-v0`` (see the env's Arguments table)."""
 
-    rover: RoverParameters = field(default_factory=RoverParameters)
-    gravity: float | str = "mars"
-    damping_ratio: float = 0.3
-    force_limit: float = 200.0
-    control_period: float = 0.02
-    n_range: tuple[float, float] = (0.5, 1.1)
-    k1_range: tuple[float, float] = (8.0e2, 1.5e5)
-    k2_range: tuple[float, float] = (2.5e5, 8.0e6)
-    moduli_sampling: str = "log-uniform"
-    drop_height_range: tuple[float, float] = (0.05, 0.5)
-    success_clearance: float = 0.01
-    reward_success: float = 10.0
-    reward_time: float = 1.0
-    reward_energy: float = 0.01
-    reward_accel: float = 0.02
-    reward_rut: float = 1.0
-    reward_progress: float = 1.0
-    reward_buried: float = 10.0
-    progress_scale: float = 0.05
-    shaping_gamma: float = 0.99
-    observation_mode: str = "default"
-    law: str = "series"
+    # Defaults from the parameter table (.spec.PARAMETERS); the table also gives the accepted values.
+    rover: RoverParameters = PARAMETER_DEFAULTS["rover"]
+    gravity: float | str = PARAMETER_DEFAULTS["gravity"]
+    damping_ratio: float = PARAMETER_DEFAULTS["damping_ratio"]
+    force_limit: float = PARAMETER_DEFAULTS["force_limit"]
+    control_period: float = PARAMETER_DEFAULTS["control_period"]
+    n_range: tuple[float, float] = PARAMETER_DEFAULTS["n_range"]
+    k1_range: tuple[float, float] = PARAMETER_DEFAULTS["k1_range"]
+    k2_range: tuple[float, float] = PARAMETER_DEFAULTS["k2_range"]
+    moduli_sampling: str = PARAMETER_DEFAULTS["moduli_sampling"]
+    drop_height_range: tuple[float, float] = PARAMETER_DEFAULTS["drop_height_range"]
+    success_clearance: float = PARAMETER_DEFAULTS["success_clearance"]
+    reward_success: float = PARAMETER_DEFAULTS["reward_success"]
+    reward_time: float = PARAMETER_DEFAULTS["reward_time"]
+    reward_energy: float = PARAMETER_DEFAULTS["reward_energy"]
+    reward_accel: float = PARAMETER_DEFAULTS["reward_accel"]
+    reward_rut: float = PARAMETER_DEFAULTS["reward_rut"]
+    reward_progress: float = PARAMETER_DEFAULTS["reward_progress"]
+    reward_buried: float = PARAMETER_DEFAULTS["reward_buried"]
+    progress_scale: float = PARAMETER_DEFAULTS["progress_scale"]
+    shaping_gamma: float = PARAMETER_DEFAULTS["shaping_gamma"]
+    observation_mode: str = PARAMETER_DEFAULTS["observation_mode"]
+    law: str = PARAMETER_DEFAULTS["law"]
 
     def __post_init__(self) -> None:
         rover = self.rover
@@ -91,7 +123,7 @@ class EnvConfig:
             if g.lower() not in GRAVITY:
                 raise ValueError(f"gravity must be a number [m/s^2] or one of {sorted(GRAVITY)}, got {g!r}")
             g = GRAVITY[g.lower()]
-        g = check_range("gravity", g, *GRAVITY_RANGE, unit="m/s^2")
+        g = _number("gravity", g)
         if isinstance(rover, dict):
             if "gravity" in rover:
                 raise ValueError("rover: give gravity as the env's gravity argument, not inside the rover dict")
@@ -101,39 +133,29 @@ class EnvConfig:
                 raise ValueError(f"rover: {exc}") from None
         if not isinstance(rover, RoverParameters):
             raise ValueError(f"rover must be a RoverParameters or a dict of its fields, got {type(rover).__name__}")
-        zeta = check_range("damping_ratio", self.damping_ratio, 0.0, math.inf, high_open=True)
-        fmax = check_range("force_limit", self.force_limit, 0.0, FORCE_LIMIT_MAX, low_open=True, unit="N")
+        zeta = _number("damping_ratio", self.damping_ratio)
+        fmax = _number("force_limit", self.force_limit)
         rover = rover.with_(gravity=g, force_limit=fmax).with_damping_ratio(zeta)
         object.__setattr__(self, "rover", rover)
         object.__setattr__(self, "gravity", g)
         object.__setattr__(self, "damping_ratio", zeta)
         object.__setattr__(self, "force_limit", fmax)
-        dt = check_range("control_period", self.control_period, *CONTROL_PERIOD_RANGE, unit="s")
-        object.__setattr__(self, "control_period", dt)
-        object.__setattr__(self, "n_range", _range_pair("n_range", self.n_range, 0.0, 2.0, positive=True))
-        object.__setattr__(self, "k1_range", _range_pair("k1_range", self.k1_range, 0.0, 1e9))
-        object.__setattr__(self, "k2_range", _range_pair("k2_range", self.k2_range, 0.0, 1e10))
-        if self.moduli_sampling not in ("log-uniform", "uniform"):
-            raise ValueError(f"moduli_sampling must be 'log-uniform' or 'uniform', got {self.moduli_sampling!r}")
+        object.__setattr__(self, "control_period", _number("control_period", self.control_period))
+        for name in ("n_range", "k1_range", "k2_range"):
+            object.__setattr__(self, name, _range_pair(name, getattr(self, name)))
+        _choice("moduli_sampling", self.moduli_sampling)
         if self.moduli_sampling == "log-uniform" and (self.k1_range[0] <= 0 or self.k2_range[0] <= 0):
             raise ValueError("log-uniform moduli_sampling needs k1_range and k2_range with low > 0")
         if self.k1_range[1] == 0 and self.k2_range[1] == 0:
             raise ValueError("k1_range and k2_range must not both be zero")
-        object.__setattr__(
-            self, "drop_height_range", _range_pair("drop_height_range", self.drop_height_range, 0.0, 5.0)
-        )
-        clear = check_range("success_clearance", self.success_clearance, 0.0, 0.5, unit="m")
-        object.__setattr__(self, "success_clearance", clear)
+        object.__setattr__(self, "drop_height_range", _range_pair("drop_height_range", self.drop_height_range))
+        object.__setattr__(self, "success_clearance", _number("success_clearance", self.success_clearance))
         for term in REWARD_TERMS:  # weights >= 0: the signs are fixed by the spec
-            v = check_range(term.weight_arg, getattr(self, term.weight_arg), 0.0, REWARD_WEIGHT_MAX)
-            object.__setattr__(self, term.weight_arg, v)
-        ps = check_range("progress_scale", self.progress_scale, *PROGRESS_SCALE_RANGE, unit="m")
-        object.__setattr__(self, "progress_scale", ps)
-        object.__setattr__(self, "shaping_gamma", check_range("shaping_gamma", self.shaping_gamma, 0.0, 1.0))
-        if self.observation_mode not in ("default", "privileged"):
-            raise ValueError(f"observation_mode must be 'default' or 'privileged', got {self.observation_mode!r}")
-        if self.law not in law_names():
-            raise ValueError(f"law must be one of {list(law_names())}, got {self.law!r}")
+            object.__setattr__(self, term.weight_arg, _number(term.weight_arg, getattr(self, term.weight_arg)))
+        object.__setattr__(self, "progress_scale", _number("progress_scale", self.progress_scale))
+        object.__setattr__(self, "shaping_gamma", _number("shaping_gamma", self.shaping_gamma))
+        _choice("observation_mode", self.observation_mode)
+        _choice("law", self.law)
 
     @property
     def privileged(self) -> bool:
@@ -188,8 +210,8 @@ def check_options(options: dict[str, Any] | None, cfg: EnvConfig) -> tuple[SoilP
     h = None
     if "drop_height" in options:
         h = check_finite("options['drop_height']", options["drop_height"])
-        if not 0 <= h <= 5.0:
-            raise ValueError(f"options['drop_height'] must be in [0, 5] m, got {h!r}")
+        if not 0 <= h <= DROP_HEIGHT_MAX:
+            raise ValueError(f"options['drop_height'] must be in [0, {DROP_HEIGHT_MAX:g}] m, got {h!r}")
     return soil, h
 
 
@@ -245,7 +267,9 @@ def check_scenarios(value: Any, count: int, cfg: EnvConfig) -> Scenarios:
     for i in range(count):
         soil = SoilParameters(n=arrays["n"][i], k1=arrays["k1"][i], k2=arrays["k2"][i])
         soil.check_width(cfg.rover.width)
-        check_range(f"options['scenarios']['drop_height'][{i}]", arrays["drop_height"][i], 0.0, 5.0, unit="m")
+        check_range(
+            f"options['scenarios']['drop_height'][{i}]", arrays["drop_height"][i], 0.0, DROP_HEIGHT_MAX, unit="m"
+        )
     return Scenarios(arrays["n"], arrays["k1"], arrays["k2"], arrays["drop_height"])
 
 

@@ -11,7 +11,7 @@ from ..checks import ParameterTypeError
 from ..soil import SoilParameters
 from .config import EnvConfig, check_config_kwargs, check_options, sample_scenarios
 from .core import RoverBatch
-from .spec import ENV_ID, observation_markdown, reward_markdown
+from .spec import ENV_ID, RENDER_MODES, arguments_markdown, observation_markdown, reward_markdown
 
 
 class RoverSoilDropEnv(gym.Env):
@@ -99,31 +99,10 @@ class RoverSoilDropEnv(gym.Env):
 
     ## Arguments
 
-    | Parameter | Type | Default | Description |
-    |-----------|------|---------|-------------|
-    | ``rover`` | RoverParameters or dict | MER-class quarter rover | masses [kg], k_s [N/m], wheel radius/width [m], stroke limits [m], bump stiffness [N/m] |
-    | ``gravity`` | str or float | ``"mars"`` | ``"mars"`` 3.71, ``"moon"`` 1.62, ``"earth"`` 9.81 or a value [m/s^2] |
-    | ``damping_ratio`` | float | 0.3 | passive damping ratio of the body on a fixed wheel, c_s = 2 zeta sqrt(k_s m_s); 0 = the paper's undamped reference |
-    | ``force_limit`` | float | 200.0 | actuator force at action 1 [N] |
-    | ``control_period`` | float | 0.02 | hold time of one action [s], in (0, 1] |
-    | ``n_range`` | (float, float) | (0.5, 1.1) | sinkage exponent range, within (0, 2] |
-    | ``k1_range`` | (float, float) | (800, 1.5e5) | k1 range [Pa] |
-    | ``k2_range`` | (float, float) | (2.5e5, 8e6) | k2 range [N/m^3] |
-    | ``moduli_sampling`` | str | ``"log-uniform"`` | law of k1, k2: ``"log-uniform"`` or ``"uniform"`` |
-    | ``drop_height_range`` | (float, float) | (0.05, 0.5) | drop height range [m], within [0, 5] |
-    | ``success_clearance`` | float | 0.01 | wheel clearance above the surface for success [m] |
-    | ``reward_success`` | float | 10.0 | success bonus |
-    | ``reward_time`` | float | 1.0 | time cost [1/s] |
-    | ``reward_energy`` | float | 0.01 | actuator-energy cost [1/J] |
-    | ``reward_accel`` | float | 0.02 | body-acceleration cost [1/s per (a/g)^2] |
-    | ``reward_rut`` | float | 1.0 | rut-deepening cost [1/m] |
-    | ``reward_progress`` | float | 1.0 | weight of the potential-based progress term |
-    | ``reward_buried`` | float | 10.0 | penalty when the wheel is buried |
-    | ``progress_scale`` | float | 0.05 | length scale of the progress potential [m] |
-    | ``shaping_gamma`` | float | 0.99 | discount gamma of the progress shaping, in [0, 1] |
-    | ``observation_mode`` | str | ``"default"`` | ``"default"`` (what a rover measures) or ``"privileged"`` (adds n, k1, k2) |
-    | ``law`` | str | ``"series"`` | soil loading law of :mod:`rover_soil_env.dynamics` (``"series"``, ``"exact"``, ``"paper"``) |
-    | ``render_mode`` | str or None | None | ``"rgb_array"`` (one frame per ``render()``; Pillow), ``"rgb_array_list"`` (the frames since the last reset or ``render()``; Pillow), ``"human"`` (a pygame window at ``metadata["render_fps"]``; Pillow and pygame); all in the ``render`` extra, which also has moviepy for ``RecordVideo`` |
+    Every argument is validated; a ``ValueError`` names the parameter and its accepted values.
+    (This table is generated from :data:`rover_soil_env.envs.spec.PARAMETERS`.)
+
+    {argument_table}
 
     The default soil ranges cover every literature preset converted to Reece form at the default
     wheel width (0.16 m; the measured ``cmu_sandbox_sand`` is out of distribution by design): n 0.5 (clayey soil) to 1.1 (dry sand), k1 824 Pa (dry sand) to
@@ -135,7 +114,7 @@ class RoverSoilDropEnv(gym.Env):
       shaping (``shaping_gamma``), a ``rut`` term, ``reward_accel`` 0.02.
     """
 
-    metadata = {"render_modes": ["rgb_array", "human", "rgb_array_list"], "render_fps": 50}
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": 50}
 
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
         self.config = EnvConfig(**check_config_kwargs(kwargs))
@@ -288,9 +267,12 @@ class RoverSoilDropEnv(gym.Env):
 
 
 assert RoverSoilDropEnv.__doc__ is not None
-RoverSoilDropEnv.__doc__ = RoverSoilDropEnv.__doc__.replace(
-    "{observation_table}", observation_markdown().replace("\n", "\n    ")
-).replace("{reward_table}", reward_markdown().replace("\n", "\n    "))
+for _name, _table in (
+    ("observation_table", observation_markdown()),
+    ("reward_table", reward_markdown()),
+    ("argument_table", arguments_markdown()),
+):  # the tables of the spec, indented as the docstring
+    RoverSoilDropEnv.__doc__ = RoverSoilDropEnv.__doc__.replace("{" + _name + "}", _table.replace("\n", "\n    "))
 
 
 def env_spaces(config: EnvConfig) -> tuple[spaces.Box, spaces.Box]:
