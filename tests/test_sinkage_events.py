@@ -14,7 +14,7 @@ from scipy import optimize
 import rover_soil_env.kernel as kn
 from rover_soil_env.dynamics import RoverParameters, RoverSimulator
 from rover_soil_env.kernel import dopri, stages
-from rover_soil_env.kernel.layout import K_END, V_DENSE, V_US, V_YNEW
+from rover_soil_env.kernel.layout import RK_END, ROW_DENSE, ROW_Y_NEW, V_US
 from rover_soil_env.soil import soil_preset
 
 ROVER = RoverParameters().with_damping_ratio(0.3)
@@ -37,7 +37,7 @@ def _sinking(sim: RoverSimulator, before_stop: float) -> tuple[kn.KernelState, f
 def _step(st: kn.KernelState, prm: np.ndarray, h: float) -> np.ndarray:
     """The Runge-Kutta map: one Dormand-Prince step of length ``h`` [s] from ``st``; returns y."""
     dopri.dp_step(st.y, h, 0.0, st.zone, prm, st.K, st.V, False)
-    return st.V[V_YNEW, :4].copy()
+    return st.V[ROW_Y_NEW, :4].copy()
 
 
 def test_dense_output_ends_on_the_step_and_is_fourth_order():
@@ -47,7 +47,7 @@ def test_dense_output_ends_on_the_step_and_is_fourth_order():
     errors = []
     for h in (2e-3, 1e-3, 5e-4):
         y1 = _step(st, sim.params, h)
-        out = st.V[V_DENSE]
+        out = st.V[ROW_DENSE]
         dopri.dense_state(st.y, h, 0.0, st.K, out)
         assert np.array_equal(out[:4], st.y)  # independent: the weights vanish at x = 0
         dopri.dense_state(st.y, h, 1.0, st.K, out)
@@ -73,11 +73,11 @@ def test_newton_location_is_the_root_of_the_runge_kutta_map(fraction):
     y1 = _step(st, prm, h)
     g0, g1 = st.y[V_US], y1[V_US]
     assert g0 > 0.0 >= g1
-    x0 = stages.dense_event_fraction(st.y, h, prm, st.zone, st.K, st.V, stages.EV_WHEEL_STOPS, g0, g1)
-    c, n_steps = stages.locate_sink_event(st.y, h, 0.0, st.zone, prm, st.K, st.V, stages.EV_WHEEL_STOPS, x0)
+    x0 = stages.dense_event_fraction(st.y, h, prm, st.zone, st.K, st.V, stages.EVENT_WHEEL_STOPS, g0, g1)
+    c, n_steps = stages.locate_sink_event(st.y, h, 0.0, st.zone, prm, st.K, st.V, stages.EVENT_WHEEL_STOPS, x0)
     assert 1 <= n_steps <= 3  # regression value (measured here: 2)
-    left = st.V[V_YNEW, :4].copy()
-    slope = st.K[K_END, V_US]
+    left = st.V[ROW_Y_NEW, :4].copy()
+    slope = st.K[RK_END, V_US]
     tol = stages.LOCATE_RTOL * h + stages.LOCATE_ATOL
     # the state left behind is the step to c, bit for bit
     assert np.array_equal(left, _step(st, prm, c))

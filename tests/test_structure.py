@@ -164,8 +164,8 @@ def test_kernel_layout_names_every_index_once():
     for fields, count in (
         (layout.Y_FIELDS, layout.N_Y),
         (layout.PARAM_FIELDS, layout.N_FIXED),
-        (layout.FS_FIELDS, layout.N_FS),
-        (layout.JS_FIELDS, layout.N_JS),
+        (layout.FLOAT_STATE_FIELDS, layout.N_FLOAT_STATE),
+        (layout.INT_STATE_FIELDS, layout.N_INT_STATE),
     ):
         names = [f if isinstance(f, str) else f[0] for f in fields]
         assert len(names) == len(set(names)) == count

@@ -38,10 +38,10 @@ from ..kernel.layout import (
     M_S,
     M_US,
     N_FIXED,
-    N_FS,
-    N_JS,
-    N_K,
-    N_V,
+    N_FLOAT_STATE,
+    N_INT_STATE,
+    N_RK_STAGES,
+    N_SCRATCH_ROWS,
     N_Y,
     P_EXP,
     RTOL,
@@ -149,14 +149,14 @@ EPISODE_FIELDS: tuple[str, ...] = (
     "soil_log10_k2",  # [log10 N/m^3]
     "drop_height",  # [m]
 )
-EV_PHI = EPISODE_FIELDS.index("potential")
-EV_LAST = EPISODE_FIELDS.index("last_action")
-EV_ACC = EPISODE_FIELDS.index("body_acceleration")
-EV_SOILF = EPISODE_FIELDS.index("soil_force")
-EV_N = EPISODE_FIELDS.index("soil_n")
-EV_LK1 = EPISODE_FIELDS.index("soil_log10_k1")
-EV_LK2 = EPISODE_FIELDS.index("soil_log10_k2")
-EV_DROP = EPISODE_FIELDS.index("drop_height")
+EPISODE_POTENTIAL = EPISODE_FIELDS.index("potential")
+EPISODE_LAST_ACTION = EPISODE_FIELDS.index("last_action")
+EPISODE_BODY_ACCELERATION = EPISODE_FIELDS.index("body_acceleration")
+EPISODE_SOIL_FORCE = EPISODE_FIELDS.index("soil_force")
+EPISODE_SOIL_N = EPISODE_FIELDS.index("soil_n")
+EPISODE_SOIL_LOG10_K1 = EPISODE_FIELDS.index("soil_log10_k1")
+EPISODE_SOIL_LOG10_K2 = EPISODE_FIELDS.index("soil_log10_k2")
+EPISODE_DROP_HEIGHT = EPISODE_FIELDS.index("drop_height")
 
 # --- per-rover step outputs (integers) ------------------------------------------------------------
 OUTPUT_FIELDS: tuple[str, ...] = ("success", "buried", "obs_clipped", "status")
@@ -207,19 +207,19 @@ def potential(y, ep, prm):
 
 
 @kn.jit
-def observe(y, js, ev, ep, lo, hi, obs):
+def observe(y, int_state, episode, ep, lo, hi, obs):
     """Fill ``obs`` (the spec's order) and clip it to [lo, hi]; returns True when a value was clipped."""
     obs[OBS_STROKE] = y[Z_S] - y[Z_US] - ep[EP_DSTATIC]
     obs[OBS_STROKE_RATE] = y[V_S] - y[V_US]
     obs[OBS_BODY_VELOCITY] = y[V_S]
-    obs[OBS_BODY_ACCELERATION] = ev[EV_ACC]
+    obs[OBS_BODY_ACCELERATION] = episode[EPISODE_BODY_ACCELERATION]
     obs[OBS_WHEEL_DEPTH] = y[Z_US]
-    obs[OBS_CONTACT] = 0.0 if js[J_STAGE] == kn.AIR else 1.0
-    obs[OBS_LAST_ACTION] = ev[EV_LAST]
+    obs[OBS_CONTACT] = 0.0 if int_state[J_STAGE] == kn.AIR else 1.0
+    obs[OBS_LAST_ACTION] = episode[EPISODE_LAST_ACTION]
     if ep[EP_PRIV] != 0.0:
-        obs[OBS_SOIL_N] = ev[EV_N]
-        obs[OBS_SOIL_LOG10_K1] = ev[EV_LK1]
-        obs[OBS_SOIL_LOG10_K2] = ev[EV_LK2]
+        obs[OBS_SOIL_N] = episode[EPISODE_SOIL_N]
+        obs[OBS_SOIL_LOG10_K1] = episode[EPISODE_SOIL_LOG10_K1]
+        obs[OBS_SOIL_LOG10_K2] = episode[EPISODE_SOIL_LOG10_K2]
     clipped = False
     for j in range(obs.shape[0]):
         if obs[j] < lo[j]:
@@ -232,38 +232,38 @@ def observe(y, js, ev, ep, lo, hi, obs):
 
 
 @kn.jit
-def soil_force_now(y, js, u, prm):
+def soil_force_now(y, int_state, u, prm):
     """Soil reaction on the wheel [N]: the loading curve in SINKAGE, the needed reaction in STUCK."""
-    if js[J_STAGE] == kn.SINKAGE:
+    if int_state[J_STAGE] == kn.SINKAGE:
         return kn.soil_force(y[Z_US], prm)
-    if js[J_STAGE] == kn.STUCK:
-        return kn.reaction(y, u, js[J_ZONE], prm)
+    if int_state[J_STAGE] == kn.STUCK:
+        return kn.reaction(y, u, int_state[J_ZONE], prm)
     return 0.0
 
 
 @kn.jit
-def step_rover(i, Y, FS, JS, PRM, EV, ep, actions, lo, hi, OBS, REWC, OUT, K, V):
+def step_rover(i, Y, FLOAT_STATE, INT_STATE, PRM, EPISODE, ep, actions, lo, hi, OBS, REWC, OUT, K, V):
     """One control period of rover ``i`` (see :func:`step_batch`); ``K``, ``V`` are its scratch arrays."""
     dt = ep[EP_DT]
-    prm, y, fs, js, ev, rew = PRM[i], Y[i], FS[i], JS[i], EV[i], REWC[i]
+    prm, y, float_state, int_state, episode, rew = PRM[i], Y[i], FLOAT_STATE[i], INT_STATE[i], EPISODE[i], REWC[i]
     a = actions[i]
     u = a * ep[EP_FMAX]
     v_s0 = y[V_S]
-    w0 = fs[F_ABSWORK]
-    rut0 = max(0.0, fs[F_ZMAX])
-    status = kn.advance_state(y, fs, js, fs[F_T] + dt, u, prm, K, V, False)
+    w0 = float_state[F_ABSWORK]
+    rut0 = max(0.0, float_state[F_ZMAX])
+    status = kn.advance_state(y, float_state, int_state, float_state[F_T] + dt, u, prm, K, V, False)
     buried = status == kn.BURIED
     OUT[i, OUT_STATUS] = status
     acc = (y[V_S] - v_s0) / dt
-    ev[EV_ACC] = acc
-    ev[EV_LAST] = a
-    ev[EV_SOILF] = soil_force_now(y, js, u, prm)
+    episode[EPISODE_BODY_ACCELERATION] = acc
+    episode[EPISODE_LAST_ACTION] = a
+    episode[EPISODE_SOIL_FORCE] = soil_force_now(y, int_state, u, prm)
     mt = prm[M_S] + prm[M_US]
     zc = (prm[M_S] * y[Z_S] + prm[M_US] * y[Z_US]) / mt
     success = (
         not buried
-        and (js[J_FLAGS] & FLAG_LANDED) != 0
-        and js[J_STAGE] == kn.AIR
+        and (int_state[J_FLAGS] & FLAG_LANDED) != 0
+        and int_state[J_STAGE] == kn.AIR
         and y[Z_US] <= -ep[EP_CLEAR]
         and zc <= ep[EP_ZC_STAR]
     )
@@ -273,25 +273,25 @@ def step_rover(i, Y, FS, JS, PRM, EV, ep, actions, lo, hi, OBS, REWC, OUT, K, V)
     g = prm[GRAV]
     rew[REW_SUCCESS] = ep[EP_W_SUCCESS] if success else 0.0
     rew[REW_TIME] = -ep[EP_W_TIME] * dt
-    rew[REW_ENERGY] = -ep[EP_W_ENERGY] * (fs[F_ABSWORK] - w0)
+    rew[REW_ENERGY] = -ep[EP_W_ENERGY] * (float_state[F_ABSWORK] - w0)
     rew[REW_ACCEL] = -ep[EP_W_ACCEL] * (acc / g) ** 2 * dt
-    rew[REW_RUT] = -ep[EP_W_RUT] * (max(0.0, fs[F_ZMAX]) - rut0)
-    rew[REW_PROGRESS] = ep[EP_W_PROGRESS] * (ep[EP_GAMMA] * phi - ev[EV_PHI])
+    rew[REW_RUT] = -ep[EP_W_RUT] * (max(0.0, float_state[F_ZMAX]) - rut0)
+    rew[REW_PROGRESS] = ep[EP_W_PROGRESS] * (ep[EP_GAMMA] * phi - episode[EPISODE_POTENTIAL])
     rew[REW_BURIED] = -ep[EP_W_BURIED] if buried else 0.0
-    ev[EV_PHI] = phi
+    episode[EPISODE_POTENTIAL] = phi
     OUT[i, OUT_SUCCESS] = 1 if success else 0
     OUT[i, OUT_BURIED] = 1 if buried else 0
-    OUT[i, OUT_CLIPPED] = 1 if observe(y, js, ev, ep, lo, hi, OBS[i]) else 0
+    OUT[i, OUT_CLIPPED] = 1 if observe(y, int_state, episode, ep, lo, hi, OBS[i]) else 0
 
 
 @kn.jit
-def step_batch(Y, FS, JS, PRM, EV, ep, actions, active, lo, hi, OBS, REWC, OUT):
+def step_batch(Y, FLOAT_STATE, INT_STATE, PRM, EPISODE, ep, actions, active, lo, hi, OBS, REWC, OUT):
     """One control period for every active rover: physics, observation, reward, termination.
 
     Parameters
     ----------
-    Y, FS, JS, PRM : kernel state, records and parameters, one row per rover
-    EV : (N, len(EPISODE_FIELDS)) episode values
+    Y, FLOAT_STATE, INT_STATE, PRM : kernel state, records and parameters, one row per rover
+    EPISODE : (N, len(EPISODE_FIELDS)) episode values
     ep : (len(EP_FIELDS),) env parameters
     actions : (N,) normalised actions in [-1, 1]
     active : (N,) bool, rovers to step
@@ -300,15 +300,15 @@ def step_batch(Y, FS, JS, PRM, EV, ep, actions, active, lo, hi, OBS, REWC, OUT):
     REWC : (N, N_REWARD_TERMS) reward terms of this step (written)
     OUT : (N, len(OUTPUT_FIELDS)) step outputs (written)
     """
-    K = np.empty((N_K, N_Y))
-    V = np.empty((N_V, 5))
+    K = np.empty((N_RK_STAGES, N_Y))
+    V = np.empty((N_SCRATCH_ROWS, 5))
     for i in range(Y.shape[0]):
         if active[i]:
-            step_rover(i, Y, FS, JS, PRM, EV, ep, actions, lo, hi, OBS, REWC, OUT, K, V)
+            step_rover(i, Y, FLOAT_STATE, INT_STATE, PRM, EPISODE, ep, actions, lo, hi, OBS, REWC, OUT, K, V)
 
 
 @kn.parallel_jit
-def step_batch_parallel(Y, FS, JS, PRM, EV, ep, actions, active, lo, hi, OBS, REWC, OUT, chunks):
+def step_batch_parallel(Y, FLOAT_STATE, INT_STATE, PRM, EPISODE, ep, actions, active, lo, hi, OBS, REWC, OUT, chunks):
     """:func:`step_batch` on numba's threads: ``chunks`` contiguous blocks of rovers in a ``prange``.
 
     The caller sets numba's schedule (``numba.set_parallel_chunksize``). Each block owns its
@@ -317,20 +317,20 @@ def step_batch_parallel(Y, FS, JS, PRM, EV, ep, actions, active, lo, hi, OBS, RE
     """
     n = Y.shape[0]
     for c in kn.prange(chunks):
-        K = np.empty((N_K, N_Y))
-        V = np.empty((N_V, 5))
+        K = np.empty((N_RK_STAGES, N_Y))
+        V = np.empty((N_SCRATCH_ROWS, 5))
         for i in range(c * n // chunks, (c + 1) * n // chunks):
             if active[i]:
-                step_rover(i, Y, FS, JS, PRM, EV, ep, actions, lo, hi, OBS, REWC, OUT, K, V)
+                step_rover(i, Y, FLOAT_STATE, INT_STATE, PRM, EPISODE, ep, actions, lo, hi, OBS, REWC, OUT, K, V)
 
 
 @kn.jit
-def observe_rows(Y, JS, PRM, EV, ep, idx, lo, hi, OBS, OUT):
+def observe_rows(Y, INT_STATE, PRM, EPISODE, ep, idx, lo, hi, OBS, OUT):
     """Potential and observation of rovers ``idx`` after a reset."""
     for k in range(idx.shape[0]):
         i = idx[k]
-        EV[i, EV_PHI] = potential(Y[i], ep, PRM[i])
-        OUT[i, OUT_CLIPPED] = 1 if observe(Y[i], JS[i], EV[i], ep, lo, hi, OBS[i]) else 0
+        EPISODE[i, EPISODE_POTENTIAL] = potential(Y[i], ep, PRM[i])
+        OUT[i, OUT_CLIPPED] = 1 if observe(Y[i], INT_STATE[i], EPISODE[i], ep, lo, hi, OBS[i]) else 0
 
 
 def check_num_threads(num_threads: int | None) -> int:
@@ -362,8 +362,8 @@ class RoverBatch:
     Attributes (arrays with one row per rover; the column layouts are named in
     :mod:`rover_soil_env.kernel.layout` and at the top of this module):
         y: (N, 4) state ``[z_s, z_us, v_s, v_us]`` [m, m, m/s, m/s].
-        float_state: (N, N_FS) integrator record (time, rut depth, step, work).
-        int_state: (N, N_JS) integrator record (stage, bump zone, counters, flags).
+        float_state: (N, N_FLOAT_STATE) integrator record (time, rut depth, step, work).
+        int_state: (N, N_INT_STATE) integrator record (stage, bump zone, counters, flags).
         params: (N, N_FIXED + terms) kernel parameters with the soil-law coefficients.
         episode: (N, len(EPISODE_FIELDS)) episode values.
         obs: (N, n_obs) float64 observations, in the spec's order.
@@ -384,8 +384,8 @@ class RoverBatch:
         self.lo, self.hi = cfg.obs_bounds()
         terms = soil_law(cfg.law).terms
         self.y = np.zeros((num, N_Y))
-        self.float_state = np.zeros((num, N_FS))
-        self.int_state = np.zeros((num, N_JS), dtype=np.int64)
+        self.float_state = np.zeros((num, N_FLOAT_STATE))
+        self.int_state = np.zeros((num, N_INT_STATE), dtype=np.int64)
         self.params = np.zeros((num, N_FIXED + terms))
         self.episode = np.zeros((num, len(EPISODE_FIELDS)))
         self.obs = np.zeros((num, self.lo.size))
@@ -411,10 +411,10 @@ class RoverBatch:
         # on the surface at rest: v = 0 starts on its boundary
         self.int_state[idx, J_BND] = np.where(h > 0.0, 0, kn.BND_STAGE)
         self.episode[idx] = 0.0
-        self.episode[idx, EV_N] = n
-        self.episode[idx, EV_LK1] = np.log10(np.maximum(k1, 1.0))
-        self.episode[idx, EV_LK2] = np.log10(np.maximum(k2, 1.0))
-        self.episode[idx, EV_DROP] = h
+        self.episode[idx, EPISODE_SOIL_N] = n
+        self.episode[idx, EPISODE_SOIL_LOG10_K1] = np.log10(np.maximum(k1, 1.0))
+        self.episode[idx, EPISODE_SOIL_LOG10_K2] = np.log10(np.maximum(k2, 1.0))
+        self.episode[idx, EPISODE_DROP_HEIGHT] = h
         self.soil[idx] = np.stack([n, k1, k2], axis=1)
         self.drop_height[idx] = h
         self.reward_terms[idx] = 0.0
@@ -533,7 +533,7 @@ class RoverBatch:
 
     def last_action(self) -> np.ndarray:
         """Action of the last step per rover (clipped, in [-1, 1]; times ``force_limit`` the force [N]), shape (N,)."""
-        return self.episode[:, EV_LAST].copy()
+        return self.episode[:, EPISODE_LAST_ACTION].copy()
 
     def success(self) -> np.ndarray:
         """True for rovers whose last step achieved the pull-out, shape (N,)."""
@@ -558,21 +558,21 @@ class RoverBatch:
 
     def info_arrays(self) -> dict[str, np.ndarray]:
         """Per-rover info as arrays of shape (N,)."""
-        y, fs, js = self.y, self.float_state, self.int_state
+        y, float_state, int_state = self.y, self.float_state, self.int_state
         out = {
-            "t": fs[:, F_T].copy(),
+            "t": float_state[:, F_T].copy(),
             "z_s": y[:, Z_S].copy(),
             "z_us": y[:, Z_US].copy(),
             "v_s": y[:, V_S].copy(),
             "v_us": y[:, V_US].copy(),
-            "soil_force": self.episode[:, EV_SOILF].copy(),
-            "stage": STAGE_NAME_ARRAY[js[:, J_STAGE]],
-            "rut_depth": fs[:, F_ZMAX].copy(),
+            "soil_force": self.episode[:, EPISODE_SOIL_FORCE].copy(),
+            "stage": STAGE_NAME_ARRAY[int_state[:, J_STAGE]],
+            "rut_depth": float_state[:, F_ZMAX].copy(),
             "pulled_out": self.outputs[:, OUT_SUCCESS] == 1,
             "is_success": self.outputs[:, OUT_SUCCESS] == 1,
             "buried": self.outputs[:, OUT_BURIED] == 1,
-            "actuator_work": fs[:, F_ABSWORK].copy(),
-            "actuator_net_work": fs[:, F_WORK].copy(),
+            "actuator_work": float_state[:, F_ABSWORK].copy(),
+            "actuator_net_work": float_state[:, F_WORK].copy(),
             "obs_clipped": self.outputs[:, OUT_CLIPPED] == 1,
             "soil_n": self.soil[:, 0].copy(),
             "soil_k1": self.soil[:, 1].copy(),
@@ -585,21 +585,21 @@ class RoverBatch:
 
     def info_one(self, i: int = 0) -> dict[str, Any]:
         """Info of rover ``i`` as Python scalars (the single env's ``info``)."""
-        y, fs, js = self.y[i], self.float_state[i], self.int_state[i]
+        y, float_state, int_state = self.y[i], self.float_state[i], self.int_state[i]
         out: dict[str, Any] = {
-            "t": float(fs[F_T]),
+            "t": float(float_state[F_T]),
             "z_s": float(y[Z_S]),
             "z_us": float(y[Z_US]),
             "v_s": float(y[V_S]),
             "v_us": float(y[V_US]),
-            "soil_force": float(self.episode[i, EV_SOILF]),
-            "stage": kn.STAGE_NAMES[int(js[J_STAGE])],
-            "rut_depth": float(fs[F_ZMAX]),
+            "soil_force": float(self.episode[i, EPISODE_SOIL_FORCE]),
+            "stage": kn.STAGE_NAMES[int(int_state[J_STAGE])],
+            "rut_depth": float(float_state[F_ZMAX]),
             "pulled_out": bool(self.outputs[i, OUT_SUCCESS]),
             "is_success": bool(self.outputs[i, OUT_SUCCESS]),
             "buried": bool(self.outputs[i, OUT_BURIED]),
-            "actuator_work": float(fs[F_ABSWORK]),
-            "actuator_net_work": float(fs[F_WORK]),
+            "actuator_work": float(float_state[F_ABSWORK]),
+            "actuator_net_work": float(float_state[F_WORK]),
             "obs_clipped": bool(self.outputs[i, OUT_CLIPPED]),
             "soil_n": float(self.soil[i, 0]),
             "soil_k1": float(self.soil[i, 1]),

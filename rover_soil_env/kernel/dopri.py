@@ -16,20 +16,20 @@ from .layout import (
     ATOL_Z,
     C_S,
     GRAV,
-    K_END,
     K_S,
-    K_STAGE3,
-    K_STAGE4,
-    K_STAGE5,
-    K_STAGE6,
-    K_START,
     M_S,
     M_US,
     N_Y,
+    RK_END,
+    RK_STAGE3,
+    RK_STAGE4,
+    RK_STAGE5,
+    RK_STAGE6,
+    RK_START,
+    ROW_Y_NEW,
     RTOL,
     V_S,
     V_US,
-    V_YNEW,
     Z_S,
     Z_US,
 )
@@ -63,21 +63,21 @@ def sinkage_accel(zs, zus, vs, vus, u, k, f0, prm):
 
 @jit
 def dp_step(y, h, u, zone, prm, K, V, k1_valid):
-    """One DP5(4) step of length h from y into V[V_YNEW]; returns the error norm.
+    """One DP5(4) step of length h from y into V[ROW_Y_NEW]; returns the error norm.
 
     Written on scalars: the position rows of each stage derivative are the stage velocities,
-    so only the two accelerations are evaluated per stage. ``K[K_START, 2:]`` holds the accelerations
-    at ``y`` (valid if ``k1_valid``); ``K[K_END, 2:]`` receives those at the new state (first same
+    so only the two accelerations are evaluated per stage. ``K[RK_START, 2:]`` holds the accelerations
+    at ``y`` (valid if ``k1_valid``); ``K[RK_END, 2:]`` receives those at the new state (first same
     as last).
     """
     kb, f0 = bump_linear(zone, prm)
     k = prm[K_S] + kb
     y0, y1, y2, y3 = y[Z_S], y[Z_US], y[V_S], y[V_US]
     if k1_valid:
-        a1s, a1u = K[K_START, V_S], K[K_START, V_US]
+        a1s, a1u = K[RK_START, V_S], K[RK_START, V_US]
     else:
         a1s, a1u = sinkage_accel(y0, y1, y2, y3, u, k, f0, prm)
-        K[K_START, Z_S], K[K_START, Z_US], K[K_START, V_S], K[K_START, V_US] = y2, y3, a1s, a1u
+        K[RK_START, Z_S], K[RK_START, Z_US], K[RK_START, V_S], K[RK_START, V_US] = y2, y3, a1s, a1u
     # stage 2 (its derivative has no weight in the solution or the dense output: not stored)
     v2s, v2u = y2 + h * _A21 * a1s, y3 + h * _A21 * a1u
     a2s, a2u = sinkage_accel(y0 + h * _A21 * y2, y1 + h * _A21 * y3, v2s, v2u, u, k, f0, prm)
@@ -132,13 +132,13 @@ def dp_step(y, h, u, zone, prm, K, V, k1_valid):
     n2 = y2 + h * (_B1 * a1s + _B3 * a3s + _B4 * a4s + _B5 * a5s + _B6 * a6s)
     n3 = y3 + h * (_B1 * a1u + _B3 * a3u + _B4 * a4u + _B5 * a5u + _B6 * a6u)
     a7s, a7u = sinkage_accel(n0, n1, n2, n3, u, k, f0, prm)
-    yn = V[V_YNEW]
+    yn = V[ROW_Y_NEW]
     yn[Z_S], yn[Z_US], yn[V_S], yn[V_US] = n0, n1, n2, n3
-    K[K_STAGE3, Z_S], K[K_STAGE3, Z_US], K[K_STAGE3, V_S], K[K_STAGE3, V_US] = v3s, v3u, a3s, a3u
-    K[K_STAGE4, Z_S], K[K_STAGE4, Z_US], K[K_STAGE4, V_S], K[K_STAGE4, V_US] = v4s, v4u, a4s, a4u
-    K[K_STAGE5, Z_S], K[K_STAGE5, Z_US], K[K_STAGE5, V_S], K[K_STAGE5, V_US] = v5s, v5u, a5s, a5u
-    K[K_STAGE6, Z_S], K[K_STAGE6, Z_US], K[K_STAGE6, V_S], K[K_STAGE6, V_US] = v6s, v6u, a6s, a6u
-    K[K_END, Z_S], K[K_END, Z_US], K[K_END, V_S], K[K_END, V_US] = n2, n3, a7s, a7u
+    K[RK_STAGE3, Z_S], K[RK_STAGE3, Z_US], K[RK_STAGE3, V_S], K[RK_STAGE3, V_US] = v3s, v3u, a3s, a3u
+    K[RK_STAGE4, Z_S], K[RK_STAGE4, Z_US], K[RK_STAGE4, V_S], K[RK_STAGE4, V_US] = v4s, v4u, a4s, a4u
+    K[RK_STAGE5, Z_S], K[RK_STAGE5, Z_US], K[RK_STAGE5, V_S], K[RK_STAGE5, V_US] = v5s, v5u, a5s, a5u
+    K[RK_STAGE6, Z_S], K[RK_STAGE6, Z_US], K[RK_STAGE6, V_S], K[RK_STAGE6, V_US] = v6s, v6u, a6s, a6u
+    K[RK_END, Z_S], K[RK_END, Z_US], K[RK_END, V_S], K[RK_END, V_US] = n2, n3, a7s, a7u
     e0 = h * (_E1 * y2 + _E3 * v3s + _E4 * v4s + _E5 * v5s + _E6 * v6s + _E7 * n2)
     e1 = h * (_E1 * y3 + _E3 * v3u + _E4 * v4u + _E5 * v5u + _E6 * v6u + _E7 * n3)
     e2 = h * (_E1 * a1s + _E3 * a3s + _E4 * a4s + _E5 * a5s + _E6 * a6s + _E7 * a7s)
@@ -165,12 +165,12 @@ def dense_state(y, h, x, K, out):
     w7 = x * x * (_P72 + x * (_P73 + x * _P74))
     for i in range(N_Y):
         out[i] = y[i] + h * (
-            w1 * K[K_START, i]
-            + w3 * K[K_STAGE3, i]
-            + w4 * K[K_STAGE4, i]
-            + w5 * K[K_STAGE5, i]
-            + w6 * K[K_STAGE6, i]
-            + w7 * K[K_END, i]
+            w1 * K[RK_START, i]
+            + w3 * K[RK_STAGE3, i]
+            + w4 * K[RK_STAGE4, i]
+            + w5 * K[RK_STAGE5, i]
+            + w6 * K[RK_STAGE6, i]
+            + w7 * K[RK_END, i]
         )
 
 

@@ -26,8 +26,8 @@ from .layout import (
     J_ZONE,
     MAX_EVENTS_PER_CALL,
     MAX_RK_STEPS_PER_CALL,
-    N_FS,
-    N_JS,
+    N_FLOAT_STATE,
+    N_INT_STATE,
     OK,
     SINKAGE,
     TOO_MANY_EVENTS,
@@ -40,35 +40,35 @@ drop_stale_cache(__file__)
 
 
 @jit
-def advance_state(y, fs, js, t_end, u, prm, K, V, stop_on_stage):
-    """Integrate one rover from ``fs[F_T]`` to ``t_end`` with constant force ``u`` [N]; returns a status.
+def advance_state(y, float_state, int_state, t_end, u, prm, K, V, stop_on_stage):
+    """Integrate one rover from ``float_state[F_T]`` to ``t_end`` with constant force ``u`` [N]; returns a status.
 
     ``stop_on_stage``: return right after the first stage change (at its exact time).
     """
     budget = MAX_EVENTS_PER_CALL
-    rk_steps_at_start = js[J_RKS]
-    while fs[F_T] < t_end:
+    rk_steps_at_start = int_state[J_RKS]
+    while float_state[F_T] < t_end:
         budget -= 1
         if budget < 0:
             return TOO_MANY_EVENTS
-        if js[J_RKS] - rk_steps_at_start > MAX_RK_STEPS_PER_CALL:
+        if int_state[J_RKS] - rk_steps_at_start > MAX_RK_STEPS_PER_CALL:
             return WORK_BUDGET_EXCEEDED
-        stage = js[J_STAGE]
+        stage = int_state[J_STAGE]
         if stage == SINKAGE:
-            status = advance_sinkage(y, fs, js, t_end, u, prm, K, V)
+            status = advance_sinkage(y, float_state, int_state, t_end, u, prm, K, V)
             if status != OK:
                 return status
         elif stage == AIR:
-            advance_air(y, fs, js, t_end, u, prm, V)
+            advance_air(y, float_state, int_state, t_end, u, prm, V)
         else:
-            advance_stuck(y, fs, js, t_end, u, prm, V)
-        if stop_on_stage and js[J_STAGE] != stage:
+            advance_stuck(y, float_state, int_state, t_end, u, prm, V)
+        if stop_on_stage and int_state[J_STAGE] != stage:
             return OK
     return OK
 
 
 class KernelState:
-    """One rover's integrator state: ``y`` (N_Y,), ``fs`` (N_FS,), ``js`` (N_JS,) and its scratch.
+    """One rover's integrator state: ``y`` (N_Y,), ``float_state`` (N_FLOAT_STATE,), ``int_state`` (N_INT_STATE,) and its scratch.
 
     Args:
         y: ``[z_s, z_us, v_s, v_us]`` [m, m, m/s, m/s].
@@ -79,68 +79,68 @@ class KernelState:
         boundary: ``BND_*`` bits of the event functions that start on their boundary.
     """
 
-    __slots__ = ("y", "fs", "js", "K", "V")
+    __slots__ = ("y", "float_state", "int_state", "K", "V")
 
     def __init__(self, y: Sequence[float], t: float, stage: int, zone: int, zmax: float, boundary: int = 0) -> None:
         self.y = np.array(y, dtype=float)
-        self.fs = np.zeros(N_FS)
-        self.js = np.zeros(N_JS, dtype=np.int64)
-        self.fs[F_T] = float(t)
-        self.fs[F_ZMAX] = float(zmax)
-        self.js[J_STAGE] = int(stage)
-        self.js[J_ZONE] = int(zone)
-        self.js[J_BND] = int(boundary)
+        self.float_state = np.zeros(N_FLOAT_STATE)
+        self.int_state = np.zeros(N_INT_STATE, dtype=np.int64)
+        self.float_state[F_T] = float(t)
+        self.float_state[F_ZMAX] = float(zmax)
+        self.int_state[J_STAGE] = int(stage)
+        self.int_state[J_ZONE] = int(zone)
+        self.int_state[J_BND] = int(boundary)
         self.K, self.V = new_scratch()
 
     @property
     def t(self) -> float:
         """Time [s]."""
-        return float(self.fs[F_T])
+        return float(self.float_state[F_T])
 
     @property
     def zmax(self) -> float:
         """Rut depth [m]."""
-        return float(self.fs[F_ZMAX])
+        return float(self.float_state[F_ZMAX])
 
     @property
     def stage(self) -> int:
         """Stage index into ``STAGE_NAMES``."""
-        return int(self.js[J_STAGE])
+        return int(self.int_state[J_STAGE])
 
     @property
     def zone(self) -> int:
         """Bump-stop zone: +1 compression stop, -1 extension stop, 0 free."""
-        return int(self.js[J_ZONE])
+        return int(self.int_state[J_ZONE])
 
     @property
     def actuator_work(self) -> float:
         """Net actuator work on the rover, ``-int u d' dt`` [J]."""
-        return float(self.fs[F_WORK])
+        return float(self.float_state[F_WORK])
 
     @property
     def actuator_abs_work(self) -> float:
         """``int |u d'| dt`` [J]."""
-        return float(self.fs[F_ABSWORK])
+        return float(self.float_state[F_ABSWORK])
 
     @property
     def n_events(self) -> int:
         """Stage and bump-stop changes so far."""
-        return int(self.js[J_NEV])
+        return int(self.int_state[J_NEV])
 
     @property
     def rk_steps(self) -> int:
         """Accepted Runge-Kutta steps so far."""
-        return int(self.js[J_RKS])
+        return int(self.int_state[J_RKS])
 
     @property
     def rk_evaluations(self) -> int:
         """Runge-Kutta steps computed so far: accepted, rejected and those of event location."""
-        return int(self.js[J_RKE])
+        return int(self.int_state[J_RKE])
 
     @property
     def flags(self) -> int:
         """``FLAG_*`` bits."""
-        return int(self.js[J_FLAGS])
+        return int(self.int_state[J_FLAGS])
 
 
 def advance(
@@ -157,14 +157,16 @@ def advance(
     ``stop_on_stage`` the call returns at the first one.
     """
     if events is None:
-        return int(advance_state(st.y, st.fs, st.js, float(t_end), float(u), prm, st.K, st.V, stop_on_stage))
+        return int(
+            advance_state(st.y, st.float_state, st.int_state, float(t_end), float(u), prm, st.K, st.V, stop_on_stage)
+        )
     status = OK
-    while st.fs[F_T] < t_end:
-        before = int(st.js[J_STAGE])
-        status = int(advance_state(st.y, st.fs, st.js, float(t_end), float(u), prm, st.K, st.V, True))
-        after = int(st.js[J_STAGE])
+    while st.float_state[F_T] < t_end:
+        before = int(st.int_state[J_STAGE])
+        status = int(advance_state(st.y, st.float_state, st.int_state, float(t_end), float(u), prm, st.K, st.V, True))
+        after = int(st.int_state[J_STAGE])
         if after != before:
-            events.append((float(st.fs[F_T]), before, after))
+            events.append((float(st.float_state[F_T]), before, after))
             if stop_on_stage:
                 break
         if status != OK:

@@ -4,12 +4,17 @@ The compiled kernel works on plain float and integer arrays (numba compiles modu
 integers as constants, so a named index costs nothing). One rover is:
 
 * ``y`` (:data:`N_Y`,) floats, the mechanical state, fields :data:`Y_FIELDS`;
-* ``fs`` (:data:`N_FS`,) floats and ``js`` (:data:`N_JS`,) integers, the integrator's record
-  (clock, rut depth, work, stage, bump zone, counters), fields :data:`FS_FIELDS` and
-  :data:`JS_FIELDS`;
+* ``float_state`` (:data:`N_FLOAT_STATE`,) floats and ``int_state`` (:data:`N_INT_STATE`,)
+  integers, the integrator's record (clock, rut depth, work, stage, bump zone, counters),
+  fields :data:`FLOAT_STATE_FIELDS` (indices ``F_*``) and :data:`INT_STATE_FIELDS` (indices
+  ``J_*``);
 * ``prm`` (``N_FIXED + m``,) floats, the parameters :data:`PARAM_FIELDS` followed by the ``m``
   coefficients ``C_k`` of the soil law ``F(z) = z^p sum_k C_k z^k``
-  (:mod:`rover_soil_env.laws`).
+  (:mod:`rover_soil_env.laws`);
+* two scratch arrays: ``K``, the Runge-Kutta stage derivatives (rows ``RK_*``), and ``V``, the
+  event coefficients and step results (rows ``ROW_*``). ``V_S`` and ``V_US`` are the velocities
+  in ``y``, ``K_S`` and ``K_BUMP`` the stiffnesses in ``prm``: no index of ``K`` or ``V`` starts
+  with ``K_`` or ``V_``.
 
 Why arrays with named indices and not numpy structured dtypes: the parameter vector has a
 variable-length tail (1 to 60 law coefficients), which a record type can only hold padded to
@@ -82,25 +87,25 @@ ATOL_Z = _PARAM_NAMES.index("atol_z")
 ATOL_V = _PARAM_NAMES.index("atol_v")
 N_FIXED = len(PARAM_FIELDS)
 
-# --- integrator record fs (floats) and js (integers) ------------------------------------------
-#: ``fs``: (name, unit, meaning).
-FS_FIELDS: tuple[tuple[str, str, str], ...] = (
+# --- integrator record: float_state (indices F_*) and int_state (indices J_*) ----------------
+#: ``float_state``: (name, unit, meaning).
+FLOAT_STATE_FIELDS: tuple[tuple[str, str, str], ...] = (
     ("t", "s", "time"),
     ("rut_depth", "m", "deepest sinkage so far, the rut bottom z_max"),
     ("last_step", "s", "last accepted sinkage step length (0: none yet)"),
     ("actuator_net_work", "J", "-int u d' dt"),
     ("actuator_work", "J", "int |u d'| dt"),
 )
-_FS_NAMES = tuple(f[0] for f in FS_FIELDS)
-F_T = _FS_NAMES.index("t")
-F_ZMAX = _FS_NAMES.index("rut_depth")
-F_H = _FS_NAMES.index("last_step")
-F_WORK = _FS_NAMES.index("actuator_net_work")
-F_ABSWORK = _FS_NAMES.index("actuator_work")
-N_FS = len(FS_FIELDS)
+_FLOAT_STATE_NAMES = tuple(f[0] for f in FLOAT_STATE_FIELDS)
+F_T = _FLOAT_STATE_NAMES.index("t")
+F_ZMAX = _FLOAT_STATE_NAMES.index("rut_depth")
+F_H = _FLOAT_STATE_NAMES.index("last_step")
+F_WORK = _FLOAT_STATE_NAMES.index("actuator_net_work")
+F_ABSWORK = _FLOAT_STATE_NAMES.index("actuator_work")
+N_FLOAT_STATE = len(FLOAT_STATE_FIELDS)
 
-#: ``js``: (name, meaning).
-JS_FIELDS: tuple[tuple[str, str], ...] = (
+#: ``int_state``: (name, meaning).
+INT_STATE_FIELDS: tuple[tuple[str, str], ...] = (
     ("stage", "index into STAGE_NAMES"),
     ("zone", "bump-stop zone: +1 compression stop, -1 extension stop, 0 free"),
     ("boundary", "BND_* bits: event functions that start exactly on their boundary"),
@@ -109,37 +114,38 @@ JS_FIELDS: tuple[tuple[str, str], ...] = (
     ("rk_evaluations", "Runge-Kutta steps computed so far: accepted, rejected and those of event location"),
     ("flags", "FLAG_* bits"),
 )
-_JS_NAMES = tuple(f[0] for f in JS_FIELDS)
-J_STAGE = _JS_NAMES.index("stage")
-J_ZONE = _JS_NAMES.index("zone")
-J_BND = _JS_NAMES.index("boundary")
-J_NEV = _JS_NAMES.index("events")
-J_RKS = _JS_NAMES.index("rk_steps")
-J_RKE = _JS_NAMES.index("rk_evaluations")
-J_FLAGS = _JS_NAMES.index("flags")
-N_JS = len(JS_FIELDS)
+_INT_STATE_NAMES = tuple(f[0] for f in INT_STATE_FIELDS)
+J_STAGE = _INT_STATE_NAMES.index("stage")
+J_ZONE = _INT_STATE_NAMES.index("zone")
+J_BND = _INT_STATE_NAMES.index("boundary")
+J_NEV = _INT_STATE_NAMES.index("events")
+J_RKS = _INT_STATE_NAMES.index("rk_steps")
+J_RKE = _INT_STATE_NAMES.index("rk_evaluations")
+J_FLAGS = _INT_STATE_NAMES.index("flags")
+N_INT_STATE = len(INT_STATE_FIELDS)
 
-# bits of js[J_FLAGS]
+# bits of int_state[J_FLAGS]
 FLAG_LANDED = 1  # has entered SINKAGE at least once
 FLAG_LEFT = 2  # has gone from contact to AIR at least once
 
-# bits of js[J_BND]: which event function starts exactly on its boundary
+# bits of int_state[J_BND]: which event function starts exactly on its boundary
 BND_STAGE = 1  # the stage event just crossed (landing, R = 0, v = 0 restart)
 BND_UP = 2  # the upper bump-zone boundary
 BND_DN = 4  # the lower bump-zone boundary
 BND_RF = 8  # the resume-sinkage boundary R = F(z_max)
 
 # --- scratch ------------------------------------------------------------------------------------
-#: Rows of the scratch array ``V`` (N_V, 5): event coefficients, the Runge-Kutta result and a
-#: dense-output state.
-V_YNEW, V_LAND, V_UP, V_DN, V_R0, V_RF, V_DENSE, V_EVENTS = range(8)
-N_V = V_EVENTS + 4  # the last four rows hold the pending events of a Runge-Kutta step
-#: Rows of the Runge-Kutta stage array ``K`` (N_K, N_Y): the seven stage derivatives of the last
-#: Dormand-Prince step, row 0 at the step's start and row 6 at its end (first same as last), the
+#: Rows of the scratch array ``V`` (N_SCRATCH_ROWS, 5): event coefficients (landing, upper and
+#: lower bump-zone boundary, reaction R = 0, resume-sinkage R = F(z_max)), the Runge-Kutta
+#: result ``y_new`` and a dense-output state.
+ROW_Y_NEW, ROW_LAND, ROW_UP, ROW_DN, ROW_R0, ROW_RF, ROW_DENSE, ROW_EVENTS = range(8)
+N_SCRATCH_ROWS = ROW_EVENTS + 4  # the last four rows hold the pending events of a Runge-Kutta step
+#: Rows of the Runge-Kutta stage array ``K`` (N_RK_STAGES, N_Y): the seven stage derivatives of
+#: the last Dormand-Prince step, row 0 at the step's start and row 6 at its end (first same as last), the
 #: rows between for the dense output; the columns follow ``Y_FIELDS``.
-N_K = 7
-K_START, K_END = 0, N_K - 1
-K_STAGE3, K_STAGE4, K_STAGE5, K_STAGE6 = 2, 3, 4, 5  # row 1 (stage 2) has no weight: unused
+N_RK_STAGES = 7
+RK_START, RK_END = 0, N_RK_STAGES - 1
+RK_STAGE3, RK_STAGE4, RK_STAGE5, RK_STAGE6 = 2, 3, 4, 5  # row 1 (stage 2) has no weight: unused
 
 # --- numerical constants ------------------------------------------------------------------------
 #: Smallest positive stand-in, against a division by zero [-].
@@ -155,8 +161,8 @@ MAX_RK_STEPS_PER_CALL = 100_000
 
 
 def new_scratch() -> tuple[np.ndarray, np.ndarray]:
-    """Fresh scratch arrays ``(K, V)`` of shapes (N_K, N_Y) and (N_V, 5) for the advancers."""
-    return np.zeros((N_K, N_Y)), np.zeros((N_V, 5))
+    """Fresh scratch arrays ``(K, V)`` of shapes (N_RK_STAGES, N_Y) and (N_SCRATCH_ROWS, 5) for the advancers."""
+    return np.zeros((N_RK_STAGES, N_Y)), np.zeros((N_SCRATCH_ROWS, 5))
 
 
 def fixed_params(

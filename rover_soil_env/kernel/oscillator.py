@@ -32,7 +32,7 @@ BOUNDARY_NOISE = 1e-13
 
 
 @jit
-def ecs(t, alpha, beta2):
+def damped_cos_sin(t, alpha, beta2):
     """``(e^{-alpha t} C(t), e^{-alpha t} S(t))`` with C'' = -beta2 C, C(0)=1, S = int C."""
     if beta2 > 0.0:
         b = math.sqrt(beta2)
@@ -52,11 +52,11 @@ def ecs(t, alpha, beta2):
 
 
 @jit
-def ecs_m1(t, alpha, beta2):
+def damped_cos_sin_m1(t, alpha, beta2):
     """``(e^{-alpha t} C(t) - 1, e^{-alpha t} S(t))`` without cancellation for small t.
 
     ``cos x - 1 = -sin^2 x / (1 + cos x)`` and ``cosh x - 1 = sinh^2 x / (1 + cosh x)`` keep the
-    same three transcendental calls as :func:`ecs`.
+    same three transcendental calls as :func:`damped_cos_sin`.
     """
     em1 = math.expm1(-alpha * t)
     if beta2 > 0.0:
@@ -68,7 +68,7 @@ def ecs_m1(t, alpha, beta2):
     if beta2 < 0.0:
         g = math.sqrt(-beta2)
         if g * t > 1.0:
-            ec, es = ecs(t, alpha, beta2)
+            ec, es = damped_cos_sin(t, alpha, beta2)
             return ec - 1.0, es
         sh = math.sinh(g * t)
         ch = math.sqrt(1.0 + sh * sh)
@@ -83,14 +83,14 @@ def lin_event(t, q, alpha, beta2):
     Evaluated as ``E(0) + q1 t + q2 t^2 + A (eC - 1) + B eS`` so that values near an event
     just left (``E(0) = 0``, set exactly by :func:`first_rise`) keep their relative accuracy.
     """
-    ecm1, es = ecs_m1(t, alpha, beta2)
+    ecm1, es = damped_cos_sin_m1(t, alpha, beta2)
     return (q[0] + q[3]) + t * (q[1] + t * q[2]) + q[3] * ecm1 + q[4] * es
 
 
 @jit
 def lin_event_deriv(t, q, alpha, beta2):
     """Time derivative ``E'(t)`` of :func:`lin_event`."""
-    ec, es = ecs(t, alpha, beta2)
+    ec, es = damped_cos_sin(t, alpha, beta2)
     return q[1] + 2.0 * q[2] * t + (q[4] - alpha * q[3]) * ec + (-alpha * q[4] - beta2 * q[3]) * es
 
 
@@ -110,8 +110,8 @@ def lin_event_and_deriv(t, q, alpha, beta2):
     elif beta2 < 0.0:
         g = math.sqrt(-beta2)
         gt = g * t
-        if gt > 1.0:  # as ecs_m1: both from ecs
-            ec, es = ecs(t, alpha, beta2)
+        if gt > 1.0:  # as damped_cos_sin_m1: both from damped_cos_sin
+            ec, es = damped_cos_sin(t, alpha, beta2)
             ecm1, es_m = ec - 1.0, es
         else:
             sh = math.sinh(gt)
@@ -290,7 +290,7 @@ def oscillator_travel(T, y0d, v0d, alpha, w0sq):
         x = math.atan2(v0d * beta, p) % math.pi
         t = (x if x > 0.0 else math.pi) / beta
         while t < T:
-            ec, es = ecs(t, alpha, beta2)
+            ec, es = damped_cos_sin(t, alpha, beta2)
             cur = y0d * ec + b * es
             total += abs(cur - prev)
             prev = cur
@@ -306,9 +306,9 @@ def oscillator_travel(T, y0d, v0d, alpha, w0sq):
         elif p != 0.0 and v0d / p > 0.0:
             t = v0d / p
         if t < T:
-            ec, es = ecs(t, alpha, beta2)
+            ec, es = damped_cos_sin(t, alpha, beta2)
             cur = y0d * ec + b * es
             total += abs(cur - prev)
             prev = cur
-    ec, es = ecs(T, alpha, beta2)
+    ec, es = damped_cos_sin(T, alpha, beta2)
     return total + abs(y0d * ec + b * es - prev)

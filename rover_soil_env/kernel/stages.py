@@ -2,16 +2,16 @@
 
 Stages (the paper's three): AIR (``F_soil = 0``, wheel above the rut bottom), SINKAGE (wheel at
 and moving below the rut bottom, ``F_soil = F(z_us)``), STUCK (wheel at rest at the rut bottom,
-reaction ``R = m_us g + P`` in ``[0, F(z_max)]``). Each advancer integrates from ``fs[F_T]``
+reaction ``R = m_us g + P`` in ``[0, F(z_max)]``). Each advancer integrates from ``float_state[F_T]``
 towards ``t_end`` with a constant actuator force ``u`` [N] and returns at ``t_end`` or at the
 first event (a stage change or a bump-stop contact), located as the exact root of its event
 function: Brent's method on the closed form (:mod:`.oscillator`) in AIR and STUCK; in SINKAGE
 the root of the Runge-Kutta map itself, by Newton's method on the step length from a first
 guess on the step's dense output (one or two extra steps per event, :func:`locate_sink_event`).
 
-Arguments shared by the advancers: ``y`` (N_Y,) state, ``fs`` (N_FS,) and ``js`` (N_JS,) the
-integrator record, ``prm`` the parameter vector, ``K`` (N_K, N_Y) and ``V`` (N_V, 5) scratch
-(:mod:`.layout`). They update ``y``, ``fs`` and ``js`` in place.
+Arguments shared by the advancers: ``y`` (N_Y,) state, ``float_state`` (N_FLOAT_STATE,) and ``int_state`` (N_INT_STATE,) the
+integrator record, ``prm`` the parameter vector, ``K`` (N_RK_STAGES, N_Y) and ``V`` (N_SCRATCH_ROWS, 5) scratch
+(:mod:`.layout`). They update ``y``, ``float_state`` and ``int_state`` in place.
 """
 
 from __future__ import annotations
@@ -46,9 +46,7 @@ from .layout import (
     J_RKS,
     J_STAGE,
     J_ZONE,
-    K_END,
     K_S,
-    K_START,
     M_S,
     M_US,
     MAX_RK_STEPS_PER_CALL,
@@ -56,33 +54,35 @@ from .layout import (
     OK,
     P_EXP,
     RADIUS,
+    RK_END,
+    RK_START,
+    ROW_DENSE,
+    ROW_DN,
+    ROW_EVENTS,
+    ROW_LAND,
+    ROW_R0,
+    ROW_RF,
+    ROW_UP,
+    ROW_Y_NEW,
     SINKAGE,
     STEP_UNDERFLOW,
     STUCK,
     TINY,
-    V_DENSE,
-    V_DN,
-    V_EVENTS,
-    V_LAND,
-    V_R0,
-    V_RF,
     V_S,
-    V_UP,
     V_US,
-    V_YNEW,
     WORK_BUDGET_EXCEEDED,
     Z_S,
     Z_US,
 )
-from .oscillator import ecs, first_rise, oscillator_travel
+from .oscillator import damped_cos_sin, first_rise, oscillator_travel
 
 drop_stale_cache(__file__)
 
 # events of the SINKAGE stage (sink_event_value): each crosses from > 0 to <= 0
-EV_WHEEL_STOPS = 0  # v_us reaches 0: end of sinkage
-EV_COMPRESSION_LIMIT = 1  # d crosses stroke_max
-EV_EXTENSION_LIMIT = 2  # d crosses stroke_min
-EV_BURIED = 3  # the sinkage reaches the wheel radius (the model's end)
+EVENT_WHEEL_STOPS = 0  # v_us reaches 0: end of sinkage
+EVENT_COMPRESSION_LIMIT = 1  # d crosses stroke_max
+EVENT_EXTENSION_LIMIT = 2  # d crosses stroke_min
+EVENT_BURIED = 3  # the sinkage reaches the wheel radius (the model's end)
 N_SINK_EVENTS = 4
 
 # Runge-Kutta step control in SINKAGE (Hairer, Norsett & Wanner, Solving ODEs I, II.4)
@@ -134,26 +134,26 @@ def zone_events(zone, d_eq, y0d, v0d, alpha, prm, q_up, q_dn):
 
 
 @jit
-def after_zone_change(js, new_zone):
+def after_zone_change(int_state, new_zone):
     """Switch the bump zone to ``new_zone``; the boundary just crossed starts the new zone's event."""
-    old = js[J_ZONE]
-    keep = js[J_BND] & ~(BND_UP | BND_DN)
-    js[J_BND] = (BND_DN if new_zone > old else BND_UP) | keep
-    js[J_ZONE] = new_zone
+    old = int_state[J_ZONE]
+    keep = int_state[J_BND] & ~(BND_UP | BND_DN)
+    int_state[J_BND] = (BND_DN if new_zone > old else BND_UP) | keep
+    int_state[J_ZONE] = new_zone
 
 
 @jit
-def enter_contact(js, stage, fs):
+def enter_contact(int_state, stage, float_state):
     """Landing: enter ``stage`` (SINKAGE or STUCK) from AIR and count the event."""
-    js[J_STAGE] = stage
-    js[J_NEV] += 1
+    int_state[J_STAGE] = stage
+    int_state[J_NEV] += 1
     if stage == SINKAGE:
-        js[J_FLAGS] |= FLAG_LANDED
-        # keep fs[F_H]: the last sinkage step is a better first guess than the cold-start estimate
+        int_state[J_FLAGS] |= FLAG_LANDED
+        # keep float_state[F_H]: the last sinkage step is a better first guess than the cold-start estimate
 
 
 @jit
-def advance_air(y, fs, js, t_end, u, prm, V):
+def advance_air(y, float_state, int_state, t_end, u, prm, V):
     """AIR: free-falling centre of mass plus the flexible mode (Eq. 32), in closed form.
 
     Events: landing on the rut bottom (``z_us = z_max`` from above: SINKAGE, or STUCK for a
@@ -163,7 +163,7 @@ def advance_air(y, fs, js, t_end, u, prm, V):
     ms, mus = prm[M_S], prm[M_US]
     mt = ms + mus
     mu = ms * mus / mt
-    zone = js[J_ZONE]
+    zone = int_state[J_ZONE]
     kb, f0 = bump_linear(zone, prm)
     k = prm[K_S] + kb
     alpha = prm[C_S] / (2.0 * mu)
@@ -176,10 +176,10 @@ def advance_air(y, fs, js, t_end, u, prm, V):
     y0d = d0 - d_eq
     v0d = y[V_S] - y[V_US]
     w = math.sqrt(w0sq)
-    T = t_end - fs[F_T]
-    zmax = fs[F_ZMAX]
-    bnd = js[J_BND]
-    q = V[V_LAND]
+    T = t_end - float_state[F_T]
+    zmax = float_state[F_ZMAX]
+    bnd = int_state[J_BND]
+    q = V[ROW_LAND]
     # landing: z_us(t) - zmax = zc + vc t + g t^2 / 2 - ms/mt d(t) - zmax
     q[0] = zc - ms / mt * d_eq - zmax
     q[1] = vc
@@ -187,12 +187,12 @@ def advance_air(y, fs, js, t_end, u, prm, V):
     q[3] = -ms / mt * y0d
     q[4] = -ms / mt * (v0d + alpha * y0d)
     t_land = first_rise(T, q, alpha, beta2, w, (bnd & BND_STAGE) != 0)
-    have_up, have_dn = zone_events(zone, d_eq, y0d, v0d, alpha, prm, V[V_UP], V[V_DN])
-    t_up = first_rise(T, V[V_UP], alpha, beta2, w, (bnd & BND_UP) != 0) if have_up else math.inf
-    t_dn = first_rise(T, V[V_DN], alpha, beta2, w, (bnd & BND_DN) != 0) if have_dn else math.inf
+    have_up, have_dn = zone_events(zone, d_eq, y0d, v0d, alpha, prm, V[ROW_UP], V[ROW_DN])
+    t_up = first_rise(T, V[ROW_UP], alpha, beta2, w, (bnd & BND_UP) != 0) if have_up else math.inf
+    t_dn = first_rise(T, V[ROW_DN], alpha, beta2, w, (bnd & BND_DN) != 0) if have_dn else math.inf
     t_ev = min(t_land, t_up, t_dn, T)
     # state at t_ev
-    ec, es = ecs(t_ev, alpha, beta2)
+    ec, es = damped_cos_sin(t_ev, alpha, beta2)
     yd = y0d * ec + (v0d + alpha * y0d) * es
     vd = v0d * ec - (alpha * v0d + w0sq * y0d) * es
     d = d_eq + yd
@@ -202,43 +202,43 @@ def advance_air(y, fs, js, t_end, u, prm, V):
     y[Z_US] = zct - ms / mt * d
     y[V_S] = vct + mus / mt * vd
     y[V_US] = vct - ms / mt * vd
-    fs[F_WORK] -= u * (d - d0)
+    float_state[F_WORK] -= u * (d - d0)
     if u != 0.0:
-        fs[F_ABSWORK] += abs(u) * oscillator_travel(t_ev, y0d, v0d, alpha, w0sq)
-    js[J_BND] = 0
+        float_state[F_ABSWORK] += abs(u) * oscillator_travel(t_ev, y0d, v0d, alpha, w0sq)
+    int_state[J_BND] = 0
     if t_land > T and t_up > T and t_dn > T:
-        fs[F_T] = t_end
+        float_state[F_T] = t_end
         return
-    fs[F_T] += t_ev
+    float_state[F_T] += t_ev
     if t_ev == t_land:
         y[Z_US] = zmax
         if y[V_US] > 0.0:
-            enter_contact(js, SINKAGE, fs)
+            enter_contact(int_state, SINKAGE, float_state)
         else:  # grazing landing at zero speed
             y[V_US] = 0.0
             r = reaction(y, u, zone, prm)
             if 0.0 <= r <= soil_force(zmax, prm):
-                enter_contact(js, STUCK, fs)
-                js[J_BND] = 0
+                enter_contact(int_state, STUCK, float_state)
+                int_state[J_BND] = 0
             elif r > 0.0:
-                enter_contact(js, SINKAGE, fs)
-                js[J_BND] = BND_STAGE
+                enter_contact(int_state, SINKAGE, float_state)
+                int_state[J_BND] = BND_STAGE
             else:
-                js[J_BND] = BND_STAGE
+                int_state[J_BND] = BND_STAGE
     else:
-        js[J_NEV] += 1
-        after_zone_change(js, zone + 1 if t_ev == t_up else zone - 1)
+        int_state[J_NEV] += 1
+        after_zone_change(int_state, zone + 1 if t_ev == t_up else zone - 1)
 
 
 @jit
-def advance_stuck(y, fs, js, t_end, u, prm, V):
+def advance_stuck(y, float_state, int_state, t_end, u, prm, V):
     """STUCK: the wheel rests at the rut bottom and the body rings on the spring, in closed form.
 
     Events: pull-out (the needed reaction ``R`` falls to 0: AIR), resumed sinkage (``R`` rises to
     ``F(z_max)``: SINKAGE) and the bump-stop boundaries. Returns nothing: STUCK cannot fail.
     """
-    zone = js[J_ZONE]
-    zmax = fs[F_ZMAX]
+    zone = int_state[J_ZONE]
+    zmax = float_state[F_ZMAX]
     kb, f0 = bump_linear(zone, prm)
     k = prm[K_S] + kb
     alpha = prm[C_S] / (2.0 * prm[M_S])
@@ -249,76 +249,76 @@ def advance_stuck(y, fs, js, t_end, u, prm, V):
     y0d = d0 - d_eq
     v0d = y[V_S]
     w = math.sqrt(w0sq)
-    T = t_end - fs[F_T]
+    T = t_end - float_state[F_T]
     c = prm[C_S]
-    bnd = js[J_BND]
+    bnd = int_state[J_BND]
     # R(t) = m_us g + u + f0 + k d + c d'
     r_const = prm[M_US] * prm[GRAV] + u + f0 + k * d_eq
     a_c = k * y0d + c * v0d
     b_c = k * (v0d + alpha * y0d) - c * (alpha * v0d + w0sq * y0d)
-    q = V[V_R0]  # pull-out when R <= 0: -R rises to >= 0
+    q = V[ROW_R0]  # pull-out when R <= 0: -R rises to >= 0
     q[0], q[1], q[2], q[3], q[4] = -r_const, 0.0, 0.0, -a_c, -b_c
     t_out = first_rise(T, q, alpha, beta2, w, (bnd & BND_STAGE) != 0)
     f_max = soil_force(zmax, prm)
-    q = V[V_RF]  # resume sinkage when R >= F(zmax)
+    q = V[ROW_RF]  # resume sinkage when R >= F(zmax)
     q[0], q[1], q[2], q[3], q[4] = r_const - f_max, 0.0, 0.0, a_c, b_c
     t_sink = first_rise(T, q, alpha, beta2, w, (bnd & BND_RF) != 0)
-    have_up, have_dn = zone_events(zone, d_eq, y0d, v0d, alpha, prm, V[V_UP], V[V_DN])
-    t_up = first_rise(T, V[V_UP], alpha, beta2, w, (bnd & BND_UP) != 0) if have_up else math.inf
-    t_dn = first_rise(T, V[V_DN], alpha, beta2, w, (bnd & BND_DN) != 0) if have_dn else math.inf
+    have_up, have_dn = zone_events(zone, d_eq, y0d, v0d, alpha, prm, V[ROW_UP], V[ROW_DN])
+    t_up = first_rise(T, V[ROW_UP], alpha, beta2, w, (bnd & BND_UP) != 0) if have_up else math.inf
+    t_dn = first_rise(T, V[ROW_DN], alpha, beta2, w, (bnd & BND_DN) != 0) if have_dn else math.inf
     t_ev = min(t_out, t_sink, t_up, t_dn, T)
-    ec, es = ecs(t_ev, alpha, beta2)
+    ec, es = damped_cos_sin(t_ev, alpha, beta2)
     yd = y0d * ec + (v0d + alpha * y0d) * es
     vd = v0d * ec - (alpha * v0d + w0sq * y0d) * es
     y[Z_S] = zmax + d_eq + yd
     y[Z_US] = zmax
     y[V_S] = vd
     y[V_US] = 0.0
-    fs[F_WORK] -= u * (d_eq + yd - d0)
+    float_state[F_WORK] -= u * (d_eq + yd - d0)
     if u != 0.0:
-        fs[F_ABSWORK] += abs(u) * oscillator_travel(t_ev, y0d, v0d, alpha, w0sq)
-    js[J_BND] = 0
+        float_state[F_ABSWORK] += abs(u) * oscillator_travel(t_ev, y0d, v0d, alpha, w0sq)
+    int_state[J_BND] = 0
     if t_out > T and t_sink > T and t_up > T and t_dn > T:
-        fs[F_T] = t_end
+        float_state[F_T] = t_end
         return
-    fs[F_T] += t_ev
+    float_state[F_T] += t_ev
     if t_ev == t_out:
-        js[J_STAGE] = AIR
-        js[J_NEV] += 1
-        js[J_FLAGS] |= FLAG_LEFT
-        js[J_BND] = BND_STAGE
+        int_state[J_STAGE] = AIR
+        int_state[J_NEV] += 1
+        int_state[J_FLAGS] |= FLAG_LEFT
+        int_state[J_BND] = BND_STAGE
     elif t_ev == t_sink:
-        enter_contact(js, SINKAGE, fs)
-        js[J_BND] = BND_STAGE
+        enter_contact(int_state, SINKAGE, float_state)
+        int_state[J_BND] = BND_STAGE
     else:
-        js[J_NEV] += 1
-        after_zone_change(js, zone + 1 if t_ev == t_up else zone - 1)
+        int_state[J_NEV] += 1
+        after_zone_change(int_state, zone + 1 if t_ev == t_up else zone - 1)
 
 
 @jit
 def sink_event_value(y, prm, zone, which):
     """Event functions in SINKAGE, positive inside the current regime; event = crossing to <= 0.
 
-    ``EV_WHEEL_STOPS``: v_us (end of sinkage); ``EV_COMPRESSION_LIMIT`` and ``EV_EXTENSION_LIMIT``:
-    the bump-stop limits (entering or leaving); ``EV_BURIED``: the sinkage reaching the wheel
+    ``EVENT_WHEEL_STOPS``: v_us (end of sinkage); ``EVENT_COMPRESSION_LIMIT`` and ``EVENT_EXTENSION_LIMIT``:
+    the bump-stop limits (entering or leaving); ``EVENT_BURIED``: the sinkage reaching the wheel
     radius (end of the model's validity).
     """
-    if which == EV_WHEEL_STOPS:
+    if which == EVENT_WHEEL_STOPS:
         return y[V_US]
     d = y[Z_S] - y[Z_US]
-    if which == EV_COMPRESSION_LIMIT:
+    if which == EVENT_COMPRESSION_LIMIT:
         if zone == 0:
             return prm[D_MAX] - d
         if zone == 1:
             return d - prm[D_MAX]
         return 1.0
-    if which == EV_EXTENSION_LIMIT:
+    if which == EVENT_EXTENSION_LIMIT:
         if zone == 0:
             return d - prm[D_MIN]
         if zone == -1:
             return prm[D_MIN] - d
         return 1.0
-    return prm[RADIUS] - y[Z_US]  # EV_BURIED
+    return prm[RADIUS] - y[Z_US]  # EVENT_BURIED
 
 
 @jit
@@ -337,12 +337,12 @@ def initial_step(y, zmax, prm):
 @jit
 def event_slope(which, zone, krow):
     """Time derivative of event ``which`` from a stage derivative row ``[v_s, v_us, a_s, a_us]``."""
-    if which == EV_WHEEL_STOPS:
+    if which == EVENT_WHEEL_STOPS:
         return krow[V_US]
-    if which == EV_BURIED:
+    if which == EVENT_BURIED:
         return -krow[Z_US]
     dd = krow[Z_S] - krow[Z_US]
-    if which == EV_COMPRESSION_LIMIT:
+    if which == EVENT_COMPRESSION_LIMIT:
         return -dd if zone == 0 else (dd if zone == 1 else 0.0)
     return dd if zone == 0 else (-dd if zone == -1 else 0.0)
 
@@ -356,7 +356,7 @@ def dense_event_fraction(y, h, prm, zone, K, V, which, g0, g1):
     output, about the step's local error, which the Newton iteration of
     :func:`locate_sink_event` removes.
     """
-    out = V[V_DENSE]
+    out = V[ROW_DENSE]
     a, b = 0.0, 1.0
     fa, fb = g0, g1
     side = 0
@@ -384,7 +384,7 @@ def dense_event_fraction(y, h, prm, zone, K, V, which, g0, g1):
 @jit
 def locate_sink_event(y, h, u, zone, prm, K, V, which, x0):
     """Smallest RK step length in (0, h] that brings event ``which`` to zero, and the number of
-    Runge-Kutta steps it took; leaves that step in ``V[V_YNEW]`` and ``K``.
+    Runge-Kutta steps it took; leaves that step in ``V[ROW_Y_NEW]`` and ``K``.
 
     ``x0`` is the first guess as a fraction of the trial step of length ``h``
     (:func:`dense_event_fraction`; 0.5 for an event that starts on its boundary). The root is that of the Runge-Kutta
@@ -397,7 +397,7 @@ def locate_sink_event(y, h, u, zone, prm, K, V, which, x0):
     a, b = 0.0, h
     tol = LOCATE_RTOL * h + LOCATE_ATOL
     c = x0 * h
-    last = -1.0  # step length of the state in V[V_YNEW]
+    last = -1.0  # step length of the state in V[ROW_Y_NEW]
     n_steps = 0
     for _ in range(LOCATE_MAX_ITER):
         if not (a < c < b):
@@ -405,8 +405,8 @@ def locate_sink_event(y, h, u, zone, prm, K, V, which, x0):
         dp_step(y, c, u, zone, prm, K, V, True)
         n_steps += 1
         last = c
-        fc = sink_event_value(V[V_YNEW], prm, zone, which)
-        sc = event_slope(which, zone, K[K_END])
+        fc = sink_event_value(V[ROW_Y_NEW], prm, zone, which)
+        sc = event_slope(which, zone, K[RK_END])
         if fc > 0.0:
             a = c
         else:
@@ -421,86 +421,86 @@ def locate_sink_event(y, h, u, zone, prm, K, V, which, x0):
 
 
 @jit
-def enter_after_v_zero(y, fs, js, u, prm):
+def enter_after_v_zero(y, float_state, int_state, u, prm):
     """Wheel velocity reached zero in SINKAGE: STUCK, pull-out, or (grazing) keep sinking."""
     y[V_US] = 0.0
-    zmax = max(fs[F_ZMAX], y[Z_US])
-    fs[F_ZMAX] = zmax
+    zmax = max(float_state[F_ZMAX], y[Z_US])
+    float_state[F_ZMAX] = zmax
     y[Z_US] = zmax
-    r = reaction(y, u, js[J_ZONE], prm)
-    js[J_NEV] += 1
+    r = reaction(y, u, int_state[J_ZONE], prm)
+    int_state[J_NEV] += 1
     if r < 0.0:
-        js[J_STAGE] = AIR
-        js[J_FLAGS] |= FLAG_LEFT
-        js[J_BND] = BND_STAGE
+        int_state[J_STAGE] = AIR
+        int_state[J_FLAGS] |= FLAG_LEFT
+        int_state[J_BND] = BND_STAGE
     elif r <= soil_force(zmax, prm):
-        js[J_STAGE] = STUCK
-        js[J_BND] = 0  # R < F(zmax) strictly: no event starts on its boundary
+        int_state[J_STAGE] = STUCK
+        int_state[J_BND] = 0  # R < F(zmax) strictly: no event starts on its boundary
     else:
-        js[J_BND] = BND_STAGE
+        int_state[J_BND] = BND_STAGE
 
 
 @jit
-def accept_step(y, yn, fs, u, h):
+def accept_step(y, yn, float_state, u, h):
     """Take the Runge-Kutta result ``yn``: actuator work, clock and rut depth follow."""
     d0 = y[Z_S] - y[Z_US]
     dd0 = y[V_S] - y[V_US]
     d1 = yn[Z_S] - yn[Z_US]
     dd1 = yn[V_S] - yn[V_US]
-    fs[F_WORK] -= u * (d1 - d0)
+    float_state[F_WORK] -= u * (d1 - d0)
     if u != 0.0:
-        fs[F_ABSWORK] += abs(u) * hermite_travel(d0, dd0, d1, dd1, h)
+        float_state[F_ABSWORK] += abs(u) * hermite_travel(d0, dd0, d1, dd1, h)
     for i in range(N_Y):
         y[i] = yn[i]
-    fs[F_T] += h
-    if y[Z_US] > fs[F_ZMAX]:
-        fs[F_ZMAX] = y[Z_US]
+    float_state[F_T] += h
+    if y[Z_US] > float_state[F_ZMAX]:
+        float_state[F_ZMAX] = y[Z_US]
 
 
 @jit
-def advance_sinkage(y, fs, js, t_end, u, prm, K, V):
+def advance_sinkage(y, float_state, int_state, t_end, u, prm, K, V):
     """SINKAGE: adaptive Dormand-Prince 5(4) on the nonlinear soil force; returns a status.
 
     Events (:func:`sink_event_value`): the wheel stops (then STUCK, pull-out or, grazing, more
     sinkage: :func:`enter_after_v_zero`), a bump-stop boundary, or burial at the wheel radius
     (returns ``BURIED``). Returns ``STEP_UNDERFLOW`` when the step collapses below round-off of
     the clock, ``WORK_BUDGET_EXCEEDED`` after ``MAX_RK_STEPS_PER_CALL`` step attempts (a
-    system stiffer than the validation allows), else ``OK``. The last accepted step length is kept in ``fs[F_H]`` for the next
+    system stiffer than the validation allows), else ``OK``. The last accepted step length is kept in ``float_state[F_H]`` for the next
     entry.
     """
-    zone = js[J_ZONE]
-    G = V[V_EVENTS:]  # pending events of a step: which, value at the start, value at the end, guess
+    zone = int_state[J_ZONE]
+    G = V[ROW_EVENTS:]  # pending events of a step: which, value at the start, value at the end, guess
     attempts = 0
-    h_prop = fs[F_H] if fs[F_H] > 0.0 else initial_step(y, fs[F_ZMAX], prm)
+    h_prop = float_state[F_H] if float_state[F_H] > 0.0 else initial_step(y, float_state[F_ZMAX], prm)
     k1_valid = False
-    bnd_v = (js[J_BND] & BND_STAGE) != 0
-    while fs[F_T] < t_end:
-        remaining = t_end - fs[F_T]
-        if remaining <= CLOCK_ROUNDOFF_REL * max(1.0, fs[F_T]):
-            fs[F_T] = t_end
+    bnd_v = (int_state[J_BND] & BND_STAGE) != 0
+    while float_state[F_T] < t_end:
+        remaining = t_end - float_state[F_T]
+        if remaining <= CLOCK_ROUNDOFF_REL * max(1.0, float_state[F_T]):
+            float_state[F_T] = t_end
             break
         h = min(h_prop, remaining)
-        if h < STEP_UNDERFLOW_REL * max(1.0, fs[F_T]):
+        if h < STEP_UNDERFLOW_REL * max(1.0, float_state[F_T]):
             return STEP_UNDERFLOW
         attempts += 1
         if attempts > MAX_RK_STEPS_PER_CALL:
-            fs[F_H] = h_prop
+            float_state[F_H] = h_prop
             return WORK_BUDGET_EXCEEDED
         err = dp_step(y, h, u, zone, prm, K, V, k1_valid)
-        js[J_RKE] += 1
+        int_state[J_RKE] += 1
         k1_valid = True
         if not (err <= 1.0):
             fac = STEP_SHRINK_MIN if not math.isfinite(err) else max(STEP_SHRINK_MIN, STEP_SAFETY * err**STEP_EXPONENT)
             h_prop = h * fac
             continue
-        yn = V[V_YNEW]
+        yn = V[ROW_Y_NEW]
         hit = -1
         h_hit = h
         n_hits = 0
         last_is_hit = False
         for which in range(N_SINK_EVENTS):
             g_new = sink_event_value(yn, prm, zone, which)
-            if g_new <= 0.0 and (which != EV_WHEEL_STOPS or y[V_US] > 0.0 or bnd_v):
+            if g_new <= 0.0 and (which != EVENT_WHEEL_STOPS or y[V_US] > 0.0 or bnd_v):
                 G[n_hits, 0] = which
                 G[n_hits, 1] = sink_event_value(y, prm, zone, which)
                 G[n_hits, 2] = g_new
@@ -514,7 +514,7 @@ def advance_sinkage(y, fs, js, t_end, u, prm, K, V):
         for m in range(n_hits):
             which = int(G[m, 0])
             h_w, n_steps = locate_sink_event(y, h, u, zone, prm, K, V, which, G[m, 3])
-            js[J_RKE] += n_steps
+            int_state[J_RKE] += n_steps
             if hit < 0 or h_w < h_hit:
                 hit, h_hit = which, h_w
                 last_is_hit = True
@@ -523,32 +523,32 @@ def advance_sinkage(y, fs, js, t_end, u, prm, K, V):
         if hit >= 0:
             if not last_is_hit:  # a later search overwrote the step to the first event
                 dp_step(y, h_hit, u, zone, prm, K, V, True)
-                js[J_RKE] += 1
-            accept_step(y, V[V_YNEW], fs, u, h_hit)
-            js[J_RKS] += 1
-            fs[F_H] = h_prop
-            js[J_BND] = 0
-            if hit == EV_BURIED:
+                int_state[J_RKE] += 1
+            accept_step(y, V[ROW_Y_NEW], float_state, u, h_hit)
+            int_state[J_RKS] += 1
+            float_state[F_H] = h_prop
+            int_state[J_BND] = 0
+            if hit == EVENT_BURIED:
                 y[Z_US] = prm[RADIUS]
-                fs[F_ZMAX] = prm[RADIUS]
+                float_state[F_ZMAX] = prm[RADIUS]
                 return BURIED
-            if hit == EV_WHEEL_STOPS:
-                enter_after_v_zero(y, fs, js, u, prm)
-            elif hit == EV_COMPRESSION_LIMIT:
-                js[J_NEV] += 1
-                after_zone_change(js, 1 if zone == 0 else 0)
+            if hit == EVENT_WHEEL_STOPS:
+                enter_after_v_zero(y, float_state, int_state, u, prm)
+            elif hit == EVENT_COMPRESSION_LIMIT:
+                int_state[J_NEV] += 1
+                after_zone_change(int_state, 1 if zone == 0 else 0)
             else:
-                js[J_NEV] += 1
-                after_zone_change(js, -1 if zone == 0 else 0)
+                int_state[J_NEV] += 1
+                after_zone_change(int_state, -1 if zone == 0 else 0)
             return OK
-        accept_step(y, yn, fs, u, h)
+        accept_step(y, yn, float_state, u, h)
         for i in range(N_Y):
-            K[K_START, i] = K[K_END, i]  # first same as last
-        js[J_RKS] += 1
+            K[RK_START, i] = K[RK_END, i]  # first same as last
+        int_state[J_RKS] += 1
         bnd_v = False
         h_new = h * min(STEP_GROW_MAX, STEP_SAFETY * max(err, ERR_FLOOR) ** STEP_EXPONENT)
         # a step clipped to t_end says nothing about the admissible step: keep the larger one
         h_prop = max(h_new, h_prop) if h < h_prop else h_new
-    fs[F_H] = h_prop
-    js[J_BND] = 0
+    float_state[F_H] = h_prop
+    int_state[J_BND] = 0
     return OK
