@@ -40,7 +40,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -567,93 +567,119 @@ def simulate(
     duration = _check("duration", duration, 0.0, unit="s")
     control_period = _check("control_period", control_period, 0.0, unit="s")
     output_dt = _check("output_dt", output_dt, 0.0, unit="s")
-    samples = duration / output_dt + (duration / control_period if callable(force) else 0.0)
-    if samples > MAX_SIMULATE_SAMPLES:
-        raise ValueError(
-            f"duration / output_dt{' + duration / control_period' if callable(force) else ''} = {samples:.3g} samples "
-            f"exceeds {MAX_SIMULATE_SAMPLES:,} (about 0.5 GB); raise output_dt or control_period, or shorten duration"
-        )
+    _check_sample_count(duration, control_period, output_dt, callable(force))
     sim = RoverSimulator(rover, soil, law, rtol=rtol)
     st = sim.initial_state(drop_height=drop_height, impact_velocity=impact_velocity, start=start)
+    force_fn: Callable[[float, np.ndarray], float] | None = None
     if force is None:
-        force_fn = None
         u = 0.0
     elif callable(force):
         force_fn = force
         u = sim.check_force(force_fn(0.0, st.y.copy()))
     else:
-        force_fn = None
         u = sim.check_force(force)
-    # one merged grid of output and control times (integer multiples, so the two line up)
+    grid = _time_grid(duration, output_dt, control_period if force_fn is not None else None)
+    rows: list[tuple] = [_sample(sim, st, u)]
+    events: list[tuple[float, int, int]] = []
+    for key in sorted(grid):
+        is_output, is_control = grid[key]
+        _advance_to(sim, st, key / _GRID_SCALE, u, events, rows)
+        if is_control and force_fn is not None:
+            u = sim.check_force(force_fn(st.t, st.y.copy()))
+        if is_output:
+            rows.append(_sample(sim, st, u))
+    return _trajectory(rows, events, rover, soil, law, st.rk_steps)
+
+
+#: Keys of :func:`simulate`'s time grid: integer picoseconds, so output and control times line up.
+_GRID_SCALE = 1e12
+
+
+def _check_sample_count(duration: float, control_period: float, output_dt: float, controlled: bool) -> None:
+    """``ValueError`` when :func:`simulate` would record more than :data:`MAX_SIMULATE_SAMPLES` rows."""
+    samples = duration / output_dt + (duration / control_period if controlled else 0.0)
+    if samples > MAX_SIMULATE_SAMPLES:
+        raise ValueError(
+            f"duration / output_dt{' + duration / control_period' if controlled else ''} = {samples:.3g} samples "
+            f"exceeds {MAX_SIMULATE_SAMPLES:,} (about 0.5 GB); raise output_dt or control_period, or shorten duration"
+        )
+
+
+def _time_grid(duration: float, output_dt: float, control_period: float | None) -> dict[int, list[bool]]:
+    """One merged grid of output and control times [s], keyed in :data:`_GRID_SCALE` units.
+
+    Each key maps to ``[is_output, is_control]``: every ``output_dt`` up to ``duration`` (and
+    ``duration`` itself) is an output time; with a ``control_period`` (a callable force) every
+    multiple of it before ``duration`` is a control time.
+    """
     grid: dict[int, list[bool]] = {}
-    scale = 1e12  # keys in picoseconds
+    scale = _GRID_SCALE
     n_out = int(math.floor(duration / output_dt + 1e-9))
     for k in range(1, n_out + 1):
         grid.setdefault(round(k * output_dt * scale), [False, False])[0] = True
     grid.setdefault(round(duration * scale), [False, False])[0] = True
-    if force_fn is not None:
+    if control_period is not None:
         n_ctl = int(math.floor(duration / control_period + 1e-9))
         for k in range(1, n_ctl + 1):
             key = round(k * control_period * scale)
             if key < round(duration * scale):
                 grid.setdefault(key, [False, False])[1] = True
-    rows: list[tuple] = []
-    events: list[tuple[float, int, int]] = []
+    return grid
 
-    def record(u_now: float) -> None:
-        y = st.y
-        rows.append(
-            (
-                st.t,
-                y[0],
-                y[1],
-                y[2],
-                y[3],
-                sim.soil_force(st, u_now),
-                st.zmax,
-                u_now,
-                st.stage,
-                st.actuator_work,
-                st.actuator_abs_work,
-            )
-        )
 
-    record(u)
-    for key in sorted(grid):
-        t_next = key / scale
-        is_output, is_control = grid[key]
-        while st.t < t_next:
-            n_events = len(events)
-            sim.advance(st, t_next, u, events, stop_on_stage=True)
-            if len(events) > n_events and st.t < t_next:
-                record(u)
-            if st.rk_steps > MAX_SIMULATE_RK_STEPS:
-                raise SimulationError(
-                    failure_message(
-                        kn.WORK_BUDGET_EXCEEDED, st.stage, st.t, rover, f" ({st.rk_steps:,} steps in this call)"
-                    )
+#: The columns of a :func:`_sample` row, as :class:`Trajectory` fields.
+_SAMPLE_FIELDS = (
+    "t", "z_s", "z_us", "v_s", "v_us", "soil_force", "rut_depth", "force", "stage", "actuator_work", "actuator_abs_work"
+)  # fmt: skip
+
+
+def _sample(sim: RoverSimulator, st: kn.KernelState, u: float) -> tuple:
+    """One row of the trajectory, columns :data:`_SAMPLE_FIELDS` [SI units of :class:`Trajectory`]."""
+    y, soil = st.y, sim.soil_force(st, u)
+    return (st.t, y[0], y[1], y[2], y[3], soil, st.zmax, u, st.stage, st.actuator_work, st.actuator_abs_work)
+
+
+def _advance_to(
+    sim: RoverSimulator,
+    st: kn.KernelState,
+    t_next: float,
+    u: float,
+    events: list[tuple[float, int, int]],
+    rows: list[tuple],
+) -> None:
+    """Advance ``st`` to ``t_next`` [s] at force ``u`` [N], one stage at a time; a row at each stage change.
+
+    Raises :class:`SimulationError` past :data:`MAX_SIMULATE_RK_STEPS` Runge-Kutta steps.
+    """
+    while st.t < t_next:
+        n_events = len(events)
+        sim.advance(st, t_next, u, events, stop_on_stage=True)
+        if len(events) > n_events and st.t < t_next:
+            rows.append(_sample(sim, st, u))
+        if st.rk_steps > MAX_SIMULATE_RK_STEPS:
+            raise SimulationError(
+                failure_message(
+                    kn.WORK_BUDGET_EXCEEDED, st.stage, st.t, sim.rover, f" ({st.rk_steps:,} steps in this call)"
                 )
-        if is_control and force_fn is not None:
-            u = sim.check_force(force_fn(st.t, st.y.copy()))
-        if is_output:
-            record(u)
-    arr = list(zip(*rows))
-    traj = Trajectory(
-        t=np.array(arr[0]),
-        z_s=np.array(arr[1]),
-        z_us=np.array(arr[2]),
-        v_s=np.array(arr[3]),
-        v_us=np.array(arr[4]),
-        soil_force=np.array(arr[5]),
-        rut_depth=np.array(arr[6]),
-        force=np.array(arr[7]),
-        stage=np.array(arr[8], dtype=int),
-        actuator_work=np.array(arr[9]),
-        actuator_abs_work=np.array(arr[10]),
+            )
+
+
+def _trajectory(
+    rows: list[tuple],
+    events: list[tuple[float, int, int]],
+    rover: RoverParameters,
+    soil: SoilParameters,
+    law: SoilLaw,
+    rk_steps: int,
+) -> Trajectory:
+    """The :class:`Trajectory` of the rows of :func:`_sample` and the stage changes ``(t, from, to)``."""
+    columns: dict[str, Any] = {name: np.array(col) for name, col in zip(_SAMPLE_FIELDS, zip(*rows))}
+    columns["stage"] = columns["stage"].astype(int)
+    return Trajectory(
+        **columns,
         events=[(t, STAGES[a], STAGES[b]) for t, a, b in events],
         rover=rover,
         soil=soil,
         law=law,
-        rk_steps=st.rk_steps,
+        rk_steps=rk_steps,
     )
-    return traj
