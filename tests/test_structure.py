@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import ast
 import importlib.metadata
+import math
 import re
 import subprocess
 import sys
@@ -224,3 +225,123 @@ def test_readme_tables_match_their_generators():
 
     diff = drift(README.read_text())
     assert diff == "", "README tables drifted; run `python -m tools.readme --write`:\n" + diff
+
+
+# --- the parameter table (issue 21) ----------------------------------------------------------
+
+
+def test_env_config_takes_its_arguments_and_defaults_from_the_parameter_table():
+    from rover_soil_env.envs.config import CONFIG_KEYS, EnvConfig
+
+    fields = EnvConfig.__dataclass_fields__
+    assert list(fields) == [p.name for p in spec.PARAMETERS if p.in_config]
+    assert CONFIG_KEYS | {"render_mode"} == {p.name for p in spec.PARAMETERS}
+    for name, default in spec.PARAMETER_DEFAULTS.items():
+        assert fields[name].default == default, name
+    # the reward weights' defaults have one source, REWARD_TERMS
+    cfg = EnvConfig()
+    for term in spec.REWARD_TERMS:
+        assert spec.parameter(term.weight_arg).default == term.default_weight
+        assert getattr(cfg, term.weight_arg) == term.default_weight
+    assert rover_soil_env.envs.RoverSoilDropEnv.metadata["render_modes"] == list(spec.RENDER_MODES)
+
+
+def _outside(p) -> list:
+    """Values just outside the accepted interval of parameter ``p`` (independent: the interval's definition)."""
+    values = []
+    if p.low is not None and math.isfinite(p.low):
+        values.append(p.low if p.low_open else math.nextafter(p.low, -math.inf))
+    if p.high is not None and math.isfinite(p.high):
+        values.append(p.high if p.high_open else math.nextafter(p.high, math.inf))
+    return values
+
+
+def _inside(p) -> list:
+    values = []
+    if p.low is not None and math.isfinite(p.low):
+        values.append(math.nextafter(p.low, math.inf) if p.low_open else p.low)
+    if p.high is not None and math.isfinite(p.high):
+        values.append(math.nextafter(p.high, -math.inf) if p.high_open else p.high)
+    return values
+
+
+@pytest.mark.parametrize("name", [p.name for p in spec.PARAMETERS if p.kind in ("float", "range", "str", "gravity")])
+def test_env_config_accepts_exactly_the_tables_values(name):
+    """Every bound and choice of the table is the one EnvConfig enforces, and its error names both."""
+    from rover_soil_env.envs.config import EnvConfig
+
+    p = spec.parameter(name)
+    base = {"moduli_sampling": "uniform"} if name in ("k1_range", "k2_range") else {}  # lows of 0 allowed
+    if p.kind == "str":
+        for choice in p.choices:
+            assert getattr(EnvConfig(**{name: choice}), name) == choice
+        with pytest.raises(ValueError) as err:
+            EnvConfig(**{name: "no-such-" + name})
+        assert name in str(err.value) and all(repr(c) in str(err.value) for c in p.choices)
+        return
+    if p.kind == "gravity":  # the edges of the range on a rover whose stroke takes any gravity
+        base = {"rover": {"stroke_max": 1e6}}
+    for v in _inside(p):
+        arg = (v, v) if p.kind == "range" else v
+        if p.kind == "range" and v == 0.0 and name in ("k1_range", "k2_range"):
+            continue  # both moduli zero is refused on its own
+        EnvConfig(**base, **{name: arg})
+    for v in _outside(p):
+        arg = (v, v) if p.kind == "range" else v
+        with pytest.raises(ValueError) as err:
+            EnvConfig(**base, **{name: arg})
+        assert str(err.value).startswith(name) and f"{p.high:g}" in str(err.value), str(err.value)
+
+
+def test_the_drop_height_limit_is_one_number():
+    from rover_soil_env.envs.config import EnvConfig, check_options, check_scenarios
+
+    cfg = EnvConfig()
+    top = spec.DROP_HEIGHT_MAX
+    assert spec.parameter("drop_height_range").high == top
+    assert check_options({"drop_height": top}, cfg)[1] == top
+    above = math.nextafter(top, math.inf)
+    with pytest.raises(ValueError, match=rf"drop_height'\] must be in \[0, {top:g}\] m"):
+        check_options({"drop_height": above}, cfg)
+    one = {"n": np.ones(1), "k1": np.full(1, 1e3), "k2": np.full(1, 1e6)}
+    check_scenarios(dict(one, drop_height=np.full(1, top)), 1, cfg)
+    with pytest.raises(ValueError, match=rf"must be in \[0, {top:g}\] m"):
+        check_scenarios(dict(one, drop_height=np.full(1, above)), 1, cfg)
+    EnvConfig(drop_height_range=(top, top))
+    with pytest.raises(ValueError, match=rf"drop_height_range must lie in \[0, {top:g}\] m"):
+        EnvConfig(drop_height_range=(0.0, above))
+
+
+def test_arguments_table_is_generated_from_the_parameter_table():
+    table = spec.arguments_markdown()
+    lines = table.splitlines()
+    assert len(lines) == 2 + len(spec.PARAMETERS)
+    for p, line in zip(spec.PARAMETERS, lines[2:]):
+        assert line.startswith(f"| `{p.name}` |") and p.description in line
+    assert "| `force_limit` | float | 200 | (0, 2e5] N |" in table  # regression: the formatted row
+    doc = rover_soil_env.envs.RoverSoilDropEnv.__doc__
+    for line in lines:
+        assert line in doc
+    assert "{argument_table}" not in doc
+
+
+def _kernel_decorated(node: ast.AST) -> bool:
+    return any("jit" in ast.unparse(d) for d in getattr(node, "decorator_list", []))
+
+
+def test_no_long_function_or_module_in_the_package():
+    """Issue 21: no function over 80 lines outside the compiled (numba) kernels, no module over
+    700 lines; rover_soil_env/identify* is being split on its own."""
+    long_functions, long_modules = [], []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        if path.name.startswith("identify") or "identify" in path.parent.name:
+            continue
+        text = path.read_text()
+        if len(text.splitlines()) > 700:
+            long_modules.append(path.relative_to(ROOT).as_posix())
+        for node in ast.walk(ast.parse(text)):
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef) and not _kernel_decorated(node):
+                length = (node.end_lineno or node.lineno) - node.lineno + 1
+                if length > 80:
+                    long_functions.append(f"{path.relative_to(ROOT)}:{node.lineno} {node.name} ({length} lines)")
+    assert not long_functions and not long_modules, (long_functions, long_modules)

@@ -283,8 +283,8 @@ PARAMETERS: tuple[EnvParameter, ...] = (
         "gravity",
         "mars",
         "m/s^2",
-        f"gravitational acceleration: a preset ({_GRAVITY_PRESETS} m/s^2) or a value; the static "
-        "compression m_s g / k_s must fit the rover's stroke",
+        f"gravitational acceleration (presets {_GRAVITY_PRESETS} m/s^2); the static compression m_s g / k_s "
+        "must fit the rover's stroke",
         *GRAVITY_RANGE,
         choices=tuple(GRAVITY),
     ),
@@ -378,12 +378,11 @@ _KIND_TYPES = {
 
 
 def _fmt_number(value: float) -> str:
-    """``value`` short: ``200``, ``0.02``, ``1.5e5``."""
-    text = f"{value:.6g}"
-    if "e" in text:
-        mantissa, exponent = text.split("e")
-        text = f"{mantissa}e{int(exponent)}"
-    return text
+    """``value`` short for a table: ``200``, ``0.02``, ``1.5e5``, ``inf``."""
+    if math.isfinite(value) and abs(value) >= 1e4:
+        mantissa, exponent = f"{value:.6e}".split("e")
+        return f"{mantissa.rstrip('0').rstrip('.')}e{int(exponent)}"
+    return f"{value:.6g}"
 
 
 def _default_text(p: EnvParameter) -> str:
