@@ -31,6 +31,7 @@ import sys
 import time
 import warnings
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -236,50 +237,114 @@ def train(
     step, so they see that step's ``evaluations.npz`` and ``checkpoints/<steps>/``
     (:mod:`agents.sweep` reports them to Ray Tune).
     """
+    from . import runs
+
+    plan = _resolve_run(
+        algo, config, timesteps, n_envs, out, resume, eval_freq, eval_episodes, checkpoint_freq, torch_threads, vec_env
+    )
+    with runs.RunLock(plan.run):  # one writer per run folder, until this function returns or the process dies
+        _prepare_folder(plan, force)
+        venv, eval_env = _build_envs(plan, seed, num_threads, trust_pickle)
+        model = _build_model(plan, venv, seed, verbose, trust_pickle, save_replay_buffer)
+        # the clock of this session's wall_time_s starts once the model is ready
+        session = _Session(plan, seed, venv, eval_env, model, list(plan.previous.get("history", [])))
+        stopper, callbacks = _build_callbacks(session, checkpoint_freq, save_replay_buffer, extra_callbacks)
+        _learn(session, callbacks, stopper, progress_bar, save_replay_buffer)
+        _finalise(session, stopper, save_replay_buffer)
+        return plan.run
+
+
+@dataclass
+class _RunPlan:
+    """What :func:`_resolve_run` settles before any file is written: the run, its config and budget."""
+
+    algo: str
+    cls: Any  # the Stable-Baselines3 class of ``algo``
+    cfg: TrainConfig
+    run: Path  # the run folder
+    resume: Path | None  # the ``--resume`` folder
+    source: Path | None  # the folder resumed from: ``resume`` or one of its checkpoints
+    previous: dict[str, Any]  # the ``config.yml`` of ``source`` (empty for a new run)
+    kind: str  # the VecEnv kind (:data:`VEC_ENV_KINDS`)
+    total: int  # the run's total timesteps
+    done: int  # the timesteps of ``source``
+    eval_freq: int
+    eval_episodes: int
+
+    @property
+    def resumed(self) -> dict[str, Any]:
+        """The ``status.json`` fields that name the state resumed from (none for a new run)."""
+        if self.source is None:
+            return {}
+        return {"resumed_from": str(self.source), "resumed_from_timesteps": self.done}
+
+
+@dataclass
+class _Session:
+    """The state the steps after :func:`_resolve_run` share: the plan, the envs, the model, the history."""
+
+    plan: _RunPlan
+    seed: int
+    venv: Any  # the training VecEnv
+    eval_env: Any  # the EvalCallback's VecEnv
+    model: Any  # the PPO or SAC model
+    history: list[Any]  # the earlier sessions' entries of the run's ``config.yml``
+    started: float = field(default_factory=time.perf_counter)
+
+    def config_doc(self, steps: int, state: str = "running") -> dict[str, Any]:
+        """The run's ``config.yml`` at ``steps`` timesteps, with this session's history entry in ``state``."""
+        plan = self.plan
+        entry: dict[str, Any] = {
+            "timesteps": plan.total,
+            "seed": self.seed,
+            "wall_time_s": round(time.perf_counter() - self.started, 1),
+            "resumed": plan.source is not None,
+            "state": state,
+        }
+        if plan.source is not None:
+            entry["resumed_from"] = str(plan.source)
+            entry["resumed_from_timesteps"] = plan.done
+        return _resolved(
+            plan.cfg,
+            {
+                "seed": self.seed,
+                "total_timesteps": int(steps),
+                "history": [*self.history, entry],
+                "eval_freq": plan.eval_freq,
+                "eval_episodes": plan.eval_episodes,
+                "vec_env": plan.kind,
+            },
+        )
+
+
+def _resolve_run(
+    algo: str | None,
+    config: str | Path | None,
+    timesteps: int | None,
+    n_envs: int | None,
+    out: str | Path | None,
+    resume: str | Path | None,
+    eval_freq: int | None,
+    eval_episodes: int | None,
+    checkpoint_freq: int,
+    torch_threads: int,
+    vec_env: str | None,
+) -> _RunPlan:
+    """Step 1 of :func:`train`: the settings, the run resumed from, the config, the budget and the run folder.
+
+    Reads the run resumed from and the config, writes nothing.
+
+    Raises:
+        ConfigError: a bad setting, a run that cannot be resumed, or no budget left to train.
+    """
     import torch
-    from stable_baselines3.common.vec_env import unwrap_vec_normalize
 
     from . import runs
-    from .loading import ALGOS, load_model, load_normalization, read_run_config
 
-    for name, value, low in (
-        ("--eval-freq", DEFAULT_EVAL_FREQ if eval_freq is None else eval_freq, 1),
-        ("--eval-episodes", DEFAULT_EVAL_EPISODES if eval_episodes is None else eval_episodes, 1),
-        ("--checkpoint-freq", checkpoint_freq, 1),
-        ("--torch-threads", torch_threads, 1),
-    ):
-        if isinstance(value, bool) or not isinstance(value, int) or value < low:
-            raise ConfigError(f"{name} must be an integer >= {low}, got {value!r}")
+    _check_settings(eval_freq, eval_episodes, checkpoint_freq, torch_threads)
     torch.set_num_threads(int(torch_threads))
-    source: Path | None = None
-    previous: dict[str, Any] = {}
-    if resume is not None:
-        resume = Path(resume)
-        if not resume.is_dir():
-            raise ConfigError(f"--resume {resume}: no such run folder")
-        source = runs.resume_source(resume)
-        if source is None:
-            raise ConfigError(
-                f"--resume {resume}: neither a model.zip with its config.yml nor a checkpoint to resume from"
-            )
-        previous = read_run_config(source)
-        trained_with = previous.get("algo")
-        if trained_with not in ALGOS:
-            raise ConfigError(
-                f"--resume {resume}: {source / 'config.yml'}: algo is {short(trained_with)}, not ppo or sac"
-            )
-        if algo is None:
-            algo = trained_with
-        elif trained_with != algo:
-            raise ConfigError(
-                f"--resume {resume}: --algo {algo!r} conflicts with the run, which was trained with {trained_with!r} "
-                f"({source / 'config.yml'}); omit --algo to resume it with {trained_with!r}"
-            )
-        if config is None and not isinstance(previous.get("config_file"), str):
-            raise ConfigError(
-                f"--resume {resume}: {source / 'config.yml'} names no config_file (a string); give --config"
-            )
-        config = config or previous["config_file"]
+    resume = Path(resume) if resume is not None else None
+    source, previous, algo, config = _resume_source(resume, algo, config)
     # the evaluation settings come back from the run, so its history stays one series
     eval_freq = _setting(eval_freq, previous, "eval_freq", DEFAULT_EVAL_FREQ)
     eval_episodes = _setting(eval_episodes, previous, "eval_episodes", DEFAULT_EVAL_EPISODES)
@@ -300,6 +365,64 @@ def train(
         total = int(timesteps)
     else:
         total = runs.run_budget(previous) or cfg.n_timesteps
+    _check_budget(total, done, timesteps, source, resume)
+    kind = resolve_vec_env(vec_env, cfg)
+    run = Path(out) if out is not None else (resume or Path("runs") / f"{algo}-{time.strftime('%Y%m%d-%H%M%S')}")
+    if run.exists() and not run.is_dir():
+        raise ConfigError(f"--out {run}: exists and is not a folder")
+    return _RunPlan(algo, cls, cfg, run, resume, source, previous, kind, total, done, eval_freq, eval_episodes)
+
+
+def _check_settings(eval_freq: int | None, eval_episodes: int | None, checkpoint_freq: int, torch_threads: int) -> None:
+    """The frequencies and thread count of :func:`train` are integers >= 1 (None: the default)."""
+    for name, value, low in (
+        ("--eval-freq", DEFAULT_EVAL_FREQ if eval_freq is None else eval_freq, 1),
+        ("--eval-episodes", DEFAULT_EVAL_EPISODES if eval_episodes is None else eval_episodes, 1),
+        ("--checkpoint-freq", checkpoint_freq, 1),
+        ("--torch-threads", torch_threads, 1),
+    ):
+        if isinstance(value, bool) or not isinstance(value, int) or value < low:
+            raise ConfigError(f"{name} must be an integer >= {low}, got {value!r}")
+
+
+def _resume_source(
+    resume: Path | None, algo: str | None, config: str | Path | None
+) -> tuple[Path | None, dict[str, Any], str | None, str | Path | None]:
+    """The folder ``resume`` continues from, its ``config.yml``, and ``algo`` and ``config`` filled in from it.
+
+    Without ``resume``: no folder, an empty config and ``algo`` and ``config`` as given.
+
+    Raises:
+        ConfigError: no such folder, nothing to resume in it, or an ``algo`` or config it contradicts.
+    """
+    if resume is None:
+        return None, {}, algo, config
+    from . import runs
+    from .loading import ALGOS, read_run_config
+
+    if not resume.is_dir():
+        raise ConfigError(f"--resume {resume}: no such run folder")
+    source = runs.resume_source(resume)
+    if source is None:
+        raise ConfigError(f"--resume {resume}: neither a model.zip with its config.yml nor a checkpoint to resume from")
+    previous = read_run_config(source)
+    trained_with = previous.get("algo")
+    if trained_with not in ALGOS:
+        raise ConfigError(f"--resume {resume}: {source / 'config.yml'}: algo is {short(trained_with)}, not ppo or sac")
+    if algo is None:
+        algo = trained_with
+    elif trained_with != algo:
+        raise ConfigError(
+            f"--resume {resume}: --algo {algo!r} conflicts with the run, which was trained with {trained_with!r} "
+            f"({source / 'config.yml'}); omit --algo to resume it with {trained_with!r}"
+        )
+    if config is None and not isinstance(previous.get("config_file"), str):
+        raise ConfigError(f"--resume {resume}: {source / 'config.yml'} names no config_file (a string); give --config")
+    return source, previous, algo, config or previous["config_file"]
+
+
+def _check_budget(total: int, done: int, timesteps: int | None, source: Path | None, resume: Path | None) -> None:
+    """A run's ``total`` timesteps are >= 1 and, when resuming, above the ``done`` of the state resumed from."""
     if total < 1:
         raise ConfigError(f"--timesteps must be >= 1, got {total}")
     if source is not None and total <= done:
@@ -311,147 +434,180 @@ def train(
         raise ConfigError(
             f"--resume {resume}: {given}; pass --timesteps N, a new total above {done}, to train it further"
         )
-    kind = resolve_vec_env(vec_env, cfg)
-    run = Path(out) if out is not None else (resume or Path("runs") / f"{algo}-{time.strftime('%Y%m%d-%H%M%S')}")
-    if run.exists() and not run.is_dir():
-        raise ConfigError(f"--out {run}: exists and is not a folder")
-    with runs.RunLock(run):  # one writer per run folder, until this function returns or the process dies
-        if resume is None and runs.looks_like_run(run):
-            if not force:
-                raise ConfigError(
-                    f"--out {run}: already holds a run or results; pass --resume {run} to continue it or --force to replace it"
-                )
-            runs.clear_run(run)
-        run.mkdir(parents=True, exist_ok=True)
 
-        venv = build_vec_env(cfg, cfg.n_envs, seed, kind, num_threads)
-        if kind == "native":
-            eval_env = build_vec_env(
-                cfg, max(1, min(NATIVE_EVAL_ENVS, eval_episodes)), seed + 10_000, "native", num_threads, evaluation=True
-            )
-        else:
-            eval_env = build_vec_env(cfg, 1, seed + 10_000, "dummy", evaluation=True)
-        normalizer = unwrap_vec_normalize(venv)
-        if normalizer is not None and source is not None:
-            dim = int(np.prod(normalizer.observation_space.shape or (1,)))
-            stats = load_normalization(source, dim, trust_pickle=trust_pickle, required=True)
-            assert stats is not None
-            stats.apply_to(normalizer)
-        if source is not None:
-            env_cfg = EnvConfig(**cfg.env_kwargs)
-            model = load_model(
-                algo,
-                source,
-                env_cfg,
-                trust_pickle=trust_pickle,
-                env=venv,
-                device="cpu",
-                tensorboard_log=str(run / "tb"),
-                observation_space=venv.observation_space,
-            )
-            if "learning_rate" in cfg.algo_kwargs:  # restore the config's schedules
-                model.learning_rate = cfg.algo_kwargs["learning_rate"]
-            if "clip_range" in cfg.algo_kwargs:  # PPO calls it as a schedule: a float needs wrapping
-                from stable_baselines3.common.utils import FloatSchedule
 
-                model.clip_range = FloatSchedule(cfg.algo_kwargs["clip_range"])
-            if hasattr(model, "_setup_lr_schedule"):
-                model._setup_lr_schedule()
-            if save_replay_buffer:
-                runs.load_replay_buffer(source / "replay_buffer.npz", model)
-            if source != run and (source / "evaluations.npz").is_file():
-                shutil.copy2(source / "evaluations.npz", run / "evaluations.npz")
-        else:
-            model = cls(
-                cfg.policy,
-                venv,
-                seed=seed,
-                device="cpu",
-                verbose=verbose,
-                tensorboard_log=str(run / "tb"),
-                policy_kwargs=cfg.policy_kwargs or None,
-                **cfg.algo_kwargs,
-            )
-        history = list(previous.get("history", []))
-        started = time.perf_counter()
+def _prepare_folder(plan: _RunPlan, force: bool) -> None:
+    """Step 1, under the run's lock: the run folder, emptied of another run only with ``force``."""
+    from . import runs
 
-        def config_doc(steps: int, state: str = "running") -> dict[str, Any]:
-            entry = {
-                "timesteps": total,
-                "seed": seed,
-                "wall_time_s": round(time.perf_counter() - started, 1),
-                "resumed": source is not None,
-                "state": state,
-            }
-            if source is not None:
-                entry["resumed_from"] = str(source)
-                entry["resumed_from_timesteps"] = done
-            return _resolved(
-                cfg,
-                {
-                    "seed": seed,
-                    "total_timesteps": int(steps),
-                    "history": [*history, entry],
-                    "eval_freq": eval_freq,
-                    "eval_episodes": eval_episodes,
-                    "vec_env": kind,
-                },
+    run = plan.run
+    if plan.resume is None and runs.looks_like_run(run):
+        if not force:
+            raise ConfigError(
+                f"--out {run}: already holds a run or results; pass --resume {run} to continue it or --force to replace it"
             )
+        runs.clear_run(run)
+    run.mkdir(parents=True, exist_ok=True)
 
-        stopper = runs.StopOnSignal()
-        callbacks = [
-            runs.EvalHistory(
-                eval_env,
-                run,
-                config_doc=config_doc,
-                best_model_save_path=str(run / "best"),
-                eval_freq=max(eval_freq // cfg.n_envs, 1),
-                n_eval_episodes=eval_episodes,
-                deterministic=True,
-                verbose=0,
-            ),
-            runs.RunCheckpoint(run, max(checkpoint_freq // cfg.n_envs, 1), config_doc, save_replay_buffer),
-            *extra_callbacks,
-            stopper,
-        ]
-        resumed = {"resumed_from": str(source), "resumed_from_timesteps": done} if source is not None else {}
-        runs.write_status(run, "running", **resumed)
-        if source is not None:  # a kill after this never goes back further than the state resumed from
-            kept = run / "checkpoints" / str(int(model.num_timesteps))
-            if not (kept.is_dir() and runs.checkpoint_complete(kept)):
-                runs.save_checkpoint(run, model, config_doc(model.num_timesteps), save_replay_buffer)
-        # a resumed model counts on from its steps: learn() trains this many more, up to the run's total
-        to_train = total - int(model.num_timesteps) if source is not None else total
-        try:
-            with runs.stop_on_signals(stopper):
-                model.learn(
-                    total_timesteps=max(to_train, 1),
-                    callback=callbacks,
-                    progress_bar=progress_bar,
-                    reset_num_timesteps=source is None,
-                    tb_log_name=algo,
-                )
-        except KeyboardInterrupt:
-            runs.write_status(run, "failed", error="aborted by a second signal before the state was saved")
+
+def _build_envs(plan: _RunPlan, seed: int, num_threads: int | None, trust_pickle: bool) -> tuple[Any, Any]:
+    """Step 2 of :func:`train`: the training VecEnv and the EvalCallback's.
+
+    A resumed run's training env gets back the normalisation statistics of the state resumed from.
+    """
+    from stable_baselines3.common.vec_env import unwrap_vec_normalize
+
+    from .loading import load_normalization
+
+    cfg = plan.cfg
+    venv = build_vec_env(cfg, cfg.n_envs, seed, plan.kind, num_threads)
+    if plan.kind == "native":
+        n_eval = max(1, min(NATIVE_EVAL_ENVS, plan.eval_episodes))
+        eval_env = build_vec_env(cfg, n_eval, seed + 10_000, "native", num_threads, evaluation=True)
+    else:
+        eval_env = build_vec_env(cfg, 1, seed + 10_000, "dummy", evaluation=True)
+    normalizer = unwrap_vec_normalize(venv)
+    if normalizer is not None and plan.source is not None:
+        dim = int(np.prod(normalizer.observation_space.shape or (1,)))
+        stats = load_normalization(plan.source, dim, trust_pickle=trust_pickle, required=True)
+        assert stats is not None
+        stats.apply_to(normalizer)
+    return venv, eval_env
+
+
+def _build_model(
+    plan: _RunPlan, venv: Any, seed: int, verbose: int, trust_pickle: bool, save_replay_buffer: bool
+) -> Any:
+    """Step 2 of :func:`train`: a new model on ``venv``, or the one resumed from (:func:`_resume_model`)."""
+    if plan.source is not None:
+        return _resume_model(plan, plan.source, venv, trust_pickle, save_replay_buffer)
+    cfg = plan.cfg
+    return plan.cls(
+        cfg.policy,
+        venv,
+        seed=seed,
+        device="cpu",
+        verbose=verbose,
+        tensorboard_log=str(plan.run / "tb"),
+        policy_kwargs=cfg.policy_kwargs or None,
+        **cfg.algo_kwargs,
+    )
+
+
+def _resume_model(plan: _RunPlan, source: Path, venv: Any, trust_pickle: bool, save_replay_buffer: bool) -> Any:
+    """The model of ``source`` on ``venv``, with the config's schedules, its replay buffer and its evaluations."""
+    from . import runs
+    from .loading import load_model
+
+    cfg, run = plan.cfg, plan.run
+    model = load_model(
+        plan.algo,
+        source,
+        EnvConfig(**cfg.env_kwargs),
+        trust_pickle=trust_pickle,
+        env=venv,
+        device="cpu",
+        tensorboard_log=str(run / "tb"),
+        observation_space=venv.observation_space,
+    )
+    if "learning_rate" in cfg.algo_kwargs:  # restore the config's schedules
+        model.learning_rate = cfg.algo_kwargs["learning_rate"]
+    if "clip_range" in cfg.algo_kwargs:  # PPO calls it as a schedule: a float needs wrapping
+        from stable_baselines3.common.utils import FloatSchedule
+
+        model.clip_range = FloatSchedule(cfg.algo_kwargs["clip_range"])
+    if hasattr(model, "_setup_lr_schedule"):
+        model._setup_lr_schedule()
+    if save_replay_buffer:
+        runs.load_replay_buffer(source / "replay_buffer.npz", model)
+    if source != run and (source / "evaluations.npz").is_file():
+        shutil.copy2(source / "evaluations.npz", run / "evaluations.npz")
+    return model
+
+
+def _build_callbacks(
+    session: _Session, checkpoint_freq: int, save_replay_buffer: bool, extra_callbacks: Sequence[Any]
+) -> tuple[Any, list[Any]]:
+    """Step 3 of :func:`train`: the signal stopper and the callbacks in their order.
+
+    Evaluation, checkpoints, then ``extra_callbacks`` (which so see both of a step), and the
+    stopper last.
+    """
+    from . import runs
+
+    plan = session.plan
+    run, n_envs = plan.run, plan.cfg.n_envs
+    stopper = runs.StopOnSignal()
+    callbacks = [
+        runs.EvalHistory(
+            session.eval_env,
+            run,
+            config_doc=session.config_doc,
+            best_model_save_path=str(run / "best"),
+            eval_freq=max(plan.eval_freq // n_envs, 1),
+            n_eval_episodes=plan.eval_episodes,
+            deterministic=True,
+            verbose=0,
+        ),
+        runs.RunCheckpoint(run, max(checkpoint_freq // n_envs, 1), session.config_doc, save_replay_buffer),
+        *extra_callbacks,
+        stopper,
+    ]
+    return stopper, callbacks
+
+
+def _learn(session: _Session, callbacks: list[Any], stopper: Any, progress_bar: bool, save_replay_buffer: bool) -> None:
+    """Step 4 of :func:`train`: mark the run running and train up to its total.
+
+    A resumed run first keeps the state resumed from as a checkpoint. An exception marks the run
+    failed and propagates, unless a signal caused it.
+    """
+    from . import runs
+
+    plan, model = session.plan, session.model
+    runs.write_status(plan.run, "running", **plan.resumed)
+    if plan.source is not None:  # a kill after this never goes back further than the state resumed from
+        kept = plan.run / "checkpoints" / str(int(model.num_timesteps))
+        if not (kept.is_dir() and runs.checkpoint_complete(kept)):
+            runs.save_checkpoint(plan.run, model, session.config_doc(model.num_timesteps), save_replay_buffer)
+    # a resumed model counts on from its steps: learn() trains this many more, up to the run's total
+    to_train = plan.total - int(model.num_timesteps) if plan.source is not None else plan.total
+    try:
+        with runs.stop_on_signals(stopper):
+            model.learn(
+                total_timesteps=max(to_train, 1),
+                callback=callbacks,
+                progress_bar=progress_bar,
+                reset_num_timesteps=plan.source is None,
+                tb_log_name=plan.algo,
+            )
+    except KeyboardInterrupt:
+        runs.write_status(plan.run, "failed", error="aborted by a second signal before the state was saved")
+        raise
+    except Exception as exc:
+        if stopper.signal is None:
+            runs.write_status(plan.run, "failed", error=runs.failure_text(exc))
             raise
-        except Exception as exc:
-            if stopper.signal is None:
-                runs.write_status(run, "failed", error=runs.failure_text(exc))
-                raise
-            # a signal also stops subprocess workers: their pipes break; the model itself is intact
-        state = "interrupted" if stopper.signal is not None else "completed"
-        runs.save_state(run, model, config_doc(model.num_timesteps, state), save_replay_buffer)
-        runs.write_status(run, state, timesteps=int(model.num_timesteps), **resumed)
-        for env in (venv, eval_env):
-            try:
-                env.close()
-            except (EOFError, BrokenPipeError, ConnectionError):
-                pass
-        if (run / "evaluations.npz").is_file():
-            from .plots import training_curves
+        # a signal also stops subprocess workers: their pipes break; the model itself is intact
 
-            training_curves({algo.upper(): run / "evaluations.npz"}, run / "training_curves.png")
-        return run
+
+def _finalise(session: _Session, stopper: Any, save_replay_buffer: bool) -> None:
+    """Step 5 of :func:`train`: save the state (model, statistics, config, checksums), the status, the curves."""
+    from . import runs
+
+    plan, model = session.plan, session.model
+    state = "interrupted" if stopper.signal is not None else "completed"
+    runs.save_state(plan.run, model, session.config_doc(model.num_timesteps, state), save_replay_buffer)
+    runs.write_status(plan.run, state, timesteps=int(model.num_timesteps), **plan.resumed)
+    for env in (session.venv, session.eval_env):
+        try:
+            env.close()
+        except (EOFError, BrokenPipeError, ConnectionError):
+            pass
+    if (plan.run / "evaluations.npz").is_file():
+        from .plots import training_curves
+
+        training_curves({plan.algo.upper(): plan.run / "evaluations.npz"}, plan.run / "training_curves.png")
 
 
 #: Evaluation settings of a new run (a resumed run keeps its own).
