@@ -457,6 +457,51 @@ def train_config_from_data(data: Any, path: Path, algo: str) -> TrainConfig:
     Raises:
         ConfigError: naming the file and the offending key.
     """
+    hp = _hyperparameters(data, path)
+    _check_hyperparameter_keys(hp, path, algo)
+    n_envs = _positive_int(hp, path, "n_envs", 1)
+    check_n_envs(n_envs, f"{path}: key 'n_envs'")
+    n_timesteps = _positive_int(hp, path, "n_timesteps")
+    policy = hp["policy"]
+    if policy not in ("MlpPolicy",):
+        raise ConfigError(f"{path}: key 'policy' must be 'MlpPolicy' for this vector observation, got {short(policy)}")
+    normalize = _normalize_option(hp, path)
+    policy_kwargs = _policy_kwargs_option(hp, path, algo)
+    env_kwargs = hp.get("env_kwargs", {}) or {}
+    if not isinstance(env_kwargs, dict):
+        raise ConfigError(f"{path}: key 'env_kwargs' must be a mapping, got {short(env_kwargs)}")
+    check_env_kwargs(path, "env_kwargs", env_kwargs)
+    env_wrapper = resolve_wrappers(hp.get("env_wrapper"), path, "env_wrapper")
+    vec_env_wrapper = resolve_wrappers(hp.get("vec_env_wrapper"), path, "vec_env_wrapper")
+    frame_stack = _frame_stack_option(hp, path)
+    if algo == "ppo":
+        rollout = int(hp.get("n_steps", 2048)) * n_envs
+        if rollout < 2 or int(hp.get("batch_size", 64)) > rollout:
+            raise ConfigError(
+                f"{path}: key 'batch_size' must be at most n_steps * n_envs = {rollout} (and n_steps * n_envs >= 2), "
+                f"got {hp.get('batch_size', 64)!r}"
+            )
+    cfg = TrainConfig(
+        path=path,
+        algo=algo,
+        n_envs=n_envs,
+        n_timesteps=n_timesteps,
+        policy=policy,
+        normalize=normalize,
+        policy_kwargs=policy_kwargs,
+        env_kwargs=env_kwargs,
+        algo_kwargs=_algo_kwargs(hp, path),
+        raw=hp,
+        env_wrapper=env_wrapper,
+        vec_env_wrapper=vec_env_wrapper,
+        frame_stack=frame_stack,
+    )
+    check_buffer_size(cfg)
+    return cfg
+
+
+def _hyperparameters(data: Any, path: Path) -> dict[str, Any]:
+    """The hyperparameter mapping under the one top-level key, the env id, of a zoo file."""
     if not isinstance(data, dict) or ENV_ID not in data:
         raise ConfigError(f"{path}: expected a top-level key {ENV_ID!r} (RL Zoo format)")
     extra_top = sorted(set(data) - {ENV_ID})
@@ -465,6 +510,12 @@ def train_config_from_data(data: Any, path: Path, algo: str) -> TrainConfig:
     hp = data[ENV_ID]
     if not isinstance(hp, dict):
         raise ConfigError(f"{path}: key {ENV_ID!r} must hold a mapping of hyperparameters")
+    return hp
+
+
+def _check_hyperparameter_keys(hp: dict[str, Any], path: Path, algo: str) -> None:
+    """Each key of ``hp`` is a supported zoo key or a supported argument of ``algo``, with a valid
+    value; ``n_timesteps`` and ``policy`` are there."""
     cls = algo_class(algo)
     ctor = set(inspect.signature(cls.__init__).parameters) - {"self", "policy", "env"}
     rules = HYPERPARAMETERS[algo]
@@ -491,40 +542,43 @@ def train_config_from_data(data: Any, path: Path, algo: str) -> TrainConfig:
         if key not in hp:
             raise ConfigError(f"{path}: missing required key {key!r}")
 
-    def as_int(key: str, default: int | None = None) -> int:
-        value = hp.get(key, default)
-        if (
-            isinstance(value, bool)
-            or not isinstance(value, int | float)
-            or not math.isfinite(value)
-            or value != int(value)
-            or value < 1
-        ):
-            raise ConfigError(f"{path}: key {key!r} must be a positive integer, got {short(value)}")
-        return int(value)
 
-    n_envs = as_int("n_envs", 1)
-    check_n_envs(n_envs, f"{path}: key 'n_envs'")
-    n_timesteps = as_int("n_timesteps")
-    policy = hp["policy"]
-    if policy not in ("MlpPolicy",):
-        raise ConfigError(f"{path}: key 'policy' must be 'MlpPolicy' for this vector observation, got {short(policy)}")
+def _positive_int(hp: dict[str, Any], path: Path, key: str, default: int | None = None) -> int:
+    """``hp[key]`` (or ``default``) as an int: a positive whole number, such as 64 or 1e6."""
+    value = hp.get(key, default)
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, int | float)
+        or not math.isfinite(value)
+        or value != int(value)
+        or value < 1
+    ):
+        raise ConfigError(f"{path}: key {key!r} must be a positive integer, got {short(value)}")
+    return int(value)
+
+
+def _normalize_option(hp: dict[str, Any], path: Path) -> dict[str, Any] | None:
+    """The ``VecNormalize`` options of ``normalize`` (true: observations and rewards), or None."""
     normalize = hp.get("normalize", False)
     if isinstance(normalize, str):
         normalize = parse_literal(normalize, path, "normalize")
     if normalize is True:
-        normalize = {"norm_obs": True, "norm_reward": True}
-    elif normalize is False or normalize is None:
-        normalize = None
-    elif not isinstance(normalize, dict):
+        return {"norm_obs": True, "norm_reward": True}
+    if normalize is False or normalize is None:
+        return None
+    if not isinstance(normalize, dict):
         raise ConfigError(
             f"{path}: key 'normalize' must be true/false or a dict of VecNormalize options, got {short(normalize)}"
         )
-    else:
-        try:
-            check_mapping("normalize.", normalize, NORMALIZE)
-        except ValueError as exc:
-            raise ConfigError(f"{path}: {exc}") from None
+    try:
+        check_mapping("normalize.", normalize, NORMALIZE)
+    except ValueError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
+    return normalize
+
+
+def _policy_kwargs_option(hp: dict[str, Any], path: Path, algo: str) -> dict[str, Any]:
+    """The checked ``policy_kwargs`` of ``hp`` (a dict, or a zoo-style string of one)."""
     policy_kwargs = hp.get("policy_kwargs", {})
     if isinstance(policy_kwargs, str):
         policy_kwargs = parse_literal(policy_kwargs, path, "policy_kwargs")
@@ -534,49 +588,30 @@ def train_config_from_data(data: Any, path: Path, algo: str) -> TrainConfig:
         _check_policy_kwargs(algo, policy_kwargs)
     except ValueError as exc:
         raise ConfigError(f"{path}: {exc}") from None
-    env_kwargs = hp.get("env_kwargs", {}) or {}
-    if not isinstance(env_kwargs, dict):
-        raise ConfigError(f"{path}: key 'env_kwargs' must be a mapping, got {short(env_kwargs)}")
-    check_env_kwargs(path, "env_kwargs", env_kwargs)
-    env_wrapper = resolve_wrappers(hp.get("env_wrapper"), path, "env_wrapper")
-    vec_env_wrapper = resolve_wrappers(hp.get("vec_env_wrapper"), path, "vec_env_wrapper")
+    return policy_kwargs
+
+
+def _frame_stack_option(hp: dict[str, Any], path: Path) -> int | None:
+    """The checked ``frame_stack`` of ``hp`` as an int, or None without one."""
     frame_stack = hp.get("frame_stack")
-    if frame_stack is not None:
-        try:
-            check_value("frame_stack", frame_stack, FRAME_STACK)
-        except ValueError as exc:
-            raise ConfigError(f"{path}: {exc}") from None
-        frame_stack = int(frame_stack)
-    if algo == "ppo":
-        rollout = int(hp.get("n_steps", 2048)) * n_envs
-        if rollout < 2 or int(hp.get("batch_size", 64)) > rollout:
-            raise ConfigError(
-                f"{path}: key 'batch_size' must be at most n_steps * n_envs = {rollout} (and n_steps * n_envs >= 2), "
-                f"got {hp.get('batch_size', 64)!r}"
-            )
+    if frame_stack is None:
+        return None
+    try:
+        check_value("frame_stack", frame_stack, FRAME_STACK)
+    except ValueError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
+    return int(frame_stack)
+
+
+def _algo_kwargs(hp: dict[str, Any], path: Path) -> dict[str, Any]:
+    """The algorithm's constructor arguments of ``hp``: schedules parsed, ``train_freq`` a tuple as SB3 wants."""
     algo_kwargs = {k: v for k, v in hp.items() if k not in ZOO_KEYS}
     for key in ("learning_rate", "clip_range"):
         if key in algo_kwargs:
             algo_kwargs[key] = parse_schedule(algo_kwargs[key], path, key)
     if "train_freq" in algo_kwargs and isinstance(algo_kwargs["train_freq"], list):
         algo_kwargs["train_freq"] = tuple(algo_kwargs["train_freq"])
-    cfg = TrainConfig(
-        path=path,
-        algo=algo,
-        n_envs=n_envs,
-        n_timesteps=n_timesteps,
-        policy=policy,
-        normalize=normalize,
-        policy_kwargs=policy_kwargs,
-        env_kwargs=env_kwargs,
-        algo_kwargs=algo_kwargs,
-        raw=hp,
-        env_wrapper=env_wrapper,
-        vec_env_wrapper=vec_env_wrapper,
-        frame_stack=frame_stack,
-    )
-    check_buffer_size(cfg)
-    return cfg
+    return algo_kwargs
 
 
 #: Largest buffer a training config may make Stable-Baselines3 allocate when the model is built
