@@ -311,15 +311,7 @@ def load_sweep_config(path: str | Path) -> SweepConfig:
     name = doc.get("name", "sweep")
     if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9._-]{1,64}", name):
         raise _err(path, "name", f"must be 1-64 letters, digits, '.', '_' or '-', got {name!r}")
-    seeds_doc = doc.get("seeds", 1)
-    if isinstance(seeds_doc, list):
-        if not seeds_doc:
-            raise _err(path, "seeds", "must be a positive integer or a non-empty list of seeds")
-        seeds = [_int(path, "seeds", s, 0, 2**32 - 1) for s in seeds_doc]
-        if len(set(seeds)) != len(seeds):
-            raise _err(path, "seeds", f"must not repeat a seed, got {seeds_doc!r}")
-    else:
-        seeds = list(range(_int(path, "seeds", seeds_doc, 1, 10_000)))
+    seeds = _load_seeds(path, doc.get("seeds", 1))
     env_kwargs = _mapping(path, "env_kwargs", doc.get("env_kwargs"))
     check_env_kwargs(path, "env_kwargs", env_kwargs)
 
@@ -327,8 +319,48 @@ def load_sweep_config(path: str | Path) -> SweepConfig:
     if not algos_doc:
         raise _err(path, "algorithms", f"must name at least one of {list(ALGORITHMS)}")
     algorithms = {a: _load_algorithm(path, a, algos_doc[a], env_kwargs) for a in algos_doc}
+    env_space = _load_search_space(path, doc.get("search_space"), env_kwargs, algorithms)
+    for algo, spec in algorithms.items():
+        _check_grid_points(path, algo, spec, env_kwargs, env_space)
+    search_algorithm, num_samples, concurrent = _load_search(path, doc.get("search"), algorithms, env_space, seeds)
+    scheduler = _load_scheduler(path, doc.get("scheduler"), algorithms)
 
-    space = _mapping(path, "search_space", doc.get("search_space"), {"env_kwargs", "hyperparameters"})
+    resources = _mapping(path, "resources", doc.get("resources"), {"cpus_per_trial"})
+    cpus = _int(path, "resources.cpus_per_trial", resources.get("cpus_per_trial", 1), 1, 1024)
+    failure = _mapping(path, "failure", doc.get("failure"), {"max_failures"})
+    max_failures = _int(path, "failure.max_failures", failure.get("max_failures", 2), 0, 1000)
+
+    storage = doc.get("storage_path")
+    if storage is not None and (not isinstance(storage, str) or not storage):
+        raise _err(path, "storage_path", f"must be a folder or a URI such as s3://bucket/studies, got {storage!r}")
+    cfg = SweepConfig(str(path), name, seeds, algorithms, dict(env_kwargs), env_space, storage_path=storage)
+    cfg.search_algorithm, cfg.num_samples, cfg.max_concurrent_trials = search_algorithm, num_samples, concurrent
+    cfg.scheduler, cfg.cpus_per_trial, cfg.max_failures = scheduler, cpus, max_failures
+    _load_evaluation(path, doc.get("evaluation"), cfg)
+    return cfg
+
+
+def _load_seeds(path: Path, seeds_doc: Any) -> list[int]:
+    """The ``seeds``: a count ``N`` (seeds ``0 .. N - 1``) or a list of distinct seeds."""
+    if isinstance(seeds_doc, list):
+        if not seeds_doc:
+            raise _err(path, "seeds", "must be a positive integer or a non-empty list of seeds")
+        seeds = [_int(path, "seeds", s, 0, 2**32 - 1) for s in seeds_doc]
+        if len(set(seeds)) != len(seeds):
+            raise _err(path, "seeds", f"must not repeat a seed, got {seeds_doc!r}")
+        return seeds
+    return list(range(_int(path, "seeds", seeds_doc, 1, 10_000)))
+
+
+def _load_search_space(
+    path: Path, doc: Any, env_kwargs: dict[str, Any], algorithms: dict[str, AlgorithmSpec]
+) -> dict[str, dict[str, Any]]:
+    """The ``search_space``: returns the env axes and fills in each algorithm's ``space``.
+
+    Every value an axis can take is checked as the trials would use it: an env axis with the
+    fixed ``env_kwargs``, a hyperparameter with the rules of its algorithm.
+    """
+    space = _mapping(path, "search_space", doc, {"env_kwargs", "hyperparameters"})
     env_space: dict[str, dict[str, Any]] = {}
     for key, spec in _mapping(path, "search_space.env_kwargs", space.get("env_kwargs")).items():
         where = f"search_space.env_kwargs.{key}"
@@ -352,11 +384,18 @@ def load_sweep_config(path: str | Path) -> SweepConfig:
                     f"search_space.hyperparameters.{algo}.{key}",
                     f"is also fixed in algorithms.{algo}.hyperparameters",
                 )
+    return env_space
 
-    for algo, spec in algorithms.items():
-        _check_grid_points(path, algo, spec, env_kwargs, env_space)
 
-    search = _mapping(path, "search", doc.get("search"), _SEARCH)
+def _load_search(
+    path: Path,
+    doc: Any,
+    algorithms: dict[str, AlgorithmSpec],
+    env_space: dict[str, dict[str, Any]],
+    seeds: list[int],
+) -> tuple[str, int, int | None]:
+    """The ``search`` (algorithm, samples, concurrent trials), checked against the space it searches."""
+    search = _mapping(path, "search", doc, _SEARCH)
     search_algorithm = search.get("algorithm", "grid")
     if search_algorithm not in SEARCH_ALGORITHMS:
         raise _err(path, "search.algorithm", f"must be one of {list(SEARCH_ALGORITHMS)}, got {search_algorithm!r}")
@@ -386,35 +425,24 @@ def load_sweep_config(path: str | Path) -> SweepConfig:
             )
         if not entries:
             raise _err(path, "search_space", "search.algorithm 'optuna' needs at least one distribution")
+    return search_algorithm, num_samples, concurrent
 
-    scheduler = doc.get("scheduler")
-    if scheduler is not None:
-        scheduler = dict(_mapping(path, "scheduler", scheduler, _SCHEDULER))
-        if scheduler.get("type") != "asha":
-            raise _err(
-                path, "scheduler.type", f"must be 'asha' (or set scheduler: null), got {scheduler.get('type')!r}"
-            )
-        shortest = min(a.timesteps for a in algorithms.values())
-        scheduler["grace_period"] = _int(
-            path, "scheduler.grace_period", scheduler.get("grace_period", shortest // 10 or 1), 1, shortest
-        )
-        scheduler["reduction_factor"] = _int(
-            path, "scheduler.reduction_factor", scheduler.get("reduction_factor", 3), 2, 100
-        )
 
-    resources = _mapping(path, "resources", doc.get("resources"), {"cpus_per_trial"})
-    cpus = _int(path, "resources.cpus_per_trial", resources.get("cpus_per_trial", 1), 1, 1024)
-    failure = _mapping(path, "failure", doc.get("failure"), {"max_failures"})
-    max_failures = _int(path, "failure.max_failures", failure.get("max_failures", 2), 0, 1000)
-
-    storage = doc.get("storage_path")
-    if storage is not None and (not isinstance(storage, str) or not storage):
-        raise _err(path, "storage_path", f"must be a folder or a URI such as s3://bucket/studies, got {storage!r}")
-    cfg = SweepConfig(str(path), name, seeds, algorithms, dict(env_kwargs), env_space, storage_path=storage)
-    cfg.search_algorithm, cfg.num_samples, cfg.max_concurrent_trials = search_algorithm, num_samples, concurrent
-    cfg.scheduler, cfg.cpus_per_trial, cfg.max_failures = scheduler, cpus, max_failures
-    _load_evaluation(path, doc.get("evaluation"), cfg)
-    return cfg
+def _load_scheduler(path: Path, doc: Any, algorithms: dict[str, AlgorithmSpec]) -> dict[str, Any] | None:
+    """The ASHA ``scheduler`` with its defaults filled in, or None (``scheduler: null`` or none given)."""
+    if doc is None:
+        return None
+    scheduler = dict(_mapping(path, "scheduler", doc, _SCHEDULER))
+    if scheduler.get("type") != "asha":
+        raise _err(path, "scheduler.type", f"must be 'asha' (or set scheduler: null), got {scheduler.get('type')!r}")
+    shortest = min(a.timesteps for a in algorithms.values())
+    scheduler["grace_period"] = _int(
+        path, "scheduler.grace_period", scheduler.get("grace_period", shortest // 10 or 1), 1, shortest
+    )
+    scheduler["reduction_factor"] = _int(
+        path, "scheduler.reduction_factor", scheduler.get("reduction_factor", 3), 2, 100
+    )
+    return scheduler
 
 
 def _load_evaluation(path: Path, doc: Any, cfg: SweepConfig) -> None:
