@@ -359,6 +359,40 @@ def write_report(
     poi = improvement(configs, base, seed, curve_reps)
     out = study / "report"
     out.mkdir(exist_ok=True)
+    _write_tables(out, configs, rows, poi)
+    _plots(configs, out, seed, curve_reps)
+
+    spec = json.loads((study / "study.json").read_text())
+    unfinished = len(records) - sum(len(c.trials) for c in configs)
+    lines = [
+        f"# Study {study.name}",
+        "",
+        f"Held-out success rate [%] on {spec['scenarios']} scenarios (evaluation seed {spec['eval_seed']}), "
+        f"over the seeds of each configuration: mean and interquartile mean (IQM) with 95 % stratified "
+        f"bootstrap confidence intervals (rliable, percentile method, {reps} resamples, seed {seed}). "
+        f"Trials without a held-out result (stopped early, failed, unfinished): {unfinished}.",
+        "",
+        *_report_tables(rows, base, poi, curve_reps),
+        "",
+        "![learning curves](learning_curves.png)",
+        "",
+        "![performance profiles](performance_profiles.png)",
+        "",
+        "Per trial: trials.csv (held-out success, wall and CPU time over all attempts); per configuration: "
+        "configurations.csv; P(X > Y): improvement.csv.",
+        "",
+    ]
+    (out / "report.md").write_text("\n".join(lines))
+    return out
+
+
+def _write_tables(
+    out: Path,
+    configs: Sequence[Configuration],
+    rows: Sequence[Mapping[str, Any]],
+    poi: Sequence[Mapping[str, Any]],
+) -> None:
+    """The report's CSV files: one row per configuration, per P(X > Y) pair and per trial."""
     _write_csv(out / "configurations.csv", rows, list(rows[0]))
     _write_csv(out / "improvement.csv", poi, ["x", "y", "probability", "ci_low", "ci_high"])
     trial_rows = [
@@ -374,18 +408,16 @@ def write_report(
         for t, s, h, w, u in zip(c.trials, c.seeds, c.heldout, c.wall_time_s, c.cpu_time_s)
     ]
     _write_csv(out / "trials.csv", trial_rows, list(trial_rows[0]))
-    _plots(configs, out, seed, curve_reps)
 
-    spec = json.loads((study / "study.json").read_text())
-    unfinished = len(records) - sum(len(c.trials) for c in configs)
+
+def _report_tables(
+    rows: Sequence[Mapping[str, Any]],
+    base: Mapping[str, Mapping[str, float]],
+    poi: Sequence[Mapping[str, Any]],
+    curve_reps: int,
+) -> list[str]:
+    """The Markdown tables of ``report.md``: the configurations, the baselines and P(X > Y) (when any)."""
     lines = [
-        f"# Study {study.name}",
-        "",
-        f"Held-out success rate [%] on {spec['scenarios']} scenarios (evaluation seed {spec['eval_seed']}), "
-        f"over the seeds of each configuration: mean and interquartile mean (IQM) with 95 % stratified "
-        f"bootstrap confidence intervals (rliable, percentile method, {reps} resamples, seed {seed}). "
-        f"Trials without a held-out result (stopped early, failed, unfinished): {unfinished}.",
-        "",
         "| configuration | seeds | mean [95 % CI] | IQM [95 % CI] | min - max | wall time / trial [s] | CPU time / trial [s] |",
         "|---|---|---|---|---|---|---|",
     ]
@@ -411,18 +443,7 @@ def write_report(
         lines += [
             f"| {p['x']} | {p['y']} | {p['probability']:.2f} [{p['ci_low']:.2f}, {p['ci_high']:.2f}] |" for p in poi
         ]
-    lines += [
-        "",
-        "![learning curves](learning_curves.png)",
-        "",
-        "![performance profiles](performance_profiles.png)",
-        "",
-        "Per trial: trials.csv (held-out success, wall and CPU time over all attempts); per configuration: "
-        "configurations.csv; P(X > Y): improvement.csv.",
-        "",
-    ]
-    (out / "report.md").write_text("\n".join(lines))
-    return out
+    return lines
 
 
 def main(argv: Sequence[str] | None = None) -> int:
