@@ -211,52 +211,12 @@ def success_vs_soil_figure(
     within a bin and differ in marker and line style, so equal values stay visible.
     """
     plt = pyplot()
-    from matplotlib.ticker import MaxNLocator
 
     fig, axes = plt.subplots(2, 2, figsize=(12, 8.6), sharey=True)
-    names = list(successes)
-    width_frac = 0.6  # share of a bin over which the controllers are spread
     for ax, (attr, xlabel, transform) in zip(axes.ravel(), SWEPT, strict=True):
         raw = np.array([float(getattr(s, attr)) for s in scenarios])
         x = np.log10(np.maximum(raw, 1e-300)) if transform == "log10" else raw
-        lo, hi = float(x.min()), float(x.max())
-        if hi - lo < 1e-12:
-            lo, hi = lo - 0.5, hi + 0.5
-        edges = np.linspace(lo, hi, bins + 1)
-        centres = 0.5 * (edges[:-1] + edges[1:])
-        step = edges[1] - edges[0]
-        count = np.zeros(bins, dtype=int)
-        for j, name in enumerate(names):
-            ok = np.asarray(successes[name], dtype=bool)
-            count, rate, low, high = binned_success(x, ok, edges)
-            dodge = (j - (len(names) - 1) / 2) * width_frac * step / max(len(names), 1)
-            kw = style(j)
-            ax.errorbar(
-                centres + dodge,
-                100 * rate,
-                yerr=100 * np.vstack([rate - low, high - rate]),
-                capsize=2.5,
-                ms=6,
-                lw=1.2,
-                elinewidth=0.9,
-                label=pretty_label(name),
-                **kw,
-            )
-        for b in range(bins):
-            ax.text(
-                centres[b],
-                1.01,
-                f"N = {count[b]}",
-                transform=ax.get_xaxis_transform(),
-                ha="center",
-                va="bottom",
-                fontsize=8,
-                color="0.25",
-            )
-        for e in edges[1:-1]:
-            ax.axvline(e, color="0.75", lw=0.8, ls=":", zorder=0)
-        ax.set_xlim(edges[0], edges[-1])
-        ax.xaxis.set_major_locator(MaxNLocator(nbins=7, steps=[1, 2, 2.5, 5, 10]))
+        _soil_panel(ax, x, successes, bins)
         ax.set_xlabel(xlabel)
         ax.set_title(f"Success {PANEL_TITLES.get(attr, attr)} (dotted: bin edges)", fontsize=10, pad=16)
         ax.set_ylim(-2, 104)
@@ -276,6 +236,53 @@ def success_vs_soil_figure(
     fig.suptitle(title or f"Success rate against soil and drop height ({len(scenarios)} scenarios)", fontsize=12)
     fig.tight_layout(rect=(0, 0.09, 1, 0.98))
     return fig
+
+
+def _soil_panel(ax: Any, x: np.ndarray, successes: Mapping[str, Sequence[bool]], bins: int) -> None:
+    """One panel of :func:`success_vs_soil_figure`: each controller's success per bin of ``x``,
+    the count of scenarios per bin and the bin edges."""
+    from matplotlib.ticker import MaxNLocator
+
+    names = list(successes)
+    width_frac = 0.6  # share of a bin over which the controllers are spread
+    lo, hi = float(x.min()), float(x.max())
+    if hi - lo < 1e-12:
+        lo, hi = lo - 0.5, hi + 0.5
+    edges = np.linspace(lo, hi, bins + 1)
+    centres = 0.5 * (edges[:-1] + edges[1:])
+    step = edges[1] - edges[0]
+    count = np.zeros(bins, dtype=int)
+    for j, name in enumerate(names):
+        ok = np.asarray(successes[name], dtype=bool)
+        count, rate, low, high = binned_success(x, ok, edges)
+        dodge = (j - (len(names) - 1) / 2) * width_frac * step / max(len(names), 1)
+        kw = style(j)
+        ax.errorbar(
+            centres + dodge,
+            100 * rate,
+            yerr=100 * np.vstack([rate - low, high - rate]),
+            capsize=2.5,
+            ms=6,
+            lw=1.2,
+            elinewidth=0.9,
+            label=pretty_label(name),
+            **kw,
+        )
+    for b in range(bins):
+        ax.text(
+            centres[b],
+            1.01,
+            f"N = {count[b]}",
+            transform=ax.get_xaxis_transform(),
+            ha="center",
+            va="bottom",
+            fontsize=8,
+            color="0.25",
+        )
+    for e in edges[1:-1]:
+        ax.axvline(e, color="0.75", lw=0.8, ls=":", zorder=0)
+    ax.set_xlim(edges[0], edges[-1])
+    ax.xaxis.set_major_locator(MaxNLocator(nbins=7, steps=[1, 2, 2.5, 5, 10]))
 
 
 def _stage_runs(t: np.ndarray, stages: Sequence[str]) -> list[tuple[float, float, str]]:
@@ -343,7 +350,6 @@ def timeseries_figure(
     whose action is 0 throughout, such as the passive ones, is named in the first panel instead).
     """
     plt = pyplot()
-    from matplotlib.patches import Patch
 
     names = list(traces)
     pullout = dict(pullout or {})
@@ -361,43 +367,80 @@ def timeseries_figure(
     )
     ax_stage, ax_zs, ax_zus, ax_f, *ax_actions = axes
     action_axes = dict(zip(acting, ax_actions))
+    panels = (ax_stage, ax_zs, ax_zus, ax_f)
+    outcomes = [
+        _draw_controller(
+            panels, action_axes.get(name), row, len(names), name, traces[name], window[name], t_end, pullout
+        )
+        for row, name in enumerate(names)
+    ]
+    _label_stage_panel(ax_stage, names, outcomes)
+    _label_timeseries_panels(ax_zs, ax_zus, ax_f, ax_actions, idle, t_end)
+    fig.suptitle(
+        f"{title or 'Evaluation time series'}\n"
+        f"soil n = {scenario.n:.2f}, k1 = {scenario.k1:.3g} Pa, k2 = {scenario.k2:.3g} N/m$^3$; "
+        f"drop {scenario.drop_height:.2f} m; vertical lines: pull-out",
+        fontsize=10,
+    )
+    fig.tight_layout()
+    return fig
+
+
+def _draw_controller(
+    panels: tuple[Any, Any, Any, Any],
+    ax_u: Any,
+    row: int,
+    rows: int,
+    name: str,
+    tr: Mapping[str, Sequence[Any]],
+    window: np.ndarray,
+    t_end: float,
+    pullout: Mapping[str, float | None],
+) -> str:
+    """Draw controller ``name`` (row ``row`` of ``rows``) of :func:`timeseries_figure`; returns its outcome.
+
+    Its stage ribbon, its lines on the body, wheel and force ``panels``, its action on ``ax_u``
+    (None for a controller that does not act) and its pull-out marks.
+    """
+    ax_stage, ax_zs, ax_zus, ax_f = panels
+    t = np.asarray(tr["t"], dtype=float)
+    y0, y1 = (rows - 1 - row) / rows, (rows - row) / rows  # first controller on top
+    for a, b, stage in _stage_runs(t, tr["stage"]):
+        ax_stage.axvspan(a, b, ymin=y0 + 0.08 / rows, ymax=y1 - 0.08 / rows, color=STAGE_COLOURS[stage], lw=0)
+    kw = style(row)
+    every = max(1, int(np.sum(window)) // 12)  # about 12 markers in the window, staggered per controller
+    line = {
+        "color": kw["color"],
+        "ls": kw["ls"],
+        "marker": kw["marker"],
+        "ms": 4,
+        "markevery": (row % every, every),
+        "lw": 1.4,
+    }
+    ax_zs.plot(t, 1e3 * np.asarray(tr["z_s"], dtype=float), label=pretty_label(name), **line)
+    ax_zus.plot(t, 1e3 * np.asarray(tr["z_us"], dtype=float), **line)
+    ax_f.plot(t, np.asarray(tr["soil_force"], dtype=float), **line)
+    if ax_u is not None:
+        ax_u.step(t, np.asarray(tr["action"], dtype=float), where="post", **{**line, "marker": None})
+        ax_u.set_ylabel(pretty_label(name), rotation=0, ha="right", va="center", fontsize=8, color=kw["color"])
+    t_out = pullout.get(name)
+    yc = 0.5 * (y0 + y1)
+    if t_out is not None and math.isfinite(t_out):
+        ax_stage.plot([t_out], [yc], marker="*", ms=13, color="black", mec="white", zorder=5)
+        for ax in [ax_zs, ax_zus, ax_f, ax_u]:
+            if ax is not None:
+                ax.axvline(t_out, color=kw["color"], ls=kw["ls"], lw=0.9, alpha=0.8)
+        return f"pulled out {t_out:.2f} s"
+    if float(t[-1]) > t_end:
+        return f"{tr['stage'][-1]} until {t[-1]:.1f} s\n(no pull-out)"
+    return f"{tr['stage'][-1]} at {t[-1]:.2f} s (no pull-out)"
+
+
+def _label_stage_panel(ax_stage: Any, names: Sequence[str], outcomes: Sequence[str]) -> None:
+    """The stage panel's controller names (left), their ``outcomes`` (right), title and stage legend."""
+    from matplotlib.patches import Patch
+
     rows = len(names)
-    outcomes = []
-    for row, name in enumerate(names):
-        tr = traces[name]
-        t = np.asarray(tr["t"], dtype=float)
-        y0, y1 = (rows - 1 - row) / rows, (rows - row) / rows  # first controller on top
-        for a, b, stage in _stage_runs(t, tr["stage"]):
-            ax_stage.axvspan(a, b, ymin=y0 + 0.08 / rows, ymax=y1 - 0.08 / rows, color=STAGE_COLOURS[stage], lw=0)
-        kw = style(row)
-        every = max(1, int(np.sum(window[name])) // 12)  # about 12 markers in the window, staggered per controller
-        line = {
-            "color": kw["color"],
-            "ls": kw["ls"],
-            "marker": kw["marker"],
-            "ms": 4,
-            "markevery": (row % every, every),
-            "lw": 1.4,
-        }
-        ax_zs.plot(t, 1e3 * np.asarray(tr["z_s"], dtype=float), label=pretty_label(name), **line)
-        ax_zus.plot(t, 1e3 * np.asarray(tr["z_us"], dtype=float), **line)
-        ax_f.plot(t, np.asarray(tr["soil_force"], dtype=float), **line)
-        if name in action_axes:
-            ax_u = action_axes[name]
-            ax_u.step(t, np.asarray(tr["action"], dtype=float), where="post", **{**line, "marker": None})
-            ax_u.set_ylabel(pretty_label(name), rotation=0, ha="right", va="center", fontsize=8, color=kw["color"])
-        t_out = pullout.get(name)
-        yc = 0.5 * (y0 + y1)
-        if t_out is not None and math.isfinite(t_out):
-            ax_stage.plot([t_out], [yc], marker="*", ms=13, color="black", mec="white", zorder=5)
-            outcomes.append(f"pulled out {t_out:.2f} s")
-            for ax in [ax_zs, ax_zus, ax_f, action_axes.get(name)]:
-                if ax is not None:
-                    ax.axvline(t_out, color=kw["color"], ls=kw["ls"], lw=0.9, alpha=0.8)
-        elif float(t[-1]) > t_end:
-            outcomes.append(f"{tr['stage'][-1]} until {t[-1]:.1f} s\n(no pull-out)")
-        else:
-            outcomes.append(f"{tr['stage'][-1]} at {t[-1]:.2f} s (no pull-out)")
     ticks = [(rows - 0.5 - r) / rows for r in range(rows)]
     ax_stage.set_yticks(ticks, [pretty_label(n) for n in names], fontsize=8)
     ax_stage.set_ylim(0, 1)
@@ -416,6 +459,15 @@ def timeseries_figure(
         frameon=False,
         borderaxespad=0.2,
     )
+
+
+def _label_timeseries_panels(
+    ax_zs: Any, ax_zus: Any, ax_f: Any, ax_actions: Sequence[Any], idle: Sequence[str], t_end: float
+) -> None:
+    """Labels, limits and grids of the body, wheel, force and action panels; the controller legend.
+
+    The action panels' title names the ``idle`` controllers (action 0 throughout, no panel).
+    """
     ax_zs.set_ylabel("body $z_s$\ndown [mm]")
     ax_zus.set_ylabel("wheel depth $z_{us}$\ndown [mm]")
     ax_zus.axhline(0.0, color="0.3", lw=0.8)
@@ -438,11 +490,3 @@ def timeseries_figure(
     for ax in (ax_zs, ax_zus, ax_f):
         ax.grid(alpha=0.3)
     ax_zs.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0), title="controller", title_fontsize=8)
-    fig.suptitle(
-        f"{title or 'Evaluation time series'}\n"
-        f"soil n = {scenario.n:.2f}, k1 = {scenario.k1:.3g} Pa, k2 = {scenario.k2:.3g} N/m$^3$; "
-        f"drop {scenario.drop_height:.2f} m; vertical lines: pull-out",
-        fontsize=10,
-    )
-    fig.tight_layout()
-    return fig
