@@ -63,10 +63,10 @@ COMMANDS: dict[str, tuple[str, str, str, tuple[str, ...]]] = {
         ("yaml", "rliable", "matplotlib"),
     ),
     "identify": (
-        "agents.identify",
+        "rover_soil_env.identify.cli",
         "fit soil parameters to plate-sinkage tests, with uncertainty",
         "plot",
-        (),  # matplotlib only for the figures: agents.identify checks it unless --no-plots
+        (),  # matplotlib only for the figures: rover_soil_env.identify.cli checks it unless --no-plots
     ),
 }
 

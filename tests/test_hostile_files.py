@@ -435,7 +435,7 @@ def test_masses_whose_product_underflows_are_refused_by_name():
 
 
 def test_identify_refuses_a_huge_wheel_and_a_file_as_out_before_the_fit(tmp_path, capsys):
-    from agents.identify import main
+    from rover_soil_env.identify.cli import main
 
     plates = [str(p) for p in sorted(PLATES.glob("plate_*.csv"))]
     start = time.perf_counter()

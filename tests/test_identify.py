@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 
 import rover_soil_env
-from agents import identify as identify_cli
 from rover_soil_env import identify as idf
 from rover_soil_env.dynamics import RoverParameters, RoverSimulator
 from rover_soil_env.envs.config import resolve_soil
+from rover_soil_env.identify import cli as identify_cli
 from rover_soil_env.soil import SoilParameters, from_bekker, load_soil
 from rover_soil_env.terramechanics import clamped_wheel_force, pressure_sinkage
 

@@ -12,6 +12,10 @@ smallest cross-diameter error, ``soil_<model>.*`` for each) and, with ``--predic
 ``wheel_prediction.csv``/``.png``. The methods are documented in :mod:`rover_soil_env.identify`.
 Bad input exits with ``error: ...`` (naming the file and row) and status 2; so does a missing
 ``plot`` extra (matplotlib), except with ``--no-plots``, which never imports it.
+
+``rover-soil identify`` (:mod:`agents.cli`) runs :func:`main` under the error handling shared by
+all its subcommands (``--debug``, one line for an ``OSError``, 130 after Ctrl-C);
+``python -m rover_soil_env.identify`` runs it on its own.
 """
 
 from __future__ import annotations
@@ -22,15 +26,23 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from rover_soil_env.dynamics import RoverParameters
-from rover_soil_env.extras import MissingExtraError, bad_input, require
-from rover_soil_env.identify import MODELS, check_wheel_size, identify, read_plate_tests, write_outputs
+from ..dynamics import RoverParameters
+from ..extras import MissingExtraError, bad_input, command_parser, require
+from .models import MODELS
+from .pipeline import identify
+from .plates import read_plate_tests
+from .report import write_outputs
+from .wheel import check_wheel_size
+
+__all__ = ["PROG", "build_parser", "main"]
+
+#: The command's name in its help, version and messages.
+PROG = "rover-soil identify"
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .cli import command_parser
-
-    p = command_parser("identify", __doc__.split("\n\n")[0])
+    """The parser of ``rover-soil identify`` (help with defaults, ``--version``)."""
+    p = command_parser(PROG, __doc__.split("\n\n")[0])
     p.add_argument("csv", nargs="+", metavar="PLATE_CSV", help="plate test CSVs (sinkage_m, force_N)")
     p.add_argument(
         "--diameter",
@@ -84,11 +96,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``rover-soil identify`` on ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
     if not args.no_plots:
         try:  # before any work: the figures need the plot extra
-            require("matplotlib", "plot", "rover-soil identify (its figures; --no-plots skips them)")
+            require("matplotlib", "plot", f"{PROG} (its figures; --no-plots skips them)")
         except MissingExtraError as exc:
             return bad_input(str(exc))
     try:
@@ -132,7 +145,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             width=args.width,
             name=args.name,
             source=args.source,
-            command="rover-soil identify " + " ".join(shlex.quote(a) for a in argv),
+            command=f"{PROG} " + " ".join(shlex.quote(a) for a in argv),
             predict_at=args.predict_at,
             plots=not args.no_plots,
         )
@@ -142,9 +155,3 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"warning: {warning}")
     print((written["report.md"]).read_text())
     return 0
-
-
-if __name__ == "__main__":
-    from .cli import run_module
-
-    raise SystemExit(run_module("agents.identify"))
