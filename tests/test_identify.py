@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 import math
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 import gymnasium as gym
@@ -297,6 +299,21 @@ def test_cli_bad_rows_name_file_and_row(plate_dir, capsys, rows, header, match):
     import re
 
     assert re.search(match, err), err
+
+
+def test_python_dash_m_runs_the_command_of_the_library(plate_dir):
+    """``python -m rover_soil_env.identify`` is ``rover-soil identify`` without agents: its version
+    line, and bad input as one line with status 2."""
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
+
+    def run(*args: str) -> subprocess.CompletedProcess:
+        cmd = [sys.executable, "-m", "rover_soil_env.identify", *args]
+        return subprocess.run(cmd, capture_output=True, text=True, cwd=plate_dir, env=env, timeout=120)
+
+    done = run("--version")
+    assert done.returncode == 0 and done.stdout == f"rover-soil identify {rover_soil_env.__version__}\n", done.stderr
+    done = run("no-such-plate.csv", "--no-plots")
+    assert done.returncode == 2 and done.stderr == "error: file not found: no-such-plate.csv\n", done.stderr
 
 
 def test_cli_single_test(plate_dir, capsys):

@@ -367,6 +367,7 @@ class _Problem:
     zeros: FloatArray  # the offsets [m] with offset="none", shape (tests,)
 
     def params(self, theta: FloatArray) -> dict[str, float]:
+        """Physical parameters (:data:`PARAMETERS`) of the internal coordinates ``theta``, shape (n_shared,)."""
         return _theta_to_params(self.model, theta, self.d_ref, self.plate_length)
 
     def offsets(self, x: FloatArray) -> FloatArray:

@@ -55,6 +55,7 @@ class Bootstrap:
         return float(lo), float(hi)
 
     def sample_params(self) -> list[dict[str, float]]:
+        """The parameters of each resample (a row of ``samples``) by name."""
         return [dict(zip(self.names, map(float, row))) for row in self.samples]
 
     def band(self, values: Iterable[FloatArray]) -> tuple[FloatArray, FloatArray]:
