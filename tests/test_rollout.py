@@ -92,6 +92,8 @@ def test_closest_approach_is_zero_on_success_and_infinite_without_an_impact():
     cfg = EnvConfig(**ENV)
     o = rollout(cfg, scen, np.zeros((6, 1)))
     assert np.all(o.clearance_shortfall[o.success] == 0.0) and np.all(o.cm_shortfall[o.success] == 0.0)
-    assert (~o.success).sum() == 5 and np.all(o.clearance_shortfall[~o.success] > 0.0)  # regression value (measured here: zero force fails 5 of 6, the wheel below)
+    assert (~o.success).sum() == 5 and np.all(
+        o.clearance_shortfall[~o.success] > 0.0
+    )  # regression value (measured here: zero force fails 5 of 6, the wheel below)
     short = rollout(cfg, scen, np.zeros((6, 1)), max_steps=1)  # one period: still in the air or just landed
     assert np.all(np.isinf(short.clearance_shortfall))
