@@ -190,7 +190,7 @@ def table_ppo(timesteps: int, n_envs: int = 16, repeats: int = 1) -> str:
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
-    from agents.training.train import make_envs
+    from agents.training.vec_envs import make_envs
 
     subproc = {"vec_env_cls": SubprocVecEnv, "vec_env_kwargs": {"start_method": "forkserver"}}
     cases = {

@@ -181,7 +181,8 @@ def test_train_vec_env_choices(tmp_path, kind):
     """``--vec-env`` builds the chosen VecEnv kind, wrapped by VecNormalize as the config says."""
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
 
-    from agents.training.train import main, make_envs
+    from agents.training.train import main
+    from agents.training.vec_envs import make_envs
     from rover_soil_env.sb3 import RoverSoilVecEnv
 
     venv = make_envs(2, 0, {}, vec_env=kind)

@@ -34,7 +34,8 @@ from agents.training.policies import (
     make_controller,  # noqa: E402
 )
 from agents.training.schema import ConfigError
-from agents.training.train import build_vec_env, train  # noqa: E402
+from agents.training.train import train  # noqa: E402
+from agents.training.vec_envs import build_vec_env
 from rover_soil_env.sb3 import RoverSoilVecEnv  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
