@@ -359,8 +359,10 @@ class RoverBatch:
     them, in blocks. The result does not depend on it: every rover is stepped by the same code
     on its own rows.
 
-    Attributes (arrays with one row per rover; the column layouts are named in
-    :mod:`rover_soil_env.kernel.layout` and at the top of this module):
+    The attributes are arrays with one row per rover; the column layouts are named in
+    :mod:`rover_soil_env.kernel.layout` and at the top of this module.
+
+    Attributes:
         y: (N, 4) state ``[z_s, z_us, v_s, v_us]`` [m, m, m/s, m/s].
         float_state: (N, N_FS) integrator record (time, rut depth, step, work).
         int_state: (N, N_JS) integrator record (stage, bump zone, counters, flags).
