@@ -3,7 +3,7 @@
     python -m benchmarks.run [--quick] [--out benchmarks/results.md] [--training-run ppo=DIR sac=DIR]
     rover-soil benchmark ...
 
-Prints Markdown tables and writes them to ``--out`` (the README includes that file); a progress
+Prints Markdown tables and writes them to ``--out`` (docs/performance.md includes that file); a progress
 line per section goes to stderr (the suite runs for minutes):
 
 1. single env steps/s of RoverSoilDrop-v0 (random actions, autoreset) next to Pendulum-v1 and
@@ -349,7 +349,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     p = command_parser("benchmark", "Speed and accuracy benchmarks.")
     p.add_argument("--quick", action="store_true", help="fewer repeats and scenarios")
     p.add_argument(
-        "--out", default="results/benchmark.md", help="Markdown file (the README's copy is benchmarks/results.md)"
+        "--out", default="results/benchmark.md", help="Markdown file (the docs' copy is benchmarks/results.md)"
     )
     p.add_argument(
         "--training-run",

@@ -362,7 +362,7 @@ SOIL_PRESETS: dict[str, BekkerSoil] = {
         "per-test offsets; 95 % CI n 1.30-1.47, k_c -3.3e5 to -1.7e5, k_phi 8.9e6-1.6e7). c, phi, K not "
         "measured: defaults. Negative k_c: needs b > 0.020 m. Measured, and outside the env's default "
         "sampling ranges (n 1.37 > 1.1, k1 < 0): an out-of-distribution soil. Outside the plate sizes the "
-        "Bekker form extrapolates poorly (README, Your own soil)",
+        "Bekker form extrapolates poorly (docs/identify.md, Your own soil)",
     ),
 }
 

@@ -212,12 +212,12 @@ def test_identify_missing_file_says_file_not_found(name, tmp_path, capsys):
     assert err == f"error: file not found: {missing}"
 
 
-def test_readme_identify_example_runs_on_the_shipped_plate_files(tmp_path, capsys):
-    """The README's CMU example, run from the root of a clone (a faster bootstrap, no plots)."""
-    readme = (ROOT / "README.md").read_text()
+def test_docs_identify_example_runs_on_the_shipped_plate_files(tmp_path, capsys):
+    """The CMU example of docs/identify.md, run from the root of a clone (a faster bootstrap, no plots)."""
+    page = (ROOT / "docs" / "identify.md").read_text()
     commands = [
         line.strip()
-        for line in readme.splitlines()
+        for line in page.splitlines()
         if line.strip().startswith("rover-soil identify ") and "PLATE_CSV" not in line
     ]
     assert len(commands) == 1, commands

@@ -26,7 +26,7 @@ SAND = soil_preset("dry_sand", ROVER.width)
 
 def test_default_rover_is_documented_mer_class():
     r = ROVER
-    # independent: the documented MER-class values and the definitions of the damping ratios (README)
+    # independent: the documented MER-class values and the definitions of the damping ratios (docs/physics.md)
     assert 4 * r.total_mass == pytest.approx(180.0)
     assert (r.radius, r.width, r.gravity) == (0.13, 0.16, GRAVITY["mars"])
     assert r.damping_ratio == pytest.approx(0.3)

@@ -26,7 +26,7 @@ def test_registration_both_ids_and_idempotent():
     a = gym.make(ENV_ID)
     b = gym.make("rover_soil_env:RoverSoilDrop-v0")
     assert isinstance(a.unwrapped, RoverSoilDropEnv) and isinstance(b.unwrapped, RoverSoilDropEnv)
-    # independent: the documented spec (README: truncation after 250 steps = 5 s at 0.02 s)
+    # independent: the documented spec (docs/environment.md: truncation after 250 steps = 5 s at 0.02 s)
     assert a.spec.max_episode_steps == 250
     assert a.spec.max_episode_steps * a.unwrapped.config.control_period == pytest.approx(5.0)
     assert "RoverSoilDrop-v0" in a.spec.to_json()
@@ -130,11 +130,11 @@ def test_default_ranges_cover_every_preset():
     assert cmu.n > cfg.n_range[1] and cmu.k1 < cfg.k1_range[0]
     for name in sorted(set(SOIL_PRESETS) - set(MEASURED_PRESETS)):
         s = soil_preset(name, cfg.rover.width)
-        # independent: the published literature preset values (README table)
+        # independent: the published literature preset values (docs/physics.md, presets table)
         assert cfg.n_range[0] <= s.n <= cfg.n_range[1], name
         assert cfg.k1_range[0] <= s.k1 <= cfg.k1_range[1], name
         assert cfg.k2_range[0] <= s.k2 <= cfg.k2_range[1], name
-    assert cfg.drop_height_range == (0.05, 0.5)  # independent: the documented spec (README)
+    assert cfg.drop_height_range == (0.05, 0.5)  # independent: the documented spec (docs/environment.md)
 
 
 def test_bounds_and_finiteness_at_the_extremes():
@@ -281,7 +281,7 @@ def test_passive_undamped_can_succeed_and_success_definition():
             cfg = env.unwrapped.config
             r = cfg.rover
             z_cm = (r.m_s * info["z_s"] + r.m_us * info["z_us"]) / r.total_mass
-            # independent: the documented success definition (README); measured here: z_us -41 mm, z_cm -42 mm
+            # independent: the documented success definition (docs/environment.md); measured here: z_us -41 mm, z_cm -42 mm
             assert landed and info["pulled_out"] and info["stage"] == "air"
             assert info["z_us"] <= -cfg.success_clearance
             assert z_cm <= r.m_s * r.static_compression / r.total_mass
@@ -291,7 +291,7 @@ def test_passive_undamped_can_succeed_and_success_definition():
 
 
 def _potential(info: dict, cfg) -> float:
-    """The documented progress potential Phi of the state in ``info`` (README reward table)."""
+    """The documented progress potential Phi of the state in ``info`` (docs/environment.md, reward table)."""
     r = cfg.rover
     z_cm = (r.m_s * info["z_s"] + r.m_us * info["z_us"]) / r.total_mass
     z_cm_standing = r.m_s * r.static_compression / r.total_mass

@@ -179,7 +179,7 @@ SHIPPED = sorted(p.name for p in POLICY_DIR.iterdir() if (p / "model.zip").is_fi
 
 
 def test_the_readmes_shipped_policies_are_all_in_the_package():
-    assert {"ppo", "sac", "ppo-undamped", "sac-undamped"} <= set(SHIPPED)  # independent: README "Training"
+    assert {"ppo", "sac", "ppo-undamped", "sac-undamped"} <= set(SHIPPED)  # independent: docs/training.md
 
 
 @pytest.mark.parametrize("name", SHIPPED)
@@ -188,7 +188,7 @@ def test_every_shipped_policy_loads_by_name(name):
     assert policy.shipped and policy.run_dir == POLICY_DIR / name
     assert policy.algo == yaml.safe_load((POLICY_DIR / name / "config.yml").read_text())["algo"]
     assert policy.normalization is not None  # every shipped config normalises
-    damping = 0.0 if name.endswith("-undamped") else 0.3  # independent: README "Training" (damping 0 / 0.3)
+    damping = 0.0 if name.endswith("-undamped") else 0.3  # independent: docs/training.md (damping 0 / 0.3)
     assert policy.config.damping_ratio == damping
     env = gym.make(ENV_ID, damping_ratio=damping)
     obs, _ = env.reset(seed=0)

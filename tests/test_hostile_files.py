@@ -269,7 +269,7 @@ def test_a_rover_dict_is_checked_at_the_envs_gravity_and_the_gravity_bound_is_st
         gym.make("RoverSoilDrop-v0", rover={"gravity": 1.62})
     with pytest.raises(ValueError, match=r"gravity 100 m/s\^2.*up to 28.42 m/s\^2"):
         gym.make("RoverSoilDrop-v0", gravity=100)
-    gym.make("RoverSoilDrop-v0", gravity=28.0).close()  # the README's bound for the default rover holds
+    gym.make("RoverSoilDrop-v0", gravity=28.0).close()  # docs/security.md's bound for the default rover holds
 
 
 def _policy_copy(tmp_path: Path) -> Path:

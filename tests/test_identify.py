@@ -216,7 +216,7 @@ def test_single_diameter_fits_n_and_one_modulus():
 
 @pytest.mark.skipif(len(CMU_FILES) != 9, reason=f"CMU plate data not found in {CMU_DIR}")
 def test_cmu_plates_fit_in_the_documented_range():
-    """Regression values of the fit in the README ("Your own soil"), not physical truths."""
+    """Regression values of the fit in docs/identify.md ("Your own soil"), not physical truths."""
     tests = idf.read_plate_tests(CMU_FILES)
     assert sorted({t.diameter for t in tests}) == [0.06, 0.08, 0.1]
     bekker = idf.fit_model(tests, "bekker")

@@ -87,7 +87,7 @@ def _imports(path: Path) -> list[ast.ImportFrom]:
 
 def test_the_library_imports_nothing_of_the_application():
     """Issue 21: no module under rover_soil_env/ imports agents (nor tools or benchmarks), at any
-    depth: at the top of a module or inside a function. The README generator that runs the
+    depth: at the top of a module or inside a function. The docs tables generator that runs the
     application lives in tools/."""
     offenders = []
     for path in sorted(PACKAGE.rglob("*.py")):
@@ -105,7 +105,7 @@ def test_the_library_imports_nothing_of_the_application():
 
 
 def test_the_tools_are_not_in_the_wheel():
-    """tools/ is for the repository (python -m tools.readme), not installed with the package."""
+    """tools/ is for the repository (python -m tools.docs_tables), not installed with the package."""
     line = re.search(r"^include = \[(.*)\]$", (ROOT / "pyproject.toml").read_text(), re.M)
     assert line is not None  # [tool.setuptools.packages.find]
     include = re.findall(r'"([^"]+)"', line.group(1))
@@ -218,9 +218,52 @@ def test_observation_signature_mismatch_names_the_difference():
 
 
 @pytest.mark.slow
-def test_readme_tables_match_their_generators():
-    """Every deterministic README table is what `python -m tools.readme` prints."""
-    from tools.readme import README, drift
+def test_generated_tables_match_their_generators():
+    """Every deterministic table of the README and the docs pages is what `python -m tools.docs_tables` prints."""
+    from tools.docs_tables import drift
 
-    diff = drift(README.read_text())
-    assert diff == "", "README tables drifted; run `python -m tools.readme --write`:\n" + diff
+    diff = drift()
+    assert diff == "", "generated tables drifted; run `python -m tools.docs_tables --write`:\n" + diff
+
+
+def test_every_generated_table_has_one_block_and_the_readme_only_the_headline():
+    """Fast: each table of tools.docs_tables lives in exactly one page; the README holds the headline."""
+    from tools.docs_tables import README, TABLES, blocks, locate, pages, read
+
+    where = locate(read())  # raises on a missing or a doubled block
+    assert set(where) == set(TABLES)
+    assert set(blocks(README.read_text())) == {"headline"}
+    assert all(p.is_relative_to(ROOT / "docs") for name, p in where.items() if name != "headline")
+    assert README in pages() and (ROOT / "docs" / "environment.md") in pages()
+
+
+def test_readme_is_at_most_250_lines_and_keeps_its_sections():
+    """Issue 21: the README is a front page of at most 250 lines; the rest lives in docs/."""
+    text = (ROOT / "README.md").read_text()
+    assert len(text.splitlines()) <= 250  # independent: issue 21 ("about 250 lines at most")
+    sections = re.findall(r"^## (.+)$", text, re.M)
+    for needed in ("Install", "Quickstart", "Headline result", "Commands", "Layout", "The paper and how to cite"):
+        assert needed in sections, sections
+    assert 'pip install -c constraints.txt -e ".[dev]"' in text and "python -m pytest -q -n auto" in text
+    assert "\nrover-soil evaluate\n" in text  # the main job on defaults
+
+
+def test_docs_pages_are_in_the_toctree_and_their_links_resolve():
+    """Fast stand-in for the Sphinx build (CI runs it with -W): every page is reachable and every
+    relative link of the README and the docs points at a file of the clone."""
+    docs = ROOT / "docs"
+    listed = set()
+    for page in docs.rglob("*.md"):
+        for block in re.findall(r"```\{toctree\}\n(.*?)```", page.read_text(), re.S):
+            entries = [e.strip() for e in block.splitlines() if e.strip() and not e.startswith(":")]
+            listed |= {(page.parent / e).with_suffix(".md").resolve() for e in entries}
+    pages = {p.resolve() for p in docs.rglob("*.md") if "_build" not in p.parts} - {(docs / "index.md").resolve()}
+    pages -= {(docs / "study" / "headline" / "results.md").resolve()}  # data of the study, excluded in conf.py
+    assert pages <= listed, sorted(str(p.relative_to(ROOT)) for p in pages - listed)
+    broken = []
+    for page in [ROOT / "README.md", *docs.rglob("*.md")]:
+        for target in re.findall(r"\]\(([^)\s]+)\)", page.read_text()):
+            path = target.split("#")[0]
+            if path and "://" not in path and not (page.parent / path).exists():
+                broken.append(f"{page.relative_to(ROOT)}: {target}")
+    assert not broken, broken

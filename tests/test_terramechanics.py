@@ -128,7 +128,7 @@ def triangular_errors(n_values, slips, z=0.03):
 
 
 def test_triangular_equivalent_reported_error():
-    """The paper claims area errors < 0.4 % (Fig. 4). Measured here: F_z within 12 %, see README."""
+    """The paper claims area errors < 0.4 % (Fig. 4). Measured here: F_z within 12 %, see docs/physics.md."""
     errs = triangular_errors(np.linspace(0.2, 1.6, 8), np.linspace(0.0, 0.6, 7))
     fz = np.array([e[1] for e in errs.values()])
     assert np.all(np.isfinite(fz))
@@ -195,7 +195,7 @@ def test_series_closed_form_within_one_percent_everywhere():
 def test_paper_closed_form_error_is_large():
     """Eqs. (24)-(26) under-predict Eq. (17): the measured worst case is 44 % at n = 0.2."""
     worst = clamped_error_table("paper")
-    # independent: z -> 0 limit 1 - sqrt(f) / (2^1.5 J_0) = 43.6 % at n = 0.2, 12.4 % at n = 1.6 (README)
+    # independent: z -> 0 limit 1 - sqrt(f) / (2^1.5 J_0) = 43.6 % at n = 0.2, 12.4 % at n = 1.6 (docs/physics.md)
     assert worst[0.2] > 0.40  # measured here: 43.5 %
     assert min(worst.values()) > 0.10  # measured here: 12.3 % at n = 1.6
 

@@ -18,7 +18,7 @@ def test_make_vec_uses_native_vector_env():
     assert isinstance(venv.unwrapped, RoverSoilDropVectorEnv)
     assert venv.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
     assert venv.observation_space.shape == (16, 7) and venv.action_space.shape == (16, 1)
-    assert venv.unwrapped.max_episode_steps == 250  # independent: the documented spec (README)
+    assert venv.unwrapped.max_episode_steps == 250  # independent: the documented spec (docs/environment.md)
     obs, info = venv.reset(seed=0)
     assert obs.shape == (16, 7) and obs.dtype == np.float32
     assert info["z_us"].shape == (16,) and info["_z_us"].all()

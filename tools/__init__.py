@@ -1,7 +1,7 @@
 """Maintenance tools of the repository, outside the wheel (not installed with the package).
 
-* :mod:`tools.readme`: regenerates every deterministic table of the README and checks it for
-  drift (``python -m tools.readme [--write]``, from the repository's root). It lives here, not in
-  ``rover_soil_env``, because two of its tables run the application (``agents``): the library
-  imports nothing of the application.
+* :mod:`tools.docs_tables`: regenerates every deterministic table of the README and the docs
+  pages (``docs/*.md``) and checks them for drift (``python -m tools.docs_tables [--write]``,
+  from the repository's root). It lives here, not in ``rover_soil_env``, because some of its
+  tables run the application (``agents``): the library imports nothing of the application.
 """

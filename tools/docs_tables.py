@@ -1,20 +1,22 @@
-"""Regenerate every deterministic table of the README, or check that none has drifted.
+"""Regenerate every deterministic table of the documentation, or check that none has drifted.
 
-    python -m tools.readme            # check: exit 1 and a diff on drift
-    python -m tools.readme --write    # rewrite the tables in README.md
-    python -m tools.readme --only presets observations
+    python -m tools.docs_tables            # check: exit 1 and a diff on drift
+    python -m tools.docs_tables --write    # rewrite the tables in README.md and docs/*.md
+    python -m tools.docs_tables --only presets observations
 
-A table lives between ``<!-- generated: NAME -->`` and ``<!-- /generated: NAME -->`` in the
-README; the text between the markers is exactly what :data:`TABLES` ``[NAME]()`` returns.
-Timing tables are not generated (they depend on the machine); each says when and on what it
-was measured. The evaluation table needs the ``rl`` extra (it runs ``rover-soil evaluate`` on
-its defaults, about a minute).
+A table lives between ``<!-- generated: NAME -->`` and ``<!-- /generated: NAME -->`` in one of
+the :func:`pages` (the README holds the headline table, the docs pages the others); the text
+between the markers is exactly what :data:`TABLES` ``[NAME]()`` returns, and every table of
+:data:`TABLES` has exactly one block. Timing tables are not generated (they depend on the
+machine); each says when and on what it was measured. The evaluation and headline tables need
+the ``rl`` extra (they run ``rover-soil evaluate`` on its defaults once, about a minute).
 """
 
 from __future__ import annotations
 
 import argparse
 import difflib
+import functools
 import re
 import sys
 from collections.abc import Callable, Sequence
@@ -26,7 +28,9 @@ from rover_soil_env.soil import SOIL_PRESETS
 from rover_soil_env.validation import report
 from rover_soil_env.validation.passive import passive_table
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+DOCS = ROOT / "docs"
 PRESET_WIDTH = 0.16  # [m], the default wheel width
 
 
@@ -108,12 +112,48 @@ def ranges_markdown() -> str:
     return "\n".join(lines)
 
 
+@functools.cache
 def evaluation_markdown() -> str:
-    """``results.md`` of ``rover-soil evaluate`` on its defaults (both suspensions, 200 scenarios, seed 2024)."""
+    """``results.md`` of ``rover-soil evaluate`` on its defaults (both suspensions, 200 scenarios, seed 2024).
+
+    Computed once per process: the headline table is read from the same run."""
     from agents.evaluate import report_markdown, run_evaluation
     from agents.feasibility import SUSPENSIONS
 
     return report_markdown([run_evaluation(progress=False, suspension=name) for name in SUSPENSIONS]).strip()
+
+
+def _short_name(controller: str) -> str:
+    """``pump(push=1, ...)`` -> ``pump``: a classical controller without its tuned parameters."""
+    return re.sub(r"\([^()]*=[^()]*\)$", "", controller).strip()
+
+
+def headline_markdown() -> str:
+    """The README's headline: success of every controller in both suspension settings, with its
+    paired difference to the paper's passive undamped rover; read from :func:`evaluation_markdown`."""
+    settings: list[tuple[str, dict[str, tuple[str, str]]]] = []
+    for section in evaluation_markdown().split("#### ")[1:]:
+        title = section.splitlines()[0]
+        name = re.search(r"\((\w+)\)$", title)
+        rows = [line for line in section.splitlines() if line.startswith("| ")]
+        header = [c.strip() for c in rows[0].strip("|").split("|")]
+        if name is None or header[:3] != ["controller", "success", "vs reference [points, 95 % CI]"]:
+            raise ValueError(f"unexpected evaluation table under {title!r}: {header[:3]}")
+        cells = {}
+        for line in rows[1:]:
+            row = [c.strip() for c in line.strip("|").split("|")]
+            if len(row) != len(header):  # the next table (against the oracle) starts
+                break
+            cells[_short_name(row[0])] = (row[1], row[2])
+        settings.append((name.group(1), cells))
+    controllers: list[str] = []
+    for _, cells in settings:
+        controllers += [c for c in cells if c not in controllers]
+    head = "| controller | " + " | ".join(f"{s}: success | {s}: vs reference [points, 95 % CI]" for s, _ in settings)
+    lines = [head + " |", "|---|" + "---|---|" * len(settings)]
+    for c in controllers:
+        lines.append(f"| {c} | " + " | ".join(" | ".join(cells.get(c, ("-", "-"))) for _, cells in settings) + " |")
+    return "\n".join(lines)
 
 
 TABLES: dict[str, Callable[[], str]] = {
@@ -126,6 +166,7 @@ TABLES: dict[str, Callable[[], str]] = {
     "passive": passive_table,
     "ranges": ranges_markdown,
     "evaluation": evaluation_markdown,
+    "headline": headline_markdown,
     "ood": lambda: _ood(),
 }
 
@@ -139,58 +180,91 @@ def _ood() -> str:
 _BLOCK = re.compile(r"(<!-- generated: (?P<name>[\w-]+) -->\n)(?P<body>.*?)(\n<!-- /generated: (?P=name) -->)", re.S)
 
 
+def pages(root: Path = ROOT) -> list[Path]:
+    """The files that may hold generated tables: the README and the docs pages."""
+    docs = root / "docs"
+    return [root / "README.md", *sorted(p for p in docs.rglob("*.md") if "_build" not in p.relative_to(docs).parts)]
+
+
 def blocks(text: str) -> dict[str, str]:
-    """The generated blocks of a README text, ``name -> body``."""
+    """The generated blocks of a Markdown text, ``name -> body``."""
     return {m.group("name"): m.group("body") for m in _BLOCK.finditer(text)}
 
 
-def regenerate(text: str, names: Sequence[str] | None = None) -> str:
-    """``text`` with the blocks ``names`` (default: all in :data:`TABLES`) regenerated."""
+def locate(texts: dict[Path, str], names: Sequence[str] | None = None) -> dict[str, Path]:
+    """``name -> file`` for the tables ``names`` (default: all of :data:`TABLES`).
+
+    Raises ``ValueError`` for an unknown name, a table without a block, or a table with blocks in
+    more than one place."""
     wanted = list(TABLES) if names is None else list(names)
     unknown = sorted(set(wanted) - set(TABLES))
     if unknown:
         raise ValueError(f"unknown table(s) {unknown}; known: {sorted(TABLES)}")
-    present = blocks(text)
-    missing = [n for n in wanted if n not in present]
+    found: dict[str, list[Path]] = {}
+    for path, text in texts.items():
+        for m in _BLOCK.finditer(text):
+            found.setdefault(m.group("name"), []).append(path)
+    missing = [n for n in wanted if n not in found]
     if missing:
-        raise ValueError(f"README has no generated block for {missing} (markers <!-- generated: NAME -->)")
-    fresh = {n: TABLES[n]().rstrip("\n") for n in wanted}
+        raise ValueError(f"no generated block for {missing} (markers <!-- generated: NAME -->)")
+    twice = {n: [str(p) for p in found[n]] for n in wanted if len(found[n]) > 1}
+    if twice:
+        raise ValueError(f"table(s) generated in more than one place: {twice}")
+    return {n: found[n][0] for n in wanted}
+
+
+def regenerate(texts: dict[Path, str], names: Sequence[str] | None = None) -> dict[Path, str]:
+    """``texts`` (``file -> text``) with the blocks ``names`` (default: all of :data:`TABLES`) regenerated."""
+    where = locate(texts, names)
+    fresh = {n: TABLES[n]().rstrip("\n") for n in where}
 
     def sub(m: re.Match[str]) -> str:
         name = m.group("name")
         body = fresh.get(name, m.group("body"))
         return f"{m.group(1)}{body}{m.group(4)}"
 
-    return _BLOCK.sub(sub, text)
+    return {path: _BLOCK.sub(sub, text) for path, text in texts.items()}
 
 
-def drift(text: str, names: Sequence[str] | None = None) -> str:
+def read(files: Sequence[Path] | None = None) -> dict[Path, str]:
+    """``file -> text`` of ``files`` (default: :func:`pages`)."""
+    return {path: path.read_text() for path in (pages() if files is None else files)}
+
+
+def drift(texts: dict[Path, str] | None = None, names: Sequence[str] | None = None) -> str:
     """A unified diff of the blocks that differ from what their generator prints ('' when none)."""
-    new = regenerate(text, names)
-    if new == text:
-        return ""
-    return "".join(difflib.unified_diff(text.splitlines(True), new.splitlines(True), "README.md", "regenerated"))
+    texts = read() if texts is None else texts
+    new = regenerate(texts, names)
+    diff: list[str] = []
+    for path, text in texts.items():
+        if new[path] != text:
+            label = path.relative_to(ROOT) if path.is_relative_to(ROOT) else path
+            diff += difflib.unified_diff(text.splitlines(True), new[path].splitlines(True), str(label), "regenerated")
+    return "".join(diff)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--write", action="store_true", help="rewrite the tables in README.md")
+    parser.add_argument("--write", action="store_true", help="rewrite the tables in README.md and docs/")
     parser.add_argument("--only", nargs="+", metavar="NAME", help=f"tables to regenerate (default all: {list(TABLES)})")
-    parser.add_argument("--readme", type=Path, default=README, help="the README to check or rewrite")
+    parser.add_argument("--root", type=Path, default=ROOT, help="the repository to check or rewrite")
     args = parser.parse_args(argv)
-    text = args.readme.read_text()
+    texts = read(pages(args.root))
     try:
         if args.write:
-            args.readme.write_text(regenerate(text, args.only))
-            print(f"regenerated {args.only or list(TABLES)} in {args.readme}")
+            new = regenerate(texts, args.only)
+            for path, text in new.items():
+                if text != texts[path]:
+                    path.write_text(text)
+            print(f"regenerated {args.only or list(TABLES)} in {args.root}")
             return 0
-        diff = drift(text, args.only)
+        diff = drift(texts, args.only)
     except ValueError as exc:
         raise SystemExit(f"error: {exc}") from None
     if diff:
         sys.stdout.write(diff)
         return 1
-    print("README tables match their generators")
+    print("generated tables match their generators")
     return 0
 
 

@@ -2,13 +2,13 @@
 
 Everything that reads or writes an observation or a reward term by position takes its index
 from here: the compiled step (:mod:`.core`), the controllers and the evaluation
-(:mod:`agents`), the env docstring and the README tables (generated from
+(:mod:`agents`), the env docstring and the docs tables (generated from
 :func:`observation_markdown` and :func:`reward_markdown`). Trained policies store
 :func:`observation_signature` and refuse to load against a different one.
 
 Changing the observation (adding, removing, reordering or re-scaling a field) is a new
-specification: bump :data:`SPEC_VERSION`, regenerate the README tables
-(``python -m tools.readme --write``) and retrain the shipped policies.
+specification: bump :data:`SPEC_VERSION`, regenerate the docs tables
+(``python -m tools.docs_tables --write``) and retrain the shipped policies.
 """
 
 from __future__ import annotations
@@ -210,7 +210,7 @@ def _fmt_bound(value: float | None) -> str:
 
 
 def observation_markdown() -> str:
-    """The observation table (Markdown) of the docstring and the README."""
+    """The observation table (Markdown) of the docstring and the docs (docs/environment.md)."""
     lines = ["| Num | Observation | Name | Unit | Min | Max |", "|-----|-------------|------|------|-----|-----|"]
     for i, f in enumerate(OBSERVATIONS):
         desc = f"(privileged) {f.description}" if f.privileged else f.description
@@ -219,7 +219,7 @@ def observation_markdown() -> str:
 
 
 def reward_markdown() -> str:
-    """The reward-term table (Markdown) of the docstring and the README."""
+    """The reward-term table (Markdown) of the docstring and the docs (docs/environment.md)."""
     lines = [
         "| Term | Weight argument | Default | Unit | Per step |",
         "|------|-----------------|---------|------|----------|",

@@ -5,6 +5,6 @@
 * :mod:`.report`: the physics accuracy tables (``python -m rover_soil_env.validation.report``);
 * :mod:`.figures`: the paper's figures (``rover-soil-figures``; needs the ``plot`` extra).
 
-The README's table generator, which also runs the application, is ``tools/readme.py`` in the
-repository (``python -m tools.readme [--write]``), outside the package.
+The docs' table generator, which also runs the application, is ``tools/docs_tables.py`` in the
+repository (``python -m tools.docs_tables [--write]``), outside the package.
 """

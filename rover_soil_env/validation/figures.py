@@ -172,7 +172,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """``rover-soil-figures``: bad input and a missing ``plot`` extra end with one line ``error: ...`` and status 2."""
     parser = command_parser("rover-soil-figures", __doc__.split("\n\n")[0])
     parser.add_argument(
-        "--out", type=Path, default=Path("results/figures"), help="output folder (the README uses docs/figures)"
+        "--out", type=Path, default=Path("results/figures"), help="output folder (the docs use docs/figures)"
     )
     args = parser.parse_args(argv)
     try:

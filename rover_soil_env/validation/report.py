@@ -1,4 +1,4 @@
-"""Accuracy tables of the physics core, printed as Markdown (the README's tables).
+"""Accuracy tables of the physics core, printed as Markdown (tables of docs/physics.md).
 
 Usage::
 
@@ -146,7 +146,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description="Print the physics accuracy tables as Markdown.")
     parser.add_argument("--quick", action="store_true", help="skip the integrator comparison")
     parser.add_argument(
-        "--bounds", action="store_true", help="show the integrator errors as the asserted bounds (as in the README)"
+        "--bounds", action="store_true", help="show the integrator errors as the asserted bounds (as in the docs)"
     )
     args = parser.parse_args(argv)
     print("### Clamped wheel: closed forms against Eq. (17), worst over z/r in [0.01, 0.5]\n")
