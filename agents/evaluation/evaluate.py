@@ -1,5 +1,7 @@
 """Rank controllers against the paper's passive, undamped suspension and against the oracle.
 
+Usage::
+
     rover-soil evaluate [--controllers passive-undamped passive pump capacity-pump ppo sac oracle
                          ppo:RUN_DIR sac:RUN_DIR] [--suspension damped undamped]
                         [--scenarios 200] [--seed 2024] [--out DIR]

@@ -1,5 +1,7 @@
 """Feasibility labels: the oracle's per-scenario results, stored, shipped, cached and matched.
 
+Usage::
+
     rover-soil oracle [--suspension damped|undamped] [--scenarios 200] [--seed 2024]
                       [--workers N] [--out DIR]
 
@@ -68,7 +70,7 @@ LABELS_FORMAT = 2
 #: far above the 1-ulp (2.2e-16) differences between CPUs' SIMD paths, far below any change of
 #: the recipe (the sampler's draws differ in the first digits).
 SCENARIO_RTOL = 1e-9
-#: Tolerance on a replayed return against its label: |R - R_label| <= RETURN_ATOL + RETURN_RTOL |R_label|.
+#: Tolerance on a replayed return against its label: ``|R - R_label| <= RETURN_ATOL + RETURN_RTOL |R_label|``.
 #: Round-off in the event times moves a return by about 1e-12; an edge case whose stage
 #: sequence flips moves it by far more, and is counted as not reproduced.
 RETURN_RTOL = 1e-6
@@ -196,7 +198,7 @@ class ReplayCheck:
         labelled: Scenarios the labels solve.
         reproduced: Of them, those that replay to a success at the labelled step.
         differing: Indices whose replay differs from its label in success, termination step
-            or return (beyond :data:`RETURN_ATOL` + :data:`RETURN_RTOL` |R|).
+            or return (beyond :data:`RETURN_ATOL` + :data:`RETURN_RTOL` ``|R|``).
         count: Scenarios replayed.
     """
 

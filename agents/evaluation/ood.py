@@ -1,5 +1,7 @@
 """Out-of-distribution evaluation: every controller on soils, drops and gravities outside training.
 
+Usage::
+
     python -m agents.evaluation.ood [--scenarios 100] [--seed 2024]
 
 Each case changes one thing against the default evaluation (damping 0.3, Mars, the default

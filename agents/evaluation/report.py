@@ -96,7 +96,7 @@ def report_markdown(results: Sequence[Evaluation]) -> str:
         notes = [
             "Score: (R - R_passive) / (R_oracle - R_passive) per scenario, R_passive = zero force on this rover; "
             "mean and interquartile mean over the scored scenarios (those where the oracle gains at least "
-            "0.5 over zero force; agents/scores.py) with 95 % percentile bootstrap intervals.",
+            "0.5 over zero force; agents/evaluation/scores.py) with 95 % percentile bootstrap intervals.",
             f"vs reference: success minus that of {REFERENCE} (no actuator, damping 0), paired over the scenarios, "
             "in percentage points with a 95 % bootstrap interval: an interval above 0 beats the paper's rover.",
             f"Time, energy, peak acceleration and final rut: medians over the {int(ev.common.sum())} scenarios that "

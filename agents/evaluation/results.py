@@ -104,7 +104,7 @@ class Evaluation:
         scenarios: The scenario set.
         seed: Evaluation seed.
         showcase: Index of the scenario kept as time series.
-        suspension: The setting (:data:`agents.evaluation.labels.SUSPENSIONS`).
+        suspension: The setting (:data:`agents.control.suspensions.SUSPENSIONS`).
         env_kwargs: Env arguments of the setting (controllers may override some).
         passive_returns: Return of zero force per scenario on this setting's rover.
         oracle: The oracle's labels used for the scores (None when not available).

@@ -1,4 +1,4 @@
-"""Preloaded by the forkserver of the evaluation's workers (:func:`agents.evaluation.evaluate.figure_pool`).
+"""Preloaded by the forkserver of the evaluation's workers (:func:`agents.evaluation.workers.figure_pool`).
 
 Importing this module imports what the workers need: torch (on one thread: small MLPs on 200
 observations) and Stable-Baselines3's policies for the trained controllers, ``scipy.stats``

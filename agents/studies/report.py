@@ -1,5 +1,7 @@
 """Statistics of a study of ``rover-soil sweep``: ``rover-soil sweep-report STUDY_DIR``.
 
+Usage::
+
     rover-soil sweep-report STUDY_DIR [--reps 50000] [--seed 0] [--no-baselines]
 
 A **configuration** is an algorithm with its swept hyperparameters and env kwargs; its trials

@@ -1,5 +1,7 @@
 """Multi-seed training and hyperparameter sweeps on Ray Tune.
 
+Usage::
+
     rover-soil sweep --config configs/sweep.yml [--out STUDY_DIR] [--address auto|ray://HOST:10001]
                      [--cpus N] [--no-report]
     rover-soil sweep --resume STUDY_DIR [--address ...]

@@ -367,7 +367,7 @@ def load_inference_policy(algo: str, run: str | Path, cfg: EnvConfig, *, trust_p
     The policy class is SB3's own (``MlpPolicy`` of ``algo``), built with the run's
     ``policy_kwargs`` and ``use_sde`` exactly as SB3 builds it, then given the archive's
     ``policy`` weights (``torch.load(weights_only=True)``, by SB3's ``load_from_zip_file``) with a
-    strict ``load_state_dict``; :func:`~agents.training.loading.Policy.predict` then gives the same
+    strict ``load_state_dict``; :func:`~agents.training.policies.Policy.predict` then gives the same
     actions as ``load_model(...).predict``. Where the policy's settings exist only as a pickle
     (``trust_pickle=True`` with entries this loader cannot rebuild), it falls back to
     ``load_model(...).policy``.

@@ -168,7 +168,7 @@ class PolicyController(Controller):
     """A trained Stable-Baselines3 policy (PPO or SAC) with its frozen normalisation statistics.
 
     ``run_dir`` is a run folder of ``rover-soil train`` or a shipped policy; it is loaded by
-    :func:`agents.training.loading.load_policy`, which runs no code from its files (``trust_pickle``
+    :func:`agents.training.policies.load_policy`, which runs no code from its files (``trust_pickle``
     allows old pickled statistics, with a warning). At ``reset`` the env's observation spec and
     spaces must equal the policy's (an error names the difference). Actions are deterministic.
     """

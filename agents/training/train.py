@@ -1,5 +1,7 @@
 """Train PPO or SAC on ``RoverSoilDrop-v0`` from an RL-Zoo-format config.
 
+Usage::
+
     rover-soil train --algo ppo --config configs/ppo.yml [--timesteps N] [--seed S]
                      [--n-envs K] [--out DIR] [--resume DIR] [--vec-env native|subproc|dummy]
     rover-soil train --resume DIR [--timesteps N]   (the run's algorithm, config and budget)

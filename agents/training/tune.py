@@ -1,5 +1,7 @@
 """Tune the classical controllers by grid search on training scenarios only.
 
+Usage::
+
     rover-soil tune [--episodes 200] [--seed 1000] [--write]
 
 Training scenarios are drawn with env seeds ``seed .. seed + episodes - 1`` (the env's own

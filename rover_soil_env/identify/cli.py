@@ -1,5 +1,7 @@
 """Identify pressure-sinkage parameters from plate-sinkage tests (``rover-soil identify``).
 
+Usage::
+
     rover-soil identify PLATE_CSV... [--diameter D ...] [--model bekker reece size-power]
                         [--offset fit|none] [--bootstrap N] [--seed S] [--width B]
                         [--predict-wheel RADIUS WIDTH] [--out DIR]
