@@ -136,11 +136,7 @@ class EpisodeMetrics:
             NaN before the impact ended (see :class:`Outcome`).
     """
 
-    def __init__(self, cfg: EnvConfig, count: int) -> None:
-        r = cfg.rover
-        self._m_s, self._m_us, self._mass = r.m_s, r.m_us, r.total_mass
-        self._cm_standing = r.m_s * r.static_compression / r.total_mass
-        self._clearance = cfg.success_clearance
+    def __init__(self, count: int) -> None:
         self.ret = np.zeros(count)
         self.peak_accel = np.zeros(count)
         self.impact = np.full(count, np.nan)
@@ -149,8 +145,16 @@ class EpisodeMetrics:
         self.clearance_shortfall = np.full(count, np.nan)
         self.cm_shortfall = np.full(count, np.nan)
 
-    def update(self, live: np.ndarray, reward: np.ndarray, body_accel: np.ndarray, info: dict[str, Any]) -> None:
-        """Add one control period of the ``live`` episodes (arrays of shape (N,); ``info`` the batch's)."""
+    def update(
+        self,
+        live: np.ndarray,
+        reward: np.ndarray,
+        body_accel: np.ndarray,
+        info: dict[str, Any],
+        shortfalls: tuple[np.ndarray, np.ndarray],
+    ) -> None:
+        """Add one control period of the ``live`` episodes (arrays of shape (N,); ``info`` the batch's,
+        ``shortfalls`` its :meth:`~rover_soil_env.envs.core.RoverBatch.success_shortfalls`)."""
         self.ret[live] += reward[live]
         self.peak_accel[live] = np.maximum(self.peak_accel[live], np.abs(body_accel[live]))
         sinking = info["stage"] == "sinkage"
@@ -159,9 +163,7 @@ class EpisodeMetrics:
         self._was_sinking |= sinking & live
         # the approach is measured once the impact is over (the first sinkage stage ended):
         # at the touchdown itself the wheel is at the surface, which says nothing of an escape
-        z_cm = (self._m_s * info["z_s"] + self._m_us * info["z_us"]) / self._mass
-        clear = np.maximum(0.0, info["z_us"] + self._clearance)
-        cm = np.maximum(0.0, z_cm - self._cm_standing)
+        clear, cm = shortfalls
         closer = live & ~np.isnan(self.impact) & (clear + cm < self._best)
         self._best[closer] = (clear + cm)[closer]
         self.clearance_shortfall[closer] = clear[closer]
@@ -231,7 +233,7 @@ def play(
     success = np.zeros(count, dtype=bool)
     buried = np.zeros(count, dtype=bool)
     ended_at = np.full(count, max_steps)
-    metrics = EpisodeMetrics(cfg, count)
+    metrics = EpisodeMetrics(count)
     played = np.zeros((count, max_steps), dtype=np.float32) if record else None
     info = batch.info_arrays()
     series = None if trace is None else {**{k: [info[k][trace]] for k in TRACE_KEYS}, "action": [0.0]}
@@ -245,7 +247,7 @@ def play(
         batch.step(np.clip(a, -1.0, 1.0).astype(np.float64), live)
         obs = batch.obs.astype(np.float32)
         info = batch.info_arrays()
-        metrics.update(live, batch.reward(), obs[:, BODY_ACCELERATION].astype(float), info)
+        metrics.update(live, batch.reward(), obs[:, BODY_ACCELERATION].astype(float), info, batch.success_shortfalls())
         if series is not None and trace is not None and live[trace]:
             for k in TRACE_KEYS:
                 series[k].append(info[k][trace])

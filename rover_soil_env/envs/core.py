@@ -199,11 +199,27 @@ def env_params(cfg: EnvConfig) -> np.ndarray:
 
 
 @kn.jit
-def potential(y, ep, prm):
-    """Progress potential ``Phi = -(max(0, z_us + clearance) + max(0, z_cm - z_cm_standing)) / scale``."""
+def success_shortfalls(y, ep, prm):
+    """How far the rover is from success [m]: ``(max(0, z_us + clearance), max(0, z_cm - z_cm_standing))``,
+    the wheel clearance and the centre-of-mass height still missing (both 0 at the goal; down is +)."""
     mt = prm[M_S] + prm[M_US]
     zc = (prm[M_S] * y[Z_S] + prm[M_US] * y[Z_US]) / mt
-    return -(max(0.0, y[Z_US] + ep[EP_CLEAR]) + max(0.0, zc - ep[EP_ZC_STAR])) / ep[EP_PROG_SCALE]
+    return max(0.0, y[Z_US] + ep[EP_CLEAR]), max(0.0, zc - ep[EP_ZC_STAR])
+
+
+@kn.jit
+def potential(y, ep, prm):
+    """Progress potential ``Phi = -(max(0, z_us + clearance) + max(0, z_cm - z_cm_standing)) / scale``:
+    the two :func:`success_shortfalls`, summed and scaled."""
+    clearance, cm = success_shortfalls(y, ep, prm)
+    return -(clearance + cm) / ep[EP_PROG_SCALE]
+
+
+@kn.jit
+def shortfall_rows(Y, PRM, ep, OUT):
+    """:func:`success_shortfalls` of every rover into ``OUT`` (N, 2) [m]."""
+    for i in range(Y.shape[0]):
+        OUT[i, 0], OUT[i, 1] = success_shortfalls(Y[i], ep, PRM[i])
 
 
 @kn.jit
@@ -557,6 +573,13 @@ class RoverBatch:
     def rtol(self) -> float:
         """Relative tolerance of the kernel's Runge-Kutta steps in this batch."""
         return float(self.params[0, RTOL])
+
+    def success_shortfalls(self) -> tuple[np.ndarray, np.ndarray]:
+        """Wheel clearance and centre-of-mass height missing for success per rover [m], shapes (N,)
+        (the two terms of the progress potential, :func:`success_shortfalls`; 0 and 0 at the goal)."""
+        out = np.zeros((self.num, 2))
+        shortfall_rows(self.y, self.params, self.ep, out)
+        return out[:, 0], out[:, 1]
 
     def info_arrays(self) -> dict[str, np.ndarray]:
         """Per-rover info as arrays of shape (N,)."""
