@@ -80,7 +80,7 @@ def test_zoo_extra_alone_walks_the_readme(tmp_path):
         assert proc.returncode == 0, f"README snippet {k}:\n{code}\n{proc.stderr[-2000:]}"
     assert list((tmp_path / "videos").glob("*.mp4")), "RecordVideo wrote no video"
     zoo = _run(
-        env_dir, [py, "-c", "import agents.training.loading as l; print(l.POLICY_DIR / 'zoo')"], tmp_path
+        env_dir, [py, "-c", "import agents.paths as p; print(p.POLICIES / 'zoo')"], tmp_path
     ).stdout.strip()
     enjoy = [
         py,
