@@ -1,8 +1,10 @@
-"""Controllers, training, evaluation and the shipped policies of ``RoverSoilDrop-v0``.
+"""The application over the library: controllers, training, evaluation, sweeps, the ``rover-soil`` command.
 
 ``from agents import load_policy`` loads a shipped policy (``"ppo"``, ``"sac"``, ``"ppo-undamped"``,
-``"sac-undamped"``) or a run folder safely (:mod:`agents.training.loading`); the rest lives in
-:mod:`agents.control.controllers`, :mod:`agents.training.train`, :mod:`agents.evaluation.evaluate` and :mod:`agents.training.tune`.
+``"sac-undamped"``) or a run folder safely (:mod:`agents.training.policies`). The rooms, each
+importing only those before it: :mod:`agents.control` (controllers, the oracle, the one episode
+runner), :mod:`agents.training`, :mod:`agents.evaluation`, :mod:`agents.studies`, and
+:mod:`agents.cli`.
 """
 
 from __future__ import annotations
