@@ -34,7 +34,7 @@ from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 from agents.files import atomic_save, atomic_write_text, verify_checksums, write_checksums
 from agents.training.normalization import NORM_FILE, save_normalization
 from agents.training.schema import ConfigError
-from agents.training.status import RUN_FILES, STATUS, looks_like_run, read_status
+from agents.training.status import RUN_FILES, looks_like_run, read_status, write_status
 from rover_soil_env.files import dump_yaml
 
 __all__ = [
@@ -106,12 +106,6 @@ class RunLock:
 
     def __exit__(self, *exc: object) -> None:
         self.release()
-
-
-def write_status(run: Path, state: str, **extra: Any) -> None:
-    """Record the run's state (``running``, ``completed``, ``interrupted``, ``failed``)."""
-    doc = {"state": state, "time": time.strftime("%Y-%m-%dT%H:%M:%S%z"), **extra}
-    atomic_write_text(run / STATUS, json.dumps(doc, indent=2) + "\n")
 
 
 def clear_run(path: Path) -> None:

@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 from typing import Any
+
+from agents.files import atomic_write_text
 
 STATUS = "status.json"
 #: Files and folders a run consists of (``--force`` removes these, nothing else).
@@ -39,3 +42,9 @@ def read_status(run: str | Path) -> dict[str, Any]:
     except json.JSONDecodeError:
         return {"state": "unknown"}
     return doc if isinstance(doc, dict) else {"state": "unknown"}
+
+
+def write_status(run: Path, state: str, **extra: Any) -> None:
+    """Record the run's state (``running``, ``completed``, ``interrupted``, ``failed``)."""
+    doc = {"state": state, "time": time.strftime("%Y-%m-%dT%H:%M:%S%z"), **extra}
+    atomic_write_text(run / STATUS, json.dumps(doc, indent=2) + "\n")
