@@ -4,10 +4,8 @@ import csv
 import json
 import subprocess
 import sys
-from pathlib import Path
 from unittest import mock
 
-import gymnasium as gym
 import numpy as np
 import pytest
 import yaml
@@ -17,7 +15,6 @@ from agents.config import ConfigError, load_project_config, load_train_config
 from agents.controllers import CLASSICAL, Controller, make_controller
 from agents.evaluate import POLICY_DIR, evaluate, scenario_set
 
-ROOT = Path(__file__).resolve().parents[1]
 pytest.importorskip("stable_baselines3")
 
 
@@ -28,11 +25,11 @@ def _write(tmp_path, text, name="cfg.yml"):
 
 
 @pytest.mark.parametrize(("name", "algo"), [("ppo", "ppo"), ("sac", "sac"), ("ppo_fast", "ppo"), ("sac_fast", "sac")])
-def test_shipped_configs_load(name, algo):
-    cfg = load_train_config(ROOT / "configs" / f"{name}.yml", algo)
+def test_shipped_configs_load(root, name, algo):
+    cfg = load_train_config(root / "configs" / f"{name}.yml", algo)
     assert cfg.n_timesteps > 0 and cfg.policy == "MlpPolicy"  # independent: a valid config
     assert not {"seed", "device", "verbose"} & set(cfg.raw)
-    text = (ROOT / "configs" / f"{name}.yml").read_text()
+    text = (root / "configs" / f"{name}.yml").read_text()
     assert "!!float" in text and "RoverSoilDrop-v0:" in text
 
 
@@ -60,16 +57,15 @@ def test_malformed_train_config_names_file_and_key(tmp_path, text, match):
     assert str(path) in str(info.value)
 
 
-def test_project_config_validation(tmp_path):
-    assert "evaluation" in load_project_config(ROOT / "configs" / "project.yml")
+def test_project_config_validation(root, tmp_path):
+    assert "evaluation" in load_project_config(root / "configs" / "project.yml")
     with pytest.raises(ConfigError, match="unknown top-level key"):
         load_project_config(_write(tmp_path, "evaluation: {}\nplots: {}\n"))
     with pytest.raises(ConfigError, match="key 'controllers' must hold a mapping"):
         load_project_config(_write(tmp_path, "controllers: [1]\n"))
 
 
-def test_controller_interface():
-    env = gym.make("RoverSoilDrop-v0")
+def test_controller_interface(env):
     for name in CLASSICAL:
         ctl = make_controller(name)
         assert isinstance(ctl, Controller)
@@ -102,39 +98,47 @@ def test_pump_beats_passive_on_training_scenarios():
     assert pump > passive + 0.3
 
 
-def test_scenario_set_fixed_and_distinct_from_training():
+def test_scenario_set_fixed_and_distinct_from_training(env):
     a = scenario_set(5, 2024)
     b = scenario_set(5, 2024)
     assert a == b and scenario_set(5, 2025) != a
-    env = gym.make("RoverSoilDrop-v0")
     _, info = env.reset(seed=2024)
     assert info["soil_k2"] != a[0].k2
 
 
-def _small_config(tmp_path, algo):
+def _small_config(tiny_config, algo):
     if algo == "ppo":
-        text = (
-            "RoverSoilDrop-v0:\n  n_envs: 2\n  n_timesteps: 256\n  policy: 'MlpPolicy'\n  normalize: true\n"
-            "  n_steps: 64\n  batch_size: 64\n  n_epochs: 1\n  learning_rate: lin_3e-4\n  clip_range: 0.2\n"
-            '  policy_kwargs: "dict(net_arch=[16, 16], activation_fn=nn.Tanh)"\n'
+        return tiny_config(
+            "ppo.yml",
+            n_steps=64,
+            batch_size=64,
+            learning_rate="lin_3e-4",
+            clip_range=0.2,
+            policy_kwargs="dict(net_arch=[16, 16], activation_fn=nn.Tanh)",
         )
-    else:
-        text = (
-            "RoverSoilDrop-v0:\n  n_envs: 1\n  n_timesteps: 300\n  policy: 'MlpPolicy'\n"
-            "  normalize: \"{'norm_obs': True, 'norm_reward': False}\"\n  learning_starts: 100\n"
-            '  batch_size: 32\n  train_freq: 8\n  gradient_steps: 2\n  policy_kwargs: "dict(net_arch=[16, 16])"\n'
-        )
-    return _write(tmp_path, text, f"{algo}.yml")
+    return tiny_config(
+        "sac.yml",
+        n_envs=1,
+        n_timesteps=300,
+        normalize="{'norm_obs': True, 'norm_reward': False}",
+        n_steps=None,
+        n_epochs=None,
+        learning_starts=100,
+        batch_size=32,
+        train_freq=8,
+        gradient_steps=2,
+        policy_kwargs="dict(net_arch=[16, 16])",
+    )
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
-def test_train_writes_every_artefact(tmp_path, algo):
+def test_train_writes_every_artefact(tmp_path, tiny_config, env, algo):
     from agents.train import train
 
     run = train(
         algo,
-        _small_config(tmp_path, algo),
+        _small_config(tiny_config, algo),
         seed=1,
         out=tmp_path / "run",
         eval_freq=128,
@@ -152,17 +156,16 @@ def test_train_writes_every_artefact(tmp_path, algo):
     # independent: the requested n_timesteps
     assert resolved["algo"] == algo and resolved["seed"] == 1 and resolved["total_timesteps"] >= 256
     ctl = make_controller(f"{algo}:{run}")
-    env = gym.make("RoverSoilDrop-v0")
     obs, _ = env.reset(seed=0)
     ctl.reset(env.unwrapped.config)
     assert ctl.act(obs).shape == (1,)
 
 
 @pytest.mark.slow
-def test_resume_continues_the_run(tmp_path):
+def test_resume_continues_the_run(tmp_path, tiny_config):
     from agents.train import train
 
-    cfg = _small_config(tmp_path, "ppo")
+    cfg = _small_config(tiny_config, "ppo")
     run = train("ppo", cfg, timesteps=128, out=tmp_path / "run", eval_freq=10_000, progress_bar=False)
     first = yaml.safe_load((run / "config.yml").read_text())["total_timesteps"]
     train("ppo", None, timesteps=first + 128, resume=run, eval_freq=10_000, progress_bar=False)  # the new total
@@ -172,7 +175,7 @@ def test_resume_continues_the_run(tmp_path):
 
 
 @pytest.mark.parametrize("kind", ["native", "dummy", pytest.param("subproc", marks=pytest.mark.slow)])
-def test_train_vec_env_choices(tmp_path, kind):
+def test_train_vec_env_choices(tmp_path, tiny_config, kind):
     """``--vec-env`` builds the chosen VecEnv kind, wrapped by VecNormalize as the config says."""
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
 
@@ -184,11 +187,7 @@ def test_train_vec_env_choices(tmp_path, kind):
     assert isinstance(inner, {"native": RoverSoilVecEnv, "dummy": DummyVecEnv, "subproc": SubprocVecEnv}[kind])
     assert venv.reset().shape == (2, 7)
     venv.close()
-    cfg = _write(
-        tmp_path,
-        "RoverSoilDrop-v0:\n  n_envs: 2\n  n_timesteps: 32\n  policy: MlpPolicy\n  normalize: true\n"
-        '  n_steps: 16\n  batch_size: 16\n  n_epochs: 1\n  policy_kwargs: "dict(net_arch=[8])"\n',
-    )
+    cfg = tiny_config(n_timesteps=32)
     args = ["--algo", "ppo", "--config", str(cfg), "--out", str(tmp_path / "run"), "--vec-env", kind]
     assert main([*args, "--eval-freq", "32", "--eval-episodes", "2", "--checkpoint-freq", "1000", "--no-progress"]) == 0
     assert (tmp_path / "run" / "model.zip").is_file() and (tmp_path / "run" / "vecnormalize.npz").is_file()
@@ -196,13 +195,13 @@ def test_train_vec_env_choices(tmp_path, kind):
         make_envs(2, 0, {}, vec_env="ray")
 
 
-def test_train_cli_reports_config_errors(tmp_path):
+def test_train_cli_reports_config_errors(root, tmp_path):
     bad = _write(tmp_path, "RoverSoilDrop-v0:\n  n_timesteps: 10\n  policy: MlpPolicy\n  verbose: 1\n")
     proc = subprocess.run(
         [sys.executable, "-m", "agents.train", "--algo", "ppo", "--config", str(bad), "--no-progress"],
         capture_output=True,
         text=True,
-        cwd=ROOT,
+        cwd=root,
     )
     assert proc.returncode != 0 and "key 'verbose'" in proc.stderr and str(bad) in proc.stderr
 
@@ -308,13 +307,13 @@ def test_policy_trained_for_another_observation_spec_is_refused(tmp_path):
         PolicyController(algo="ppo", run_dir=run).reset(EnvConfig())
 
 
-def test_rover_soil_cli_help():
-    proc = subprocess.run([sys.executable, "-m", "agents.cli", "--help"], capture_output=True, text=True, cwd=ROOT)
+def test_rover_soil_cli_help(root):
+    proc = subprocess.run([sys.executable, "-m", "agents.cli", "--help"], capture_output=True, text=True, cwd=root)
     assert proc.returncode == 0 and "evaluate" in proc.stdout
 
 
 @pytest.mark.slow
-def test_rl_zoo_smoke(tmp_path):
+def test_rl_zoo_smoke(root, tmp_path):
     pytest.importorskip("rl_zoo3")
     proc = subprocess.run(
         [
@@ -328,7 +327,7 @@ def test_rl_zoo_smoke(tmp_path):
             "--gym-packages",
             "rover_soil_env",
             "--conf-file",
-            str(ROOT / "configs" / "ppo.yml"),
+            str(root / "configs" / "ppo.yml"),
             "-n",
             "2048",
             "--eval-freq",

@@ -10,11 +10,11 @@ import sys
 from pathlib import Path
 
 import pytest
+from conftest import ROOT
 
 from agents import cli
 from rover_soil_env import __version__
 
-ROOT = Path(__file__).resolve().parents[1]
 COMMANDS = list(cli.COMMANDS)
 
 

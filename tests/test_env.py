@@ -4,7 +4,6 @@ import copy
 import math
 import pickle
 import warnings
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -73,8 +72,7 @@ def test_determinism_same_seed_bit_identical():
 
 
 @pytest.mark.parametrize("clone", [copy.deepcopy, lambda e: pickle.loads(pickle.dumps(e))])
-def test_pickle_and_deepcopy_round_trip(clone):
-    env = gym.make(ENV_ID)
+def test_pickle_and_deepcopy_round_trip(env, clone):
     env.reset(seed=5)
     for _ in range(40):
         env.step(np.array([0.5], dtype=np.float32))
@@ -86,8 +84,7 @@ def test_pickle_and_deepcopy_round_trip(clone):
         assert np.array_equal(o1, o2) and r1 == r2 and (t1, tr1) == (t2, tr2) and i1 == i2
 
 
-def test_step_outputs_types_and_info_keys():
-    env = gym.make(ENV_ID)
+def test_step_outputs_types_and_info_keys(env):
     obs, info = env.reset(seed=0)
     required = {"z_s", "z_us", "v_s", "v_us", "soil_force", "stage", "rut_depth", "pulled_out", "actuator_work"}
     required |= {"soil_n", "soil_k1", "soil_k2", "drop_height"}
@@ -109,8 +106,7 @@ def test_step_outputs_types_and_info_keys():
     assert info["stage"] in ("air", "sinkage", "stuck")
 
 
-def test_fresh_observation_arrays():
-    env = gym.make(ENV_ID)
+def test_fresh_observation_arrays(env):
     o1, _ = env.reset(seed=0)
     o2, *_ = env.step(np.zeros(1, dtype=np.float32))
     o1_copy = o1.copy()
@@ -118,11 +114,10 @@ def test_fresh_observation_arrays():
     assert np.array_equal(o1, o1_copy) and o1 is not o2
 
 
-def test_default_ranges_cover_every_preset():
+def test_default_ranges_cover_every_preset(env):
     """Every literature preset; the measured CMU sand is out of distribution by design (n 1.37, k1 < 0)."""
     from rover_soil_env.soil import MEASURED_PRESETS
 
-    env = gym.make(ENV_ID)
     cfg = env.unwrapped.config
     assert set(MEASURED_PRESETS) == {"cmu_sandbox_sand"}
     cmu = soil_preset("cmu_sandbox_sand", cfg.rover.width)
@@ -137,9 +132,8 @@ def test_default_ranges_cover_every_preset():
     assert cfg.drop_height_range == (0.05, 0.5)  # independent: the documented spec (README)
 
 
-def test_bounds_and_finiteness_at_the_extremes():
+def test_bounds_and_finiteness_at_the_extremes(env):
     """200 episodes at the corners of the ranges with bang-bang actions stay inside the space."""
-    env = gym.make(ENV_ID)
     cfg = env.unwrapped.config
     rng = np.random.default_rng(0)
     corners = []
@@ -213,14 +207,12 @@ def test_invalid_render_mode():
         ("dry_sand", "options must be a dict"),
     ],
 )
-def test_malformed_options(options, name):
-    env = gym.make(ENV_ID)
+def test_malformed_options(env, options, name):
     with pytest.raises(ValueError, match=name):
         env.reset(seed=0, options=options)
 
 
-def test_actions_clipped_nan_raises():
-    env = gym.make(ENV_ID)
+def test_actions_clipped_nan_raises(env):
     env.reset(seed=0)
     *_, info = env.step(np.array([3.0], dtype=np.float32))
     assert info["action_clipped"]
@@ -327,14 +319,14 @@ def test_progress_shaping_is_exactly_potential_based(soil, damping, gamma, endin
     assert rut == pytest.approx(-cfg.reward_rut * info["rut_depth"], rel=1e-12)
 
 
-def test_shaping_gamma_matches_the_shipped_training_configs():
+def test_shaping_gamma_matches_the_shipped_training_configs(root):
     """The default shaping discount is the discount of every packaged training config."""
     import yaml
 
     from rover_soil_env.envs.config import EnvConfig
 
     for name in ("ppo.yml", "sac.yml", "ppo_fast.yml", "sac_fast.yml"):
-        doc = yaml.safe_load((Path(rover_soil_env.__file__).parents[1] / "agents" / "configs" / name).read_text())
+        doc = yaml.safe_load((root / "agents" / "configs" / name).read_text())
         assert doc["RoverSoilDrop-v0"]["gamma"] == EnvConfig().shaping_gamma, name
 
 

@@ -27,19 +27,8 @@ from agents.config import ConfigError  # noqa: E402
 from agents.controllers import make_controller  # noqa: E402
 from agents.loading import POLICY_DIR, load_policy, model_path  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
 ENV_ID = rover_soil_env.ENV_ID
 QUIET = {"eval_freq": 10_000, "checkpoint_freq": 10_000, "progress_bar": False}
-
-
-def _tiny_ppo(tmp_path: Path, n_timesteps: int = 1024) -> Path:
-    """PPO on 2 envs with rollouts of 2 x 16 = 32 steps: every budget below is a multiple of 32."""
-    path = tmp_path / "ppo.yml"
-    path.write_text(
-        f"{ENV_ID}:\n  n_envs: 2\n  n_timesteps: {n_timesteps}\n  policy: MlpPolicy\n  normalize: true\n"
-        '  n_steps: 16\n  batch_size: 16\n  n_epochs: 1\n  policy_kwargs: "dict(net_arch=[8])"\n'
-    )
-    return path
 
 
 class _InterruptAt(BaseCallback):
@@ -56,12 +45,20 @@ class _InterruptAt(BaseCallback):
         return True
 
 
-def _interrupted_run(tmp_path: Path) -> Path:
-    """A PPO run of 256 timesteps (the config says 1024) interrupted by SIGINT at 64."""
+def _interrupted_run(tmp_path: Path, tiny_config) -> Path:
+    """A PPO run of 256 timesteps (the config, ``tmp_path / "ppo.yml"``, says 1024) interrupted by SIGINT at 64.
+
+    The config's rollouts are 2 x 16 = 32 steps: every budget below is a multiple of 32.
+    """
     from agents.train import train
 
     run = train(
-        "ppo", _tiny_ppo(tmp_path), timesteps=256, out=tmp_path / "run", extra_callbacks=[_InterruptAt(64)], **QUIET
+        "ppo",
+        tiny_config(n_timesteps=1024),
+        timesteps=256,
+        out=tmp_path / "run",
+        extra_callbacks=[_InterruptAt(64)],
+        **QUIET,
     )
     assert json.loads((run / "status.json").read_text())["state"] == "interrupted"
     # independent: SIGINT sent at 64 steps; rollouts of 32 steps end at the next step
@@ -74,10 +71,10 @@ def _interrupted_run(tmp_path: Path) -> Path:
 # --------------------------------------------------------------------------------------
 
 
-def test_resume_trains_on_to_the_runs_total_not_that_many_more(tmp_path):
+def test_resume_trains_on_to_the_runs_total_not_that_many_more(tmp_path, tiny_config):
     from agents.train import train
 
-    run = _interrupted_run(tmp_path)
+    run = _interrupted_run(tmp_path, tiny_config)
     train("ppo", None, resume=run, **QUIET)
     resolved = yaml.safe_load((run / "config.yml").read_text())
     # independent: the run's own total (--timesteps 256), not 64 + 256 nor 64 + n_timesteps 1024 of the config
@@ -90,10 +87,10 @@ def test_resume_trains_on_to_the_runs_total_not_that_many_more(tmp_path):
     assert yaml.safe_load((run / "config.yml").read_text())["total_timesteps"] == 320
 
 
-def test_resume_cli_reads_the_algorithm_and_records_resumed_from(tmp_path, capsys):
+def test_resume_cli_reads_the_algorithm_and_records_resumed_from(tmp_path, tiny_config, capsys):
     from agents.train import main
 
-    run = _interrupted_run(tmp_path)
+    run = _interrupted_run(tmp_path, tiny_config)
     quiet = ["--eval-freq", "10000", "--checkpoint-freq", "10000", "--no-progress"]
     assert main(["--algo", "sac", "--resume", str(run), *quiet]) == 2  # bad input: one line, exit 2
     err = capsys.readouterr().err
@@ -118,14 +115,13 @@ def test_resume_cli_reads_the_algorithm_and_records_resumed_from(tmp_path, capsy
 # --------------------------------------------------------------------------------------
 
 
-def test_zoo_run_folder_with_a_best_model_loads_the_final_model(tmp_path):
+def test_zoo_run_folder_with_a_best_model_loads_the_final_model(tmp_path, env):
     run = tmp_path / "logs" / "ppo" / f"{ENV_ID}_1"
     shutil.copytree(POLICY_DIR / "zoo" / "ppo" / f"{ENV_ID}_1", run)
     shutil.copy2(run / f"{ENV_ID}.zip", run / "best_model.zip")  # as rl_zoo3.train leaves it with evaluations on
     assert model_path(run) == run / f"{ENV_ID}.zip"
     with pytest.warns(UserWarning, match="trust_pickle"):
         ctl = make_controller(f"ppo:{run}", trust_pickle=True)
-    env = gym.make(ENV_ID)
     obs, _ = env.reset(seed=0)
     ctl.reset(env.unwrapped.config)
     assert ctl.act(obs).shape == (1,)
@@ -142,12 +138,12 @@ def test_zoo_run_folder_with_a_best_model_loads_the_final_model(tmp_path):
 # --------------------------------------------------------------------------------------
 
 
-def test_best_model_is_saved_with_its_normalisation(tmp_path):
+def test_best_model_is_saved_with_its_normalisation(tmp_path, tiny_config):
     from agents.loading import load_normalization
     from agents.train import train
 
     every_64 = {"eval_freq": 64, "eval_episodes": 2, "checkpoint_freq": 64, "progress_bar": False}
-    run = train("ppo", _tiny_ppo(tmp_path), timesteps=256, out=tmp_path / "run", **every_64)
+    run = train("ppo", tiny_config(n_timesteps=1024), timesteps=256, out=tmp_path / "run", **every_64)
     best = run / "best"
     assert (best / "best_model.zip").is_file() and (best / "vecnormalize.npz").is_file()
     with np.load(run / "evaluations.npz") as ev:
@@ -255,12 +251,12 @@ def test_zoo_video_scripts_write_under_the_current_directory(tmp_path, monkeypat
 
 
 @pytest.mark.slow
-def test_zoo_record_video_leaves_the_package_untouched(tmp_path):
+def test_zoo_record_video_leaves_the_package_untouched(root, tmp_path):
     pytest.importorskip("rl_zoo3")
     zoo = POLICY_DIR / "zoo"
     before = set(zoo.rglob("*"))
     video = [sys.executable, "-m", "rover_soil_env.zoo", "record_video", "--algo", "sac", "--env", ENV_ID]
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}  # this tree
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(root), os.environ.get("PYTHONPATH", "")])}  # this tree
     try:
         proc = subprocess.run(
             [*video, "-f", str(zoo), "-n", "50"], capture_output=True, text=True, cwd=tmp_path, timeout=600, env=env
@@ -279,9 +275,9 @@ def test_zoo_record_video_leaves_the_package_untouched(tmp_path):
 
 
 @pytest.mark.parametrize("path", [f"logs/ppo/{ENV_ID}_1/{ENV_ID}.zip", "runs/ppo-1/model.zip", "videos/a.mp4"])
-def test_output_folders_are_git_ignored(path):
+def test_output_folders_are_git_ignored(root, path):
     git = shutil.which("git")
-    if git is None or not (ROOT / ".gitignore").is_file():
+    if git is None or not (root / ".gitignore").is_file():
         pytest.skip("not a git checkout")
-    proc = subprocess.run([git, "check-ignore", "-q", "--no-index", path], cwd=ROOT, capture_output=True, text=True)
+    proc = subprocess.run([git, "check-ignore", "-q", "--no-index", path], cwd=root, capture_output=True, text=True)
     assert proc.returncode == 0, f"{path} is not ignored by .gitignore ({proc.stderr.strip()})"

@@ -20,6 +20,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import yaml
+from conftest import ROOT
 
 import rover_soil_env  # noqa: F401
 from rover_soil_env import RoverParameters, SimulationError, simulate, soil_preset
@@ -30,7 +31,6 @@ pytest.importorskip("stable_baselines3")
 from agents.controllers import make_controller  # noqa: E402
 from agents.loading import POLICY_DIR, UnsafeFileError, load_policy  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
 ENV_ID = rover_soil_env.ENV_ID
 
 
@@ -210,18 +210,14 @@ def test_terramechanics_refuses_nan_and_out_of_range():
 # --------------------------------------------------------------------------------------
 
 
-def _small_ppo(tmp_path: Path) -> Path:
-    path = tmp_path / "ppo.yml"
-    path.write_text(
-        "RoverSoilDrop-v0:\n  n_envs: 2\n  n_timesteps: 100000\n  policy: 'MlpPolicy'\n  normalize: true\n"
-        "  n_steps: 64\n  batch_size: 64\n  n_epochs: 1\n"
-    )
-    return path
+def _small_ppo(tiny_config) -> Path:
+    """PPO on 2 envs with rollouts of 2 x 64 steps, a budget of 100,000 (cut short by each test)."""
+    return tiny_config(n_timesteps=100_000, n_steps=64, batch_size=64, policy_kwargs=None)
 
 
 @pytest.mark.slow
-def test_sigint_saves_a_resumable_state_and_resume_appends_history(tmp_path):
-    cfg, run = _small_ppo(tmp_path), tmp_path / "run"
+def test_sigint_saves_a_resumable_state_and_resume_appends_history(tmp_path, tiny_config):
+    cfg, run = _small_ppo(tiny_config), tmp_path / "run"
     cmd = [sys.executable, "-m", "agents.train", "--algo", "ppo", "--config", str(cfg), "--out", str(run)]
     cmd += ["--eval-freq", "256", "--eval-episodes", "2", "--checkpoint-freq", "512", "--no-progress"]
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -250,12 +246,12 @@ def test_sigint_saves_a_resumable_state_and_resume_appends_history(tmp_path):
 
 
 @pytest.mark.slow
-def test_resume_from_the_latest_checkpoint_and_failed_runs_marked(tmp_path, monkeypatch):
+def test_resume_from_the_latest_checkpoint_and_failed_runs_marked(tmp_path, tiny_config, monkeypatch):
     from agents import runs
     from agents.config import ConfigError
     from agents.train import train
 
-    cfg, run = _small_ppo(tmp_path), tmp_path / "run"
+    cfg, run = _small_ppo(tiny_config), tmp_path / "run"
     original = runs.RunCheckpoint._on_step
     calls = {"n": 0}
 
@@ -424,8 +420,7 @@ def test_project_config_nested_keys_and_values(tmp_path, text, match):
 
 
 @pytest.mark.parametrize("action", [True, np.array([True]), "0.5", np.array(["0.5"]), 0.5 + 0.1j, np.zeros((1, 1))])
-def test_actions_must_be_real_numbers_of_shape_1(action):
-    env = gym.make(ENV_ID)
+def test_actions_must_be_real_numbers_of_shape_1(env, action):
     env.reset(seed=0)
     with pytest.raises((TypeError, ValueError), match="action"):
         env.step(action)
@@ -465,11 +460,10 @@ def test_simulation_error_is_not_hidden():
     assert issubclass(SimulationError, RuntimeError)
 
 
-def test_load_policy_applies_its_normalisation_as_the_evaluator_does():
+def test_load_policy_applies_its_normalisation_as_the_evaluator_does(env):
     from agents import load_policy
     from agents.controllers import PolicyController
 
-    env = gym.make(ENV_ID)
     obs, _ = env.reset(seed=4)
     ctl = PolicyController(algo="sac", run_dir=POLICY_DIR / "sac")
     ctl.reset(env.unwrapped.config)

@@ -13,11 +13,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import ROOT
 
 from rover_soil_env.files import FileFormatError, check_zip, parse_json, parse_yaml, read_text
 from rover_soil_env.soil import load_soil
-
-ROOT = Path(__file__).resolve().parents[1]
 
 #: The audit's 477-byte alias bomb: 9 levels of 9 aliases, 9^9 = 387 M strings once expanded.
 ALIAS_BOMB = 'a: &a ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]\n' + "".join(

@@ -10,6 +10,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import ROOT
 
 import rover_soil_env
 from agents import identify as identify_cli
@@ -21,8 +22,8 @@ from rover_soil_env.terramechanics import clamped_wheel_force, pressure_sinkage
 
 # The project's shared data when it is next to the checkout, else the verbatim copy in tests/data
 # (MIT licence, provenance in its README), so that CI on a fresh clone fits the real plates too.
-_SHARED = Path(__file__).resolve().parents[2] / "shared/data/cmu-sandbox-plates"
-_COPY = Path(__file__).resolve().parent / "data/cmu-sandbox-plates"
+_SHARED = ROOT.parent / "shared/data/cmu-sandbox-plates"
+_COPY = ROOT / "tests/data/cmu-sandbox-plates"
 CMU_DIR = Path(os.environ.get("ROVER_SOIL_CMU_PLATES", _SHARED if _SHARED.is_dir() else _COPY))
 CMU_FILES = sorted(CMU_DIR.glob("plate_*mm_*.csv"))
 
@@ -83,8 +84,7 @@ def test_constructor_accepts_negative_k1_only_with_positive_k2():
     assert SoilParameters.from_dict(soil.as_dict()) == soil
 
 
-def test_env_runs_a_negative_k1_soil_and_rejects_it_at_a_too_small_width():
-    env = gym.make(rover_soil_env.ENV_ID)
+def test_env_runs_a_negative_k1_soil_and_rejects_it_at_a_too_small_width(env):
     soil = {"n": 1.37, "k1": -1.2e5, "k2": 5.9e6}
     obs, info = env.reset(seed=0, options={"soil": soil, "drop_height": 0.2})
     for _ in range(50):
@@ -215,7 +215,7 @@ def test_single_diameter_fits_n_and_one_modulus():
 
 
 @pytest.mark.skipif(len(CMU_FILES) != 9, reason=f"CMU plate data not found in {CMU_DIR}")
-def test_cmu_plates_fit_in_the_documented_range():
+def test_cmu_plates_fit_in_the_documented_range(env):
     """Regression values of the fit in the README ("Your own soil"), not physical truths."""
     tests = idf.read_plate_tests(CMU_FILES)
     assert sorted({t.diameter for t in tests}) == [0.06, 0.08, 0.1]
@@ -232,7 +232,6 @@ def test_cmu_plates_fit_in_the_documented_range():
     assert cv.mean_rms("size-power") < 0.15 < cv.mean_rms("bekker")
     # the fitted soil runs in the env at the default rover width
     soil = bekker.to_reece(RoverParameters().width)
-    env = gym.make(rover_soil_env.ENV_ID)
     env.reset(seed=0, options={"soil": soil, "drop_height": 0.3})
     for _ in range(20):
         env.step(np.zeros(1, dtype=np.float32))
@@ -335,7 +334,7 @@ def test_cli_diameter_needed_when_the_name_has_none(plate_dir, capsys):
     assert code == 2 and "one --diameter for all files or one per file" in err
 
 
-def test_cli_writes_fit_report_plots_and_a_loadable_soil(plate_dir, capsys):
+def test_cli_writes_fit_report_plots_and_a_loadable_soil(env, plate_dir, capsys):
     files = [str(p) for p in sorted(plate_dir.glob("plate_*.csv"))]
     out_dir = plate_dir / "out"
     code, out, err = _run(
@@ -352,7 +351,6 @@ def test_cli_writes_fit_report_plots_and_a_loadable_soil(plate_dir, capsys):
     from_json = SoilParameters.from_dict(json.loads((out_dir / "soil.json").read_text()))
     assert load_soil(out_dir / "soil.yml") == from_json
     assert load_soil(out_dir / "soil.json", 0.16) == from_json
-    env = gym.make(rover_soil_env.ENV_ID)
     env.reset(seed=0, options={"soil": str(out_dir / "soil.yml"), "drop_height": 0.1})
     info = env.step(np.zeros(1, dtype=np.float32))[4]
     assert info["soil_n"] == pytest.approx(from_json.n) and info["soil_k1"] == pytest.approx(from_json.k1)
@@ -385,10 +383,9 @@ def test_soil_files_round_trip_and_bekker_form(tmp_path):
         load_soil(tmp_path / "evil.yml")
 
 
-def test_env_takes_a_fit_object_directly():
+def test_env_takes_a_fit_object_directly(env):
     fit = idf.fit_model(_synthetic("bekker"), "bekker")
     soil = resolve_soil(fit, 0.16)
     assert soil == fit.to_reece(0.16)
-    env = gym.make(rover_soil_env.ENV_ID)
     env.reset(seed=0, options={"soil": fit, "drop_height": 0.1})
     assert math.isfinite(float(env.step(np.zeros(1, dtype=np.float32))[1]))

@@ -256,8 +256,7 @@ def test_human_mode_without_pygame_names_the_extra(monkeypatch):
         gym.make(ENV_ID, render_mode="human")
 
 
-def test_metadata_render_modes():
-    env = gym.make(ENV_ID)
+def test_metadata_render_modes(env):
     assert env.unwrapped.metadata["render_modes"] == ["rgb_array", "human", "rgb_array_list"]
     assert env.unwrapped.metadata["render_fps"] == 50
 

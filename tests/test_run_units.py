@@ -9,7 +9,6 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 import yaml
@@ -18,25 +17,13 @@ pytest.importorskip("stable_baselines3")
 
 import rover_soil_env  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
 ENV_ID = rover_soil_env.ENV_ID
-
-
-def _tiny_ppo(tmp_path: Path) -> Path:
-    """PPO on 2 envs with rollouts of 2 x 16 = 32 steps."""
-    path = tmp_path / "ppo.yml"
-    path.write_text(
-        f"{ENV_ID}:\n  n_envs: 2\n  n_timesteps: 256\n  policy: MlpPolicy\n  normalize: true\n"
-        '  n_steps: 16\n  batch_size: 16\n  n_epochs: 1\n  policy_kwargs: "dict(net_arch=[8])"\n'
-    )
-    return path
 
 
 #: A child that trains with a checkpoint every 32 steps and SIGKILLs itself in the middle of the
 #: second checkpoint's save, right after the named file is written.
 _KILL_MID_CHECKPOINT = """
 import os, signal, sys
-from pathlib import Path
 
 import agents.runs as runs
 from agents.train import train
@@ -84,7 +71,7 @@ train("ppo", config, timesteps=256, out=out, eval_freq=10_000, checkpoint_freq=3
 
 
 @pytest.mark.parametrize("after", ["model.zip", "vecnormalize.npz", "config.yml", "checksums.json", "status.json"])
-def test_sigkill_at_each_step_of_a_checkpoint_save_leaves_a_resumable_run(tmp_path, after):
+def test_sigkill_at_each_step_of_a_checkpoint_save_leaves_a_resumable_run(root, tmp_path, tiny_config, after):
     """Killed after the model, the statistics, the config, the checksums or the status of checkpoint 2:
     ``--resume`` continues from checkpoint 1 (the newest complete one) and completes."""
     from agents.runs import latest_checkpoint
@@ -94,10 +81,10 @@ def test_sigkill_at_each_step_of_a_checkpoint_save_leaves_a_resumable_run(tmp_pa
     script = tmp_path / "child.py"
     script.write_text(_KILL_MID_CHECKPOINT)
     done = subprocess.run(
-        [sys.executable, str(script), str(_tiny_ppo(tmp_path)), str(run), after],
+        [sys.executable, str(script), str(tiny_config()), str(run), after],
         capture_output=True,
         text=True,
-        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        env={**os.environ, "PYTHONPATH": str(root)},
         timeout=600,
     )
     assert done.returncode == -signal.SIGKILL, done.stderr[-3000:]
@@ -115,13 +102,13 @@ def test_sigkill_at_each_step_of_a_checkpoint_save_leaves_a_resumable_run(tmp_pa
     assert yaml.safe_load((run / "config.yml").read_text())["total_timesteps"] == 256
 
 
-def test_a_killed_resume_never_goes_back_further_than_the_state_it_resumed(tmp_path):
+def test_a_killed_resume_never_goes_back_further_than_the_state_it_resumed(root, tmp_path, tiny_config):
     """The audit's sequence: SIGINT at 96, --resume, SIGKILL during it: the next --resume starts
     from the 96-step state (saved as a checkpoint when the resume began), not an older checkpoint."""
     from agents.runs import latest_checkpoint
 
     run = tmp_path / "run"
-    config = _tiny_ppo(tmp_path)
+    config = tiny_config()
     code = (
         "import os, signal, sys\n"
         "from stable_baselines3.common.callbacks import BaseCallback\n"
@@ -138,7 +125,7 @@ def test_a_killed_resume_never_goes_back_further_than_the_state_it_resumed(tmp_p
         "      resume=sys.argv[2] if resume else None, eval_freq=10_000, checkpoint_freq=64,\n"
         "      progress_bar=False, extra_callbacks=[At(steps, sig)])\n"
     )
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    env = {**os.environ, "PYTHONPATH": str(root)}
 
     def session(*args: str) -> subprocess.CompletedProcess:
         cmd = [sys.executable, "-c", code, str(config), str(run), *args]
@@ -154,14 +141,14 @@ def test_a_killed_resume_never_goes_back_further_than_the_state_it_resumed(tmp_p
     assert latest_checkpoint(run).name == "96"  # the state the killed resume started from
 
 
-def test_one_writer_per_run_folder_and_force_or_resume_on_a_live_run_are_refused(tmp_path):
+def test_one_writer_per_run_folder_and_force_or_resume_on_a_live_run_are_refused(root, tmp_path, tiny_config):
     """A live run holds an OS lock: a second `train --out`, `--force` and `--resume` are refused, naming its PID."""
     from agents.config import ConfigError
     from agents.runs import RunLock
     from agents.train import train
 
     run = tmp_path / "run"
-    config = _tiny_ppo(tmp_path)
+    config = tiny_config()
     train("ppo", config, timesteps=64, out=run, eval_freq=10_000, progress_bar=False)
     holder = subprocess.Popen(  # stands for a live run: the same lock a training process takes
         [
@@ -171,7 +158,7 @@ def test_one_writer_per_run_folder_and_force_or_resume_on_a_live_run_are_refused
             "lock = RunLock(sys.argv[1]).acquire(); print('locked', flush=True); time.sleep(120)",
             str(run),
         ],
-        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        env={**os.environ, "PYTHONPATH": str(root)},
         stdout=subprocess.PIPE,
         text=True,
     )
@@ -191,14 +178,14 @@ def test_one_writer_per_run_folder_and_force_or_resume_on_a_live_run_are_refused
     assert json.loads((run / "status.json").read_text())["state"] == "completed"
 
 
-def test_resume_keeps_the_evaluation_settings_and_a_changed_episode_count_is_padded(tmp_path):
+def test_resume_keeps_the_evaluation_settings_and_a_changed_episode_count_is_padded(tmp_path, tiny_config):
     """The audit's case: trained with 2 evaluation episodes, resumed with the default: it used to fail
     at the first evaluation ("inhomogeneous shape") and mark the run failed."""
     import numpy as np
 
     from agents.train import train
 
-    config = _tiny_ppo(tmp_path)
+    config = tiny_config()
     run = train("ppo", config, timesteps=64, out=tmp_path / "run", eval_freq=32, eval_episodes=2, progress_bar=False)
     train("ppo", None, resume=run, timesteps=128, progress_bar=False)  # eval settings: the run's
     doc = yaml.safe_load((run / "config.yml").read_text())

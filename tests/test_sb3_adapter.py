@@ -36,20 +36,32 @@ def test_same_step_autoreset_matches_next_step_stream():
 
 
 def test_sb3_vecenv_semantics():
+    """SB3's conventions over the native vector env, step by step the stream of its SameStep ``step()``."""
     venv = RoverSoilVecEnv(n_envs=8, damping_ratio=0.0)
+    ref = RoverSoilDropVectorEnv(num_envs=8, autoreset_mode="SameStep", damping_ratio=0.0)
     venv.seed(0)
     obs = venv.reset()
     assert obs.shape == (8, 7)
+    np.testing.assert_array_equal(obs, ref.reset(seed=0)[0])
+    rng = np.random.default_rng(1)  # one generator: new actions at every step
     seen_done = 0
     for _ in range(400):
-        actions = np.random.default_rng(1).uniform(-1, 1, size=(8, 1))
+        actions = rng.uniform(-1, 1, size=(8, 1))
         obs, rewards, dones, infos = venv.step(actions)
+        ref_obs, ref_rewards, term, trunc, ref_info = ref.step(actions)
         assert rewards.shape == (8,) and dones.shape == (8,) and len(infos) == 8
+        np.testing.assert_array_equal(obs, ref_obs)  # this step's actions, not an earlier step's
+        np.testing.assert_array_equal(rewards, ref_rewards.astype(np.float32))
+        np.testing.assert_array_equal(dones, term | trunc)
         for i in np.nonzero(dones)[0]:
             seen_done += 1
             assert infos[i]["terminal_observation"].shape == (7,)
             assert "TimeLimit.truncated" in infos[i] and "is_success" in infos[i]
             assert not np.array_equal(infos[i]["terminal_observation"], obs[i])
+            np.testing.assert_array_equal(infos[i]["terminal_observation"], ref_info["final_obs"][i])
+            assert infos[i]["TimeLimit.truncated"] == bool(trunc[i] and not term[i])
+            assert infos[i]["is_success"] == bool(ref_info["final_info"]["pulled_out"][i])
+        assert all(not infos[i] for i in np.nonzero(~dones)[0])  # the lean adapter: empty infos between ends
     # the lean path returns the same stream as the public SameStep step()
     a = RoverSoilDropVectorEnv(num_envs=4, autoreset_mode="SameStep", damping_ratio=0.0)
     b = RoverSoilDropVectorEnv(num_envs=4, autoreset_mode="SameStep", damping_ratio=0.0)
@@ -66,7 +78,7 @@ def test_sb3_vecenv_semantics():
         if done.any():
             np.testing.assert_array_equal(info["final_obs"][done], final[done])
             np.testing.assert_array_equal(info["final_info"]["pulled_out"][done], success[done])
-    assert seen_done > 0  # regression value (measured here: 89 episode ends)
+    assert seen_done > 0  # regression value (measured here: 99 episode ends; 89 when every step had the same actions)
     assert venv.env_is_wrapped(object) == [False] * 8
     assert len(venv.get_attr("num_envs")) == 8
 

@@ -11,12 +11,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import ROOT
 
 import rover_soil_env
 from rover_soil_env.envs import spec
 from rover_soil_env.kernel import layout
 
-ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "rover_soil_env"
 
 
@@ -161,30 +161,51 @@ def test_env_id_and_version_defined_once():
 
 
 def test_kernel_layout_names_every_index_once():
-    for fields, count in (
-        (layout.Y_FIELDS, layout.N_Y),
-        (layout.PARAM_FIELDS, layout.N_FIXED),
-        (layout.FS_FIELDS, layout.N_FS),
-        (layout.JS_FIELDS, layout.N_JS),
+    """Each array's index constants, listed here by hand, are its positions 0 .. size - 1, each once,
+    and each points at the field of its name; the size is the number of fields and of constants."""
+    y = {"z_s": layout.Z_S, "z_us": layout.Z_US, "v_s": layout.V_S, "v_us": layout.V_US}
+    params = {
+        "m_s": layout.M_S,
+        "m_us": layout.M_US,
+        "k_s": layout.K_S,
+        "c_s": layout.C_S,
+        "gravity": layout.GRAV,
+        "stroke_min": layout.D_MIN,
+        "stroke_max": layout.D_MAX,
+        "bump_stiffness": layout.K_BUMP,
+        "radius": layout.RADIUS,
+        "law_exponent": layout.P_EXP,
+        "rtol": layout.RTOL,
+        "atol_z": layout.ATOL_Z,
+        "atol_v": layout.ATOL_V,
+    }
+    fs = {
+        "t": layout.F_T,
+        "rut_depth": layout.F_ZMAX,
+        "last_step": layout.F_H,
+        "actuator_net_work": layout.F_WORK,
+        "actuator_work": layout.F_ABSWORK,
+    }
+    js = {
+        "stage": layout.J_STAGE,
+        "zone": layout.J_ZONE,
+        "boundary": layout.J_BND,
+        "events": layout.J_NEV,
+        "rk_steps": layout.J_RKS,
+        "rk_evaluations": layout.J_RKE,
+        "flags": layout.J_FLAGS,
+    }
+    assert layout.N_Y == 4  # independent: the two-mass model's state, a position and a velocity per mass
+    for fields, size, constants in (
+        (layout.Y_FIELDS, layout.N_Y, y),
+        (layout.PARAM_FIELDS, layout.N_FIXED, params),
+        (layout.FS_FIELDS, layout.N_FS, fs),
+        (layout.JS_FIELDS, layout.N_JS, js),
     ):
         names = [f if isinstance(f, str) else f[0] for f in fields]
-        assert len(names) == len(set(names)) == count
-    params = [
-        layout.M_S,
-        layout.M_US,
-        layout.K_S,
-        layout.C_S,
-        layout.GRAV,
-        layout.D_MIN,
-        layout.D_MAX,
-        layout.K_BUMP,
-        layout.RADIUS,
-        layout.P_EXP,
-        layout.RTOL,
-        layout.ATOL_Z,
-        layout.ATOL_V,
-    ]
-    assert sorted(params) == list(range(layout.N_FIXED))
+        assert len(set(names)) == len(names), names  # no field named twice
+        assert sorted(constants.values()) == list(range(size)), constants  # every index once, none out of range
+        assert len(names) == size and {names[i]: i for i in constants.values()} == constants, (names, constants)
     bits = [layout.BND_STAGE, layout.BND_UP, layout.BND_DN, layout.BND_RF]
     assert sorted(bits) == [1, 2, 4, 8]
 

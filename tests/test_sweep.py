@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from conftest import ROOT
 
 pytest.importorskip("stable_baselines3")
 pytest.importorskip("rliable")
@@ -24,7 +25,6 @@ from agents.config import ConfigError  # noqa: E402
 from agents.sweep_config import SweepConfig, load_sweep_config  # noqa: E402
 from agents.sweep_report import interval_estimates, mean_and_iqm, write_report  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
 TINY = ROOT / "tests" / "data" / "sweep_tiny.yml"
 
 GOOD = """\

@@ -34,12 +34,7 @@ from agents.loading import load_policy  # noqa: E402
 from agents.train import build_vec_env, train  # noqa: E402
 from rover_soil_env.sb3 import RoverSoilVecEnv  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
 N_OBS = 7
-BASE = (
-    "RoverSoilDrop-v0:\n  n_envs: 2\n  n_timesteps: 128\n  policy: MlpPolicy\n  normalize: true\n"
-    '  n_steps: 32\n  batch_size: 32\n  n_epochs: 1\n  policy_kwargs: "dict(net_arch=[8])"\n'
-)
 
 
 class ConstantFeature(gym.ObservationWrapper):
@@ -96,10 +91,15 @@ class Capture(BaseCallback):
         return True
 
 
-def _config(tmp_path, extra: str, base: str = BASE) -> Path:
-    path = tmp_path / "cfg.yml"
-    path.write_text(base + extra)
-    return path
+@pytest.fixture
+def config(tiny_config):
+    """``config(extra, **changes)``: ``tmp_path / "cfg.yml"``, the tiny PPO with rollouts of 2 x 32
+    steps and a budget of 128, then the ``extra`` YAML lines under the env's key."""
+
+    def write(extra: str, **changes) -> Path:
+        return tiny_config("cfg.yml", extra, n_timesteps=128, n_steps=32, batch_size=32, **changes)
+
+    return write
 
 
 def _train(tmp_path, cfg, **kwargs):
@@ -119,10 +119,10 @@ def _train(tmp_path, cfg, **kwargs):
     return run, capture, yaml.safe_load((run / "config.yml").read_text())
 
 
-def test_env_wrapper_time_limit_falls_back_to_dummy_and_is_in_the_stack(tmp_path, capsys):
+def test_env_wrapper_time_limit_falls_back_to_dummy_and_is_in_the_stack(tmp_path, config, capsys):
     """A TimeLimit shorter than the env's 250 steps wraps each env outside its Monitor (zoo order);
     without --vec-env the run falls back to DummyVecEnv, says so, and its evaluations end."""
-    cfg = _config(tmp_path, "  env_wrapper:\n    - gymnasium.wrappers.TimeLimit:\n        max_episode_steps: 20\n")
+    cfg = config("  env_wrapper:\n    - gymnasium.wrappers.TimeLimit:\n        max_episode_steps: 20\n")
     run, cap, doc = _train(tmp_path, cfg)
     assert "training on --vec-env dummy" in capsys.readouterr().err
     assert cap.chain == [VecNormalize, VecMonitor, DummyVecEnv]
@@ -140,23 +140,24 @@ def test_env_wrapper_time_limit_falls_back_to_dummy_and_is_in_the_stack(tmp_path
     assert policy.predict(np.zeros((3, N_OBS), dtype=np.float32)).shape == (3, 1)
 
 
-def test_explicit_native_with_env_wrapper_is_refused(tmp_path):
-    cfg = _config(tmp_path, "  env_wrapper: gymnasium.wrappers.TimeLimit\n")
+def test_explicit_native_with_env_wrapper_is_refused(tmp_path, config):
+    cfg = config("  env_wrapper: gymnasium.wrappers.TimeLimit\n")
     with pytest.raises(ConfigError, match="max_episode_steps"):
         load_train_config(cfg, "ppo")  # TimeLimit needs its argument
-    cfg = _config(tmp_path, "  env_wrapper:\n    gymnasium.wrappers.TimeLimit: {max_episode_steps: 50}\n")
+    cfg = config("  env_wrapper:\n    gymnasium.wrappers.TimeLimit: {max_episode_steps: 50}\n")
     with pytest.raises(ConfigError, match="key 'env_wrapper'.*gymnasium.wrappers.TimeLimit.*--vec-env dummy") as info:
         train("ppo", cfg, timesteps=64, out=tmp_path / "run", vec_env="native", progress_bar=False)
     assert str(cfg) in str(info.value)
     assert not (tmp_path / "run").exists()  # refused before anything is written
 
 
-def test_project_local_observation_wrapper_trains_and_its_policy_is_refused_by_evaluation(tmp_path, monkeypatch):
+def test_project_local_observation_wrapper_trains_and_its_policy_is_refused_by_evaluation(
+    tmp_path, config, monkeypatch
+):
     monkeypatch.setenv("ROVER_SOIL_TRUST_WRAPPER_MODULES", "1")  # a module outside the trusted packages
-    cfg = _config(
-        tmp_path,
+    cfg = config(
         "  env_wrapper:\n    - test_wrappers.ConstantFeature:\n        value: 2.5\n",
-        base=BASE.replace("normalize: true", "normalize: false"),
+        normalize=False,
     )
     loaded = load_train_config(cfg, "ppo")
     assert [w.cls for w in loaded.env_wrapper] == [ConstantFeature]
@@ -171,9 +172,9 @@ def test_project_local_observation_wrapper_trains_and_its_policy_is_refused_by_e
         load_policy(run)
 
 
-def test_frame_stack_on_native_resumes_and_is_refused_by_evaluation(tmp_path):
+def test_frame_stack_on_native_resumes_and_is_refused_by_evaluation(tmp_path, config):
     """frame_stack is VecFrameStack over VecNormalize (the zoo's order) on the native adapter."""
-    cfg = _config(tmp_path, "  frame_stack: 2\n")
+    cfg = config("  frame_stack: 2\n")
     run, cap, doc = _train(tmp_path, cfg)
     assert cap.chain == [VecFrameStack, VecNormalize, VecMonitor, RoverSoilVecEnv]
     assert cap.obs_shape == (2 * N_OBS,) and cap.norm_shape == (N_OBS,)  # statistics of single frames
@@ -189,9 +190,8 @@ def test_frame_stack_on_native_resumes_and_is_refused_by_evaluation(tmp_path):
 # the config's own VecMonitor over DummyVecEnv's Monitors: SB3 warns, rightly, that it overwrites their statistics
 @pytest.mark.filterwarnings("ignore:The environment is already wrapped with a `Monitor`:UserWarning")
 @pytest.mark.parametrize("kind", ["native", "dummy"])
-def test_vec_env_wrappers_with_kwargs_apply_to_every_kind(tmp_path, kind):
-    cfg = _config(
-        tmp_path,
+def test_vec_env_wrappers_with_kwargs_apply_to_every_kind(tmp_path, config, kind):
+    cfg = config(
         "  vec_env_wrapper:\n    - stable_baselines3.common.vec_env.VecMonitor\n"
         "    - stable_baselines3.common.vec_env.VecFrameStack:\n        n_stack: 3\n",
     )
@@ -243,15 +243,15 @@ def test_vec_env_wrappers_with_kwargs_apply_to_every_kind(tmp_path, kind):
         ("  callback: stable_baselines3.common.callbacks.StopTrainingOnMaxEpisodes\n", "callback", "not supported"),
     ],
 )
-def test_bad_wrapper_values_name_the_file_and_key(tmp_path, monkeypatch, extra, key, match):
+def test_bad_wrapper_values_name_the_file_and_key(config, monkeypatch, extra, key, match):
     monkeypatch.setenv("ROVER_SOIL_TRUST_WRAPPER_MODULES", "1")  # the checks after the import
-    path = _config(tmp_path, extra)
+    path = config(extra)
     with pytest.raises(ConfigError, match=match) as info:
         load_train_config(path, "ppo")
     assert str(path) in str(info.value) and f"'{key}'" in str(info.value)
 
 
-def test_modules_outside_the_trusted_packages_are_not_imported(tmp_path, monkeypatch):
+def test_modules_outside_the_trusted_packages_are_not_imported(tmp_path, config, monkeypatch):
     """Without ROVER_SOIL_TRUST_WRAPPER_MODULES=1 a config cannot make train import (run) a module."""
     marker = tmp_path / "imported"
     (tmp_path / "side_effect_wrapper.py").write_text(
@@ -264,40 +264,39 @@ def test_modules_outside_the_trusted_packages_are_not_imported(tmp_path, monkeyp
     monkeypatch.syspath_prepend(str(tmp_path))
     monkeypatch.delenv("ROVER_SOIL_TRUST_WRAPPER_MODULES", raising=False)
     for name in ("side_effect_wrapper.Wrapper", "os.path.join", "subprocess.Popen"):
-        path = _config(tmp_path, f"  env_wrapper: {name}\n")
+        path = config(f"  env_wrapper: {name}\n")
         with pytest.raises(ConfigError, match="not a known wrapper.*ROVER_SOIL_TRUST_WRAPPER_MODULES=1"):
             load_train_config(path, "ppo")
     assert not marker.exists()
     monkeypatch.setenv("ROVER_SOIL_TRUST_WRAPPER_MODULES", "1")
-    path = _config(tmp_path, "  env_wrapper: side_effect_wrapper.Wrapper\n")
+    path = config("  env_wrapper: side_effect_wrapper.Wrapper\n")
     assert [w.name for w in load_train_config(path, "ppo").env_wrapper] == ["side_effect_wrapper.Wrapper"]
     assert marker.exists()
 
 
-def test_yaml_tags_cannot_name_objects(tmp_path):
-    path = _config(tmp_path, "  env_wrapper: !!python/name:gymnasium.wrappers.TimeLimit\n")
+def test_yaml_tags_cannot_name_objects(config):
+    path = config("  env_wrapper: !!python/name:gymnasium.wrappers.TimeLimit\n")
     with pytest.raises(ConfigError, match="not valid YAML"):
         load_train_config(path, "ppo")
 
 
-def test_sweep_refuses_a_base_config_whose_wrappers_evaluation_cannot_apply(tmp_path):
+def test_sweep_refuses_a_base_config_whose_wrappers_evaluation_cannot_apply(root, tmp_path, config):
     from agents.sweep_config import load_sweep_config
 
-    _config(tmp_path, "  frame_stack: 2\n")
+    config("  frame_stack: 2\n")
     sweep = tmp_path / "sweep.yml"
-    text = (ROOT / "tests" / "data" / "sweep_tiny.yml").read_text().replace("config: ppo", "config: cfg.yml")
+    text = (root / "tests" / "data" / "sweep_tiny.yml").read_text().replace("config: ppo", "config: cfg.yml")
     sweep.write_text(text)
     with pytest.raises(ConfigError, match="algorithms.ppo.config.*frame_stack: 2.*cannot apply"):
         load_sweep_config(sweep)
 
 
 @pytest.mark.slow
-def test_rl_zoo_trains_the_same_wrapper_config(tmp_path):
+def test_rl_zoo_trains_the_same_wrapper_config(tmp_path, config):
     """The wrapper keys as written for `rover-soil train` are valid for rl_zoo3.train, and the zoo's
     run folder of a frame-stacked policy is refused by the evaluation as ours is."""
     pytest.importorskip("rl_zoo3")
-    cfg = _config(
-        tmp_path,
+    cfg = config(
         "  env_wrapper:\n    - gymnasium.wrappers.TimeLimit:\n        max_episode_steps: 100\n"
         "  vec_env_wrapper:\n    - stable_baselines3.common.vec_env.VecMonitor\n  frame_stack: 2\n",
     )
@@ -376,7 +375,7 @@ def _modules_of(package: str) -> list[str]:
     return found
 
 
-def test_no_module_of_an_allowed_package_is_imported_unless_it_is_a_known_wrapper(tmp_path):
+def test_no_module_of_an_allowed_package_is_imported_unless_it_is_a_known_wrapper(root, tmp_path):
     """Marker test: naming any module of rl_zoo3, gymnasium, SB3 or sb3-contrib runs none of its code.
 
     Every module of the four packages, as ``<module>.AnyName`` under both keys, is refused
@@ -408,7 +407,7 @@ def test_no_module_of_an_allowed_package_is_imported_unless_it_is_a_known_wrappe
         cwd=tmp_path,
         capture_output=True,
         text=True,
-        env={**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])},
+        env={**os.environ, "PYTHONPATH": str(root)},
     )
     assert done.returncode == 0, done.stderr[-3000:]
     assert int(done.stdout.strip()) == len(names)
