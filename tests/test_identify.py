@@ -50,11 +50,12 @@ def test_negative_kc_accepted_where_the_modulus_is_positive():
     soil = from_bekker(n=1.4, k_c=-2.3e5, k_phi=1.2e7, width=0.16)
     assert soil.k1 < 0
     z = np.linspace(0.0, 0.05, 6)
+    # independent: Bekker's p = (k_c / b + k_phi) z^n by hand; round-off only
     np.testing.assert_allclose(pressure_sinkage(z, soil, 0.16), (-2.3e5 / 0.16 + 1.2e7) * z**1.4, rtol=1e-12)
-    assert soil.modulus(0.16) == pytest.approx(soil.k1 + soil.k2 * 0.16)
+    assert soil.modulus(0.16) == pytest.approx(soil.k1 + soil.k2 * 0.16)  # independent: k1 + k2 b by hand
     # a Reece round trip at the same width
     back = soil.to_bekker(0.16)
-    assert back.k_c == pytest.approx(-2.3e5) and back.k_phi == pytest.approx(1.2e7)
+    assert back.k_c == pytest.approx(-2.3e5) and back.k_phi == pytest.approx(1.2e7)  # independent: the values given
 
 
 def test_negative_modulus_error_names_width_and_modulus():
@@ -75,9 +76,9 @@ def test_negative_modulus_error_names_width_and_modulus():
 
 def test_constructor_accepts_negative_k1_only_with_positive_k2():
     soil = SoilParameters(n=1.0, k1=-1.0, k2=1e5)
-    assert soil.modulus(0.16) == pytest.approx(-1.0 + 1e5 * 0.16)
+    assert soil.modulus(0.16) == pytest.approx(-1.0 + 1e5 * 0.16)  # independent: k1 + k2 b by hand
     with pytest.raises(ValueError, match=r"width b = 1e-06 m"):
-        soil.check_width(1e-6)  # below b = -k1 / k2 = 1e-5 m the modulus is negative
+        soil.check_width(1e-6)  # independent: below b = -k1 / k2 = 1e-5 m the modulus is negative
     with pytest.raises(ValueError, match="k2 must be in .*needs k2 > 0"):
         SoilParameters(n=1.0, k1=-1.0, k2=0.0)
     assert SoilParameters.from_dict({"n": 1.0, "k1": -1.0, "k2": 1e5}) == soil
@@ -90,7 +91,7 @@ def test_env_runs_a_negative_k1_soil_and_rejects_it_at_a_too_small_width(env):
     for _ in range(50):
         obs, reward, terminated, truncated, info = env.step(np.zeros(1, dtype=np.float32))
         assert np.all(np.isfinite(obs))
-    assert info["soil_k1"] == pytest.approx(-1.2e5)
+    assert info["soil_k1"] == pytest.approx(-1.2e5)  # independent: the soil given
     narrow = gym.make(rover_soil_env.ENV_ID, rover={"width": 0.01})
     with pytest.raises(ValueError, match="width b = 0.01 m"):
         narrow.reset(seed=0, options={"soil": soil})
@@ -109,7 +110,9 @@ def test_synthetic_parameters_recovered_within_their_intervals(model):
     boot = idf.bootstrap(tests, model, resamples=80, seed=3)
     for name, true in TRUE[model].items():
         lo, hi = boot.interval(name)
-        assert lo <= true <= hi, (name, true, lo, hi)
+        assert lo <= true <= hi, (name, true, lo, hi)  # independent: the parameters the data was made with
+        # regression value (measured here: point errors <= 0.1 % for n, 2-7 % for the moduli, 13 % for
+        # size-power's k; 0.061 on size-power's m, within max(0.15 |m|, 0.05) = 0.18)
         assert boot.point.params[name] == pytest.approx(true, rel=0.15, abs=0.05)
 
 
@@ -117,12 +120,12 @@ def test_offsets_recover_a_known_shift():
     shifts = np.array([0.0015, -0.001, 0.0005, 0.002, 0.0, -0.0015, 0.001, -0.0005, 0.0])
     tests = _synthetic("bekker", test_spread=0.0, offsets=shifts)
     fit = idf.fit_model(tests, "bekker")
-    np.testing.assert_allclose(fit.offsets, shifts, atol=2e-4)
-    assert fit.params["n"] == pytest.approx(TRUE["bekker"]["n"], rel=0.03)
+    np.testing.assert_allclose(fit.offsets, shifts, atol=2e-4)  # regression value (measured here: 1.3e-5 m)
+    assert fit.params["n"] == pytest.approx(TRUE["bekker"]["n"], rel=0.03)  # regression value (measured here: 0.02 %)
     # excluding the offset biases the fit: a worse fit and a worse n
     none = idf.fit_model(tests, "bekker", offset="none")
-    assert none.rms_rel_error > 3 * fit.rms_rel_error
-    assert abs(none.params["n"] - 1.2) > abs(fit.params["n"] - 1.2)
+    assert none.rms_rel_error > 3 * fit.rms_rel_error  # regression value (measured here: 13.4 times)
+    assert abs(none.params["n"] - 1.2) > abs(fit.params["n"] - 1.2)  # regression value (measured here: 0.108 vs 0.0003)
     assert np.all(none.offsets == 0.0)
 
 
@@ -155,14 +158,16 @@ def test_circular_plate_b_is_the_radius():
     radius = idf.fit_model(tests, "bekker", offset="none")
     assert radius.plate_length == "radius"
     for key, value in true.items():
-        assert radius.params[key] == pytest.approx(value, rel=0.02)
+        assert radius.params[key] == pytest.approx(value, rel=0.02)  # regression value (measured here: <= 0.05 %)
     # the same data read with b = diameter: k_c doubles, k_phi and n are unchanged
     diameter = idf.fit_model(tests, "bekker", offset="none", plate_length="diameter")
+    # independent: b doubles, so k_c / b is the same with twice k_c; regression value (measured here: 0.03 % and 0.05 %)
     assert diameter.params["k_c"] == pytest.approx(2 * true["k_c"], rel=0.02)
     assert diameter.params["k_phi"] == pytest.approx(true["k_phi"], rel=0.02)
     # and the pressure under a given plate is what was generated
     z = np.linspace(0.0, 0.03, 5)
-    expected = (true["k_c"] / 0.04 + true["k_phi"]) * z ** true["n"]
+    expected = (true["k_c"] / 0.04 + true["k_phi"]) * z ** true["n"]  # independent: Bekker's formula, b = 0.04 m
+    # regression value (measured here: 0.03 %)
     np.testing.assert_allclose(radius.pressure(0.08, z), expected, rtol=0.03)
 
 
@@ -174,6 +179,7 @@ def test_wheel_conversion_uses_the_plate_of_radius_b():
         soil = fit.to_reece(b)
         assert soil.k1 == 0.0
         # the Eq. (1) pressure at width b is the plate model's pressure under a plate of diameter 2 b
+        # independent: the same pressure written two ways; round-off only (also below)
         np.testing.assert_allclose(pressure_sinkage(z, soil, b), fit.pressure(2 * b, z), rtol=1e-12)
     np.testing.assert_allclose(
         pressure_sinkage(z, fit.to_reece(0.05, plate_diameter=0.116), 0.05), fit.pressure(0.116, z), rtol=1e-12
@@ -190,7 +196,8 @@ def test_predict_wheel_band_contains_the_point_fit():
     z = np.linspace(0.0, 0.04, 9)
     pred = idf.predict_wheel(boot, 0.058, 0.05, z)
     expected = clamped_wheel_force(z, boot.point.to_reece(0.05), 0.058, 0.05, method="exact")
-    np.testing.assert_allclose(pred.force, expected)
+    np.testing.assert_allclose(pred.force, expected)  # independent: the exact wheel force of the point fit
+    # regression value (measured here: lo <= 0.983 force and force <= 0.976 hi); 1.001: room for round-off
     assert np.all(pred.lo[1:] <= pred.force[1:] * 1.001) and np.all(pred.force[1:] <= pred.hi[1:] * 1.001)
     assert pred.invalid == 0
 
@@ -204,7 +211,7 @@ def test_single_diameter_fits_n_and_one_modulus():
     assert list(result.fits) == ["size-independent"] and result.cv is None
     fit = result.fits["size-independent"].point
     assert set(fit.params) == {"n", "k_phi"}
-    assert fit.params["k_phi"] == pytest.approx(5.0e6, rel=0.05)
+    assert fit.params["k_phi"] == pytest.approx(5.0e6, rel=0.05)  # regression value (measured here: 0.06 %)
     with pytest.raises(ValueError, match="three or more plate diameters"):
         idf.cross_validate(tests)
 
@@ -218,18 +225,19 @@ def test_single_diameter_fits_n_and_one_modulus():
 def test_cmu_plates_fit_in_the_documented_range(env):
     """Regression values of the fit in the README ("Your own soil"), not physical truths."""
     tests = idf.read_plate_tests(CMU_FILES)
-    assert sorted({t.diameter for t in tests}) == [0.06, 0.08, 0.1]
+    assert sorted({t.diameter for t in tests}) == [0.06, 0.08, 0.1]  # independent: the data's file names
     bekker = idf.fit_model(tests, "bekker")
-    assert 1.30 <= bekker.params["n"] <= 1.45
-    assert -3.0e5 <= bekker.params["k_c"] <= -1.8e5  # negative: larger plates sink less
-    assert 0.9e7 <= bekker.params["k_phi"] <= 1.5e7
-    assert np.all(np.abs(bekker.offsets) < 0.003)
+    assert 1.30 <= bekker.params["n"] <= 1.45  # regression value (measured here: 1.371)
+    # regression value (measured here: -2.37e5); negative: larger plates sink less
+    assert -3.0e5 <= bekker.params["k_c"] <= -1.8e5
+    assert 0.9e7 <= bekker.params["k_phi"] <= 1.5e7  # regression value (measured here: 1.17e7)
+    assert np.all(np.abs(bekker.offsets) < 0.003)  # regression value (measured here: largest 2.1 mm)
     size_power = idf.fit_model(tests, "size-power")
-    assert 1.33 <= size_power.params["n"] <= 1.48
-    assert -1.45 <= size_power.params["m"] <= -1.18
+    assert 1.33 <= size_power.params["n"] <= 1.48  # regression value (measured here: 1.406)
+    assert -1.45 <= size_power.params["m"] <= -1.18  # regression value (measured here: -1.309)
     cv = idf.cross_validate(tests)
     assert cv.best == "size-power"
-    assert cv.mean_rms("size-power") < 0.15 < cv.mean_rms("bekker")
+    assert cv.mean_rms("size-power") < 0.15 < cv.mean_rms("bekker")  # regression value (measured here: 0.101 and 0.263)
     # the fitted soil runs in the env at the default rover width
     soil = bekker.to_reece(RoverParameters().width)
     env.reset(seed=0, options={"soil": soil, "drop_height": 0.3})
@@ -353,6 +361,7 @@ def test_cli_writes_fit_report_plots_and_a_loadable_soil(env, plate_dir, capsys)
     assert load_soil(out_dir / "soil.json", 0.16) == from_json
     env.reset(seed=0, options={"soil": str(out_dir / "soil.yml"), "drop_height": 0.1})
     info = env.step(np.zeros(1, dtype=np.float32))[4]
+    # independent: the soil file given
     assert info["soil_n"] == pytest.approx(from_json.n) and info["soil_k1"] == pytest.approx(from_json.k1)
     header = (out_dir / "wheel_prediction.csv").read_text().splitlines()[0]
     assert header.startswith("sinkage_m,bekker_force_N,bekker_lo_N,bekker_hi_N")

@@ -80,6 +80,7 @@ def test_oracle_solves_a_known_feasible_scenario_that_passive_and_every_controll
     assert plan.outcome["success"], plan.outcome
     # its plan replays to the same episode in the plain env
     ret, success, steps = _replay_in_plain_env(scen, plan.actions, **SUSPENSIONS["damped"])
+    # independent: the control period of 0.02 s (README) and the same episode replayed; round-off only
     assert success and steps * 0.02 == pytest.approx(plan.outcome["time"], abs=1e-12)
     assert ret == pytest.approx(plan.outcome["ret"], rel=1e-12, abs=1e-12)
 
@@ -100,9 +101,11 @@ def test_failed_scenarios_report_the_closest_approach():
         o = p.outcome
         if not o["success"]:
             short = o["clearance_shortfall"] + o["cm_shortfall"]
+            # regression value (measured here: 31 and 49 mm, both failed); 0.5 m rules out a unit slip
+            # (the same shortfalls in millimetres read as metres)
             assert 0 < short < 0.5 and math.isfinite(short)
         else:
-            assert o["clearance_shortfall"] == 0 and o["cm_shortfall"] == 0
+            assert o["clearance_shortfall"] == 0 and o["cm_shortfall"] == 0  # independent: a success has no shortfall
 
 
 def test_labels_round_trip_match_and_stale_detection(tmp_path):
@@ -150,11 +153,12 @@ def test_a_replay_that_flips_an_edge_case_is_reported_not_raised():
     replay = [SimpleNamespace(success=r["success"], steps=int(r["steps"]), ret=r["ret"]) for r in labels.results]
     first = next(i for i, r in enumerate(labels.results) if r["success"])
     replay[first] = SimpleNamespace(success=False, steps=250, ret=-3.0)  # one edge case flipped
-    replay[first + 1].ret += 0.5 * RETURN_ATOL  # round-off: within tolerance
+    replay[first + 1].ret += 0.5 * RETURN_ATOL  # independent: half the stated tolerance (round-off) must match
     check = check_replay(labels, replay)
     assert check.differing == (first,) and check.reproduced == check.labelled - 1
     assert check.summary().startswith(f"{check.labelled} labelled, {check.labelled - 1} reproduced on this machine")
-    for i in [j for j in range(200) if j != first][:11]:  # 12 of 200 (6 %): more than a last-bit change flips
+    # independent: 12 of 200 (6 %), more than a last-bit change flips (the checker's stated limit)
+    for i in [j for j in range(200) if j != first][:11]:
         replay[i] = SimpleNamespace(success=not labels.results[i]["success"], steps=1, ret=0.0)
     with pytest.raises(StaleLabels, match="12 of 200"):
         check_replay(labels, replay)
@@ -190,6 +194,7 @@ def test_plans_made_anew_are_cached_by_recipe_and_replayed(tmp_path, monkeypatch
     save_labels(cached, path.parent, path.stem)
     third = run_evaluation([ORACLE], scenarios=3, seed=9, progress=False, suspension="damped")
     assert len(calls) == 3 and third.oracle is not None and third.oracle.origin == "planned now"
+    # independent: the same search on the same scenarios plans the same actions; round-off only
     assert third.per_scenario[ORACLE][0].ret == pytest.approx(first.per_scenario[ORACLE][0].ret, abs=1e-9)
 
 
@@ -198,12 +203,14 @@ def test_normalised_score_is_zero_for_passive_and_one_for_the_oracle_and_csv_agr
         ["passive", "pump", ORACLE], scenarios=8, seed=9, out=tmp_path, progress=False, suspensions=["damped"]
     )
     s = summary["damped"]
+    # independent: the normalised score is 0 for passive and 1 for the oracle by its definition; round-off only
     assert s["passive"]["score_mean"] == 0.0 and s["passive"]["score_iqm"] == 0.0
     assert s[ORACLE]["score_mean"] == pytest.approx(1.0, abs=1e-12) and s[ORACLE]["success_feasible"] == 1.0
     with (tmp_path / "per_scenario.csv").open() as fh:
         rows = list(csv.DictReader(fh))
     assert set(rows[0]) == set(PER_SCENARIO_COLUMNS)
     assert len(rows) == 3 * 8
+    # independent (below): the per-scenario rows recomputed here; the summary's numbers, as written (default approx)
     for name, metrics in s.items():
         mine = [r for r in rows if r["controller"] == name]
         success = np.array([int(r["success"]) for r in mine])
@@ -228,18 +235,21 @@ def test_normalised_scores_by_construction_and_without_headroom():
     assert np.array_equal(normalized_scores(passive, passive, oracle)[[0, 2]], [0.0, 0.0])
     assert np.array_equal(normalized_scores(oracle, passive, oracle)[[0, 2]], [1.0, 1.0])
     assert np.isnan(normalized_scores(oracle, passive, oracle)[1])  # no headroom: no score
+    # independent: (2 - (-5)) / (9 - (-5)) = 0.5 by hand
     assert normalized_scores(np.array([2.0]), np.array([-5.0]), np.array([9.0]))[0] == pytest.approx(0.5)
 
 
 def test_iqm_and_bootstrap_intervals_against_scipy_and_theory():
     rng = np.random.default_rng(0)
     x = rng.normal(1.0, 2.0, 400)
-    assert float(iqm(x)) == pytest.approx(stats.trim_mean(x, 0.25))
-    assert float(iqm(np.arange(8.0))) == pytest.approx(np.mean(np.arange(2.0, 6.0)))
+    assert float(iqm(x)) == pytest.approx(stats.trim_mean(x, 0.25))  # independent: scipy.stats.trim_mean
+    assert float(iqm(np.arange(8.0))) == pytest.approx(np.mean(np.arange(2.0, 6.0)))  # independent: by hand
     lo, hi = bootstrap_interval(x, lambda v, axis=-1: np.mean(v, axis=axis))
     ref = stats.bootstrap((x,), np.mean, n_resamples=2000, method="percentile", rng=np.random.default_rng(0))
+    # independent: scipy.stats.bootstrap, percentile method, the same generator and seed; round-off only
     assert (lo, hi) == pytest.approx((ref.confidence_interval.low, ref.confidence_interval.high), rel=1e-12)
     half = 1.96 * 2.0 / math.sqrt(400)  # the normal-theory interval of the mean
+    # independent: normal theory with the true sd 2; regression value (measured here: width 0.993 x 2 half)
     assert hi - lo == pytest.approx(2 * half, rel=0.15)
     s = score_summary(x)
     assert s["score_mean_lo"] < s["score_mean"] < s["score_mean_hi"]
@@ -259,4 +269,5 @@ def test_shipped_labels_are_for_the_default_set_and_replay(suspension):
     assert ev.descriptions[ORACLE] == "oracle (knows the soil; shipped plans)"
     assert ev.oracle_replay is not None and ev.oracle_replay.differing == (), ev.oracle_replay.summary()
     if suspension == "damped":
-        assert labels.success.sum() >= 188  # issue 12: at least 188 of 200 at damping 0.3
+        # independent: issue 12's requirement, at least 188 of 200 at damping 0.3 (measured here: 188; undamped 200)
+        assert labels.success.sum() >= 188

@@ -42,6 +42,7 @@ def _write(tmp_path: Path, text: str) -> Path:
 
 def test_shipped_and_tiny_sweep_files_load():
     cfg = load_sweep_config("configs/sweep.yml")
+    # independent (below): the values written in configs/sweep.yml and tests/data/sweep_tiny.yml
     assert sorted(cfg.algorithms) == ["ppo", "sac"] and cfg.seeds == [0, 1, 2, 3, 4]
     assert cfg.env_space == {"damping_ratio": {"grid": [0.3, 0.0]}}
     assert cfg.scenarios == 200 and cfg.eval_seed == 2024
@@ -137,7 +138,8 @@ def test_bootstrap_interval_matches_scipy():
         ref = scipy.stats.bootstrap(
             (x,), func, n_resamples=20_000, method="percentile", confidence_level=0.95, random_state=11
         )
-        assert points["x"][j] == pytest.approx(float(func(x)), abs=1e-12)
+        assert points["x"][j] == pytest.approx(float(func(x)), abs=1e-12)  # independent: numpy / scipy; round-off
+        # independent: five Monte-Carlo standard errors (the docstring); measured here: <= 0.0021 apart
         assert ours["x"][0, j] == pytest.approx(ref.confidence_interval.low, abs=0.03), j
         assert ours["x"][1, j] == pytest.approx(ref.confidence_interval.high, abs=0.03), j
     # seeded: the same seed gives the same interval, another seed another one
@@ -186,6 +188,7 @@ def test_report_aggregation_matches_a_hand_computation(tmp_path):
     out = write_report(study, reps=2_000, seed=0, baselines=False, curve_reps=300)
     rows = {r["configuration"]: r for r in csv.DictReader((out / "configurations.csv").open())}
     assert sorted(rows) == ["ppo damping_ratio=0.3", "sac damping_ratio=0.3"]
+    # independent (below): the synthetic study's values by hand (default approx for float round-off)
     for algo, scores in HELD_OUT.items():
         row = rows[f"{algo} damping_ratio=0.3"]
         middle = sorted(scores)[1:4]  # IQM of 5: drop the lowest and the highest (25 % of 5, floored)
@@ -193,7 +196,7 @@ def test_report_aggregation_matches_a_hand_computation(tmp_path):
         assert float(row["mean"]) == pytest.approx(sum(scores) / 5)
         assert float(row["iqm"]) == pytest.approx(sum(middle) / 3)
         assert float(row["min"]) == min(scores) and float(row["max"]) == max(scores)
-        for stat in ("mean", "iqm"):  # a percentile interval of resampled means lies within the sample
+        for stat in ("mean", "iqm"):  # independent: a percentile interval of resampled means lies within the sample
             assert min(scores) <= float(row[f"{stat}_ci_low"]) <= float(row[stat]) <= float(row[f"{stat}_ci_high"])
             assert float(row[f"{stat}_ci_high"]) <= max(scores)
         assert float(row["wall_time_s_mean"]) == pytest.approx(sum(110.0 + s for s in range(5)) / 5)
@@ -203,12 +206,12 @@ def test_report_aggregation_matches_a_hand_computation(tmp_path):
     by_hand = sum((a > b) + 0.5 * (a == b) for a in x for b in y) / 25  # Mann-Whitney U / (n m)
     assert (poi["x"], poi["y"]) == ("ppo damping_ratio=0.3", "sac damping_ratio=0.3")
     assert float(poi["probability"]) == pytest.approx(by_hand)
-    assert float(poi["ci_low"]) <= by_hand <= float(poi["ci_high"])
-    assert len(list(csv.DictReader((out / "trials.csv").open()))) == 10
+    assert float(poi["ci_low"]) <= by_hand <= float(poi["ci_high"])  # independent: the estimate lies in its interval
+    assert len(list(csv.DictReader((out / "trials.csv").open()))) == 10  # independent: 2 x 5 finished trials
     text = (out / "report.md").read_text()
     assert "unfinished): 1." in text and "84.0 [" in text  # ppo mean 84.0 %
     for png in ("learning_curves.png", "performance_profiles.png"):
-        assert (out / png).stat().st_size > 10_000
+        assert (out / png).stat().st_size > 10_000  # regression value (measured here: 49,453 and 58,442 bytes)
     first = (out / "configurations.csv").read_text()
     write_report(study, reps=2_000, seed=0, baselines=False, curve_reps=300)
     assert (out / "configurations.csv").read_text() == first  # seeded bootstrap: deterministic
@@ -311,6 +314,7 @@ def test_two_trial_sweep_retries_a_crash_from_its_checkpoint_and_writes_the_repo
         _end_session(proc)
     rows = _rows(study)
     assert [r["status"] for r in rows] == ["TERMINATED", "TERMINATED"], rows
+    # independent: sweep_tiny.yml's 2,048 timesteps, and one retry per trial (failure.max_failures 1)
     assert [r["attempts"] for r in rows] == ["2", "2"] and [r["timesteps"] for r in rows] == ["2048", "2048"]
     assert all("injected failure" in r["error"] for r in rows)
     for row in rows:
@@ -318,9 +322,10 @@ def test_two_trial_sweep_retries_a_crash_from_its_checkpoint_and_writes_the_repo
         resolved = yaml.safe_load((run / "config.yml").read_text())
         assert resolved["total_timesteps"] == 2048 and [h["resumed"] for h in resolved["history"]] == [False, True]
         with np.load(run / "evaluations.npz") as ev:
-            assert list(ev["timesteps"]) == [1024, 2048]
-        assert 0.0 <= float(row["heldout_success_rate"]) <= 1.0
-        assert json.loads((run / "heldout" / "summary.json").read_text())["scenarios"] == 20
+            assert list(ev["timesteps"]) == [1024, 2048]  # independent: eval_freq 1024 of sweep_tiny.yml
+        assert 0.0 <= float(row["heldout_success_rate"]) <= 1.0  # independent: a rate
+        summary = json.loads((run / "heldout" / "summary.json").read_text())
+        assert summary["scenarios"] == 20  # independent: sweep_tiny.yml
     for name in ("report.md", "configurations.csv", "learning_curves.png", "performance_profiles.png"):
         assert (study / "report" / name).is_file(), name
     assert "| ppo | 2 |" in (study / "report" / "report.md").read_text()
@@ -328,7 +333,7 @@ def test_two_trial_sweep_retries_a_crash_from_its_checkpoint_and_writes_the_repo
     from agents.evaluate import run_evaluation
 
     result = run_evaluation([f"ppo:{study / 'trials' / rows[0]['trial']}"], scenarios=5, seed=1, progress=False)
-    assert len(next(iter(result.per_scenario.values()))) == 5
+    assert len(next(iter(result.per_scenario.values()))) == 5  # independent: the 5 scenarios asked for
 
 
 def _fingerprint(run: Path) -> dict[str, str]:
@@ -346,16 +351,19 @@ def test_killed_sweep_resumes_without_rerunning_the_finished_trial(tmp_path):
     study = tmp_path / "study"
     proc = _driver(["--config", str(TINY), "--out", str(study), "--cpus", "2", "--no-report"], tmp_path / "a.log")
     try:
-        deadline = time.monotonic() + 400
+        deadline = time.monotonic() + 400  # independent: a hang guard, far above one trial of 2,048 steps
         while "TERMINATED" not in _tune_statuses(study):
             assert proc.poll() is None and time.monotonic() < deadline, (tmp_path / "a.log").read_text()[-4000:]
             time.sleep(0.3)
         tree = _tree(proc.pid)
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait()
-        left = _still_running(tree, 30)  # before _end_session's killpg: the reaper ended them
+        # before _end_session's killpg: the reaper ended them
+        # independent: 30 s, a margin over the reaper's 3 s grace (GRACE_S)
+        left = _still_running(tree, 30)
     finally:
         _end_session(proc)
+    # regression value (measured here: 9 processes below a driver of an embedded Ray instance that ran one task)
     assert len(tree) > 5 and not left, (left, (tmp_path / "a.log").read_text()[-4000:])
     assert _tune_statuses(study).count("TERMINATED") == 1  # the second trial was cut off
     records = sorted((study / "records").glob("*.json"))
@@ -376,7 +384,7 @@ def test_killed_sweep_resumes_without_rerunning_the_finished_trial(tmp_path):
     second = json.loads(second_path.read_text())
     assert [a["outcome"] for a in second["attempts"]][-1] == "completed"
     resolved = yaml.safe_load((study / "trials" / second["trial"] / "config.yml").read_text())
-    assert resolved["total_timesteps"] == 2048
+    assert resolved["total_timesteps"] == 2048  # independent: sweep_tiny.yml
 
 
 def test_embedded_ray_runs_trials_at_the_drivers_priority():
@@ -391,7 +399,7 @@ def test_embedded_ray_runs_trials_at_the_drivers_priority():
     env = {k: v for k, v in os.environ.items() if k != "RAY_worker_niceness"}
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    assert "nice 0" in proc.stdout
+    assert "nice 0" in proc.stdout  # independent: the driver's own niceness, 0 for an un-niced pytest
 
 
 def test_embedded_ray_dies_with_a_killed_driver(tmp_path):
@@ -429,7 +437,7 @@ def test_embedded_ray_dies_with_a_killed_driver(tmp_path):
         assert "raylet" in names and "gcs_server" in names, names
         os.kill(proc.pid, signal.SIGKILL)  # the driver alone: its children are not signalled
         proc.wait()
-        left = _still_running(tree, 20)
+        left = _still_running(tree, 20)  # independent: a margin over the reaper's 3 s grace (GRACE_S)
         assert not left, f"still running 20 s after the driver's SIGKILL: {left}"
     finally:
         _kill_all(tree)
@@ -457,6 +465,7 @@ def test_reaper_stops_the_tree_it_watches_and_nothing_else():
         table = ray_reaper._table()
         watched = {tree.pid: table[tree.pid][1], bystander.pid: table[bystander.pid][1] + 60.0}
         signalled, killed = ray_reaper.reap(watched, grace=1.0)
+        # independent: the tree built above (sh, its sleep, the subshell ignoring SIGTERM and its sleep)
         assert signalled == 4 and killed == 2, (signalled, killed)  # the subshell and its sleep
         assert tree.wait(timeout=10) == -signal.SIGTERM
         assert not _still_running(procs, 10)
