@@ -2,6 +2,10 @@
 
 ``ROOT`` is also importable (``from conftest import ROOT``) for the few places that need the
 root outside a test: module-level data paths, ``parametrize`` lists and helpers' defaults.
+
+Under pytest-xdist (``-n auto``) the ``slow`` tests (fresh venvs, training runs, sweeps) run
+first and each worker takes the next test when it is free (see ``pytest_collection_modifyitems``
+and ``pytest_configure``), so that no long test starts last.
 """
 
 from __future__ import annotations
@@ -29,6 +33,26 @@ TINY_PPO: dict[str, Any] = {
     "n_epochs": 1,
     "policy_kwargs": "dict(net_arch=[8])",
 }
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """``--dist load`` hands out one test at a time (``--maxschedchunk 1``) unless told otherwise.
+
+    xdist's default first gives each worker a block of consecutive tests (an eighth of the
+    suite): with the slow tests first, one worker would get all of them. One at a time, the
+    slow tests spread over the workers as they come free (longest-first list scheduling).
+    """
+    if getattr(config.option, "maxschedchunk", "absent") is None:
+        config.option.maxschedchunk = 1
+
+
+#: Modules whose tests are the longest of all (each builds fresh venvs with pip): they start first.
+LONGEST_FIRST = ("test_newcomer.py",)
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """``LONGEST_FIRST``, then the other ``slow`` tests, then the rest, each in collected order."""
+    items.sort(key=lambda item: (item.path.name not in LONGEST_FIRST, item.get_closest_marker("slow") is None))
 
 
 @pytest.fixture(scope="session")

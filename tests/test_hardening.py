@@ -158,6 +158,7 @@ def test_parameters_that_hung_or_went_non_finite_are_refused(kwargs, name):
     start = time.perf_counter()
     with pytest.raises(ValueError, match=name):
         gym.make(ENV_ID, **kwargs)
+    # independent: the hardening review's requirement, refused within a second (measured here: <= 0.2 ms)
     assert time.perf_counter() - start < 1.0
 
 
@@ -233,13 +234,14 @@ def test_sigint_saves_a_resumable_state_and_resume_appends_history(tmp_path, tin
         assert (run / name).is_file(), name
     before = np.load(run / "evaluations.npz")["timesteps"].tolist()
     steps = yaml.safe_load((run / "config.yml").read_text())["total_timesteps"]
-    assert before and steps > 0
+    assert before and steps > 0  # independent: interrupted after the first checkpoint (the loop above waits for it)
     cmd = [sys.executable, "-m", "agents.train", "--algo", "ppo", "--resume", str(run), "--timesteps", str(steps + 512)]
     cmd += ["--eval-freq", "256", "--eval-episodes", "2", "--no-progress"]
     proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
     after = np.load(run / "evaluations.npz")["timesteps"].tolist()
-    assert after[: len(before)] == before and len(after) > len(before)  # appended, not overwritten
+    # independent: the resume trains 512 steps more with an evaluation every 256: appended, not overwritten
+    assert after[: len(before)] == before and len(after) > len(before)
     assert json.loads((run / "status.json").read_text())["state"] == "completed"
     history = yaml.safe_load((run / "config.yml").read_text())["history"]
     assert [h["state"] for h in history] == ["interrupted", "completed"]
@@ -334,23 +336,24 @@ def test_wrong_models_and_broken_run_folders_give_clear_errors(tmp_path):
 def _terminated_env():
     env = gym.make(ENV_ID, damping_ratio=0.0)
     env.reset(seed=0, options={"soil": "dry_sand", "drop_height": 0.45})
-    for _ in range(250):
+    for _ in range(250):  # independent: the episode's 250-step time limit (README)
         obs, reward, term, trunc, info = env.step(np.zeros(1, dtype=np.float32))
         if term:
             return env, obs, reward, info
+    # regression value (measured here: pulled out at step 37, t = 0.74 s)
     raise AssertionError("the undamped passive rover should pull out from 0.45 m on dry sand")
 
 
 def test_step_after_termination_pays_nothing_and_freezes():
     env, obs, reward, info = _terminated_env()
-    assert info["pulled_out"] and info["reward_success"] == 10.0
+    assert info["pulled_out"] and info["reward_success"] == 10.0  # independent: the default reward_success (EnvConfig)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         results = [env.step(np.array([1.0], dtype=np.float32)) for _ in range(20)]  # within the TimeLimit
     ours = [w for w in caught if "after the episode terminated" in str(w.message)]
-    assert len(ours) == 1
+    assert len(ours) == 1  # independent: RoverSoilDropEnv.step warns once (its _warned_after_end flag)
     for obs2, reward2, term2, trunc2, info2 in results:
-        assert reward2 == 0.0 and term2 and not trunc2
+        assert reward2 == 0.0 and term2 and not trunc2  # independent: a terminated episode pays nothing more
         np.testing.assert_array_equal(obs2, obs)
         assert info2["t"] == info["t"] and info2["reward_success"] == 0.0
 
@@ -369,7 +372,7 @@ def test_same_step_final_info_masks_mark_only_the_ended_envs():
             np.testing.assert_array_equal(info["_final_info"], done)
             for key in ("t", "pulled_out", "rut_depth"):
                 np.testing.assert_array_equal(final[f"_{key}"], done)
-    assert seen > 0
+    assert seen > 0  # regression value (measured here: 58 of the 300 steps end an episode, 59 ends in all)
 
 
 # --------------------------------------------------------------------------------------
@@ -475,4 +478,4 @@ def test_load_policy_applies_its_normalisation_as_the_evaluator_does(env):
         if term or trunc:
             break
     batch = np.stack([obs, obs])
-    assert policy.predict(batch).shape == (2, 1)
+    assert policy.predict(batch).shape == (2, 1)  # independent: a batch of 2 observations, 1 action each

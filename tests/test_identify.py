@@ -143,9 +143,10 @@ def test_cross_validation_picks_the_true_model(model):
 
 def test_bootstrap_is_reproducible_with_a_seed():
     tests = _synthetic("size-power")
-    a = idf.bootstrap(tests, "size-power", resamples=20, seed=11)
-    b = idf.bootstrap(tests, "size-power", resamples=20, seed=11)
-    c = idf.bootstrap(tests, "size-power", resamples=20, seed=12)
+    # 4 resamples: equal or not does not depend on how many (the recovery test above runs 80)
+    a = idf.bootstrap(tests, "size-power", resamples=4, seed=11)
+    b = idf.bootstrap(tests, "size-power", resamples=4, seed=11)
+    c = idf.bootstrap(tests, "size-power", resamples=4, seed=12)
     np.testing.assert_array_equal(a.samples, b.samples)
     assert not np.array_equal(a.samples, c.samples)
 

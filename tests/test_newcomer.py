@@ -30,7 +30,9 @@ def _venv(tmp: Path, extra: str) -> Path:
     subprocess.run([sys.executable, "-m", "venv", str(env_dir)], check=True, timeout=300)
     py = env_dir / "bin" / "python"
     target = f"{ROOT}[{extra}]" if extra else str(ROOT)
-    cmd = [str(py), "-m", "pip", "install", "--quiet", "-c", str(ROOT / "constraints.txt"), target]
+    # --no-compile: no bytecode for every installed module up front (about half of pip's time for
+    # [rl] here); what the tests import is compiled when imported, as without pip's step
+    cmd = [str(py), "-m", "pip", "install", "--quiet", "--no-compile", "-c", str(ROOT / "constraints.txt"), target]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=1500)
     assert proc.returncode == 0, proc.stderr[-3000:]
     return env_dir

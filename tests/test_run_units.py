@@ -24,6 +24,7 @@ ENV_ID = rover_soil_env.ENV_ID
 #: second checkpoint's save, right after the named file is written.
 _KILL_MID_CHECKPOINT = """
 import os, signal, sys
+from pathlib import Path
 
 import agents.runs as runs
 from agents.train import train

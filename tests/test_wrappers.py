@@ -127,9 +127,10 @@ def test_env_wrapper_time_limit_falls_back_to_dummy_and_is_in_the_stack(tmp_path
     assert "training on --vec-env dummy" in capsys.readouterr().err
     assert cap.chain == [VecNormalize, VecMonitor, DummyVecEnv]
     assert cap.env0[0] is gym.wrappers.TimeLimit and cap.env0[-1] is Monitor
-    assert cap.env0_wrapper._max_episode_steps == 20
+    assert cap.env0_wrapper._max_episode_steps == 20  # independent: the config's max_episode_steps
     ev = np.load(run / "evaluations.npz")
-    assert ev["ep_lengths"].size and ev["ep_lengths"].max() <= 20  # the EvalCallback saw the wrapper's episodes
+    # independent: the config's max_episode_steps 20; the EvalCallback saw the wrapper's episodes
+    assert ev["ep_lengths"].size and ev["ep_lengths"].max() <= 20
     assert doc["vec_env"] == "dummy"
     assert doc["wrappers"] == {
         "env_wrapper": [{"gymnasium.wrappers.TimeLimit": {"max_episode_steps": 20}}],
@@ -163,10 +164,10 @@ def test_project_local_observation_wrapper_trains_and_its_policy_is_refused_by_e
     assert [w.cls for w in loaded.env_wrapper] == [ConstantFeature]
     venv = build_vec_env(loaded, 2, 0, "dummy")
     obs = venv.reset()
-    assert obs.shape == (2, N_OBS + 1) and np.all(obs[:, -1] == 2.5)
+    assert obs.shape == (2, N_OBS + 1) and np.all(obs[:, -1] == 2.5)  # independent: the config's value: 2.5
     venv.close()
     run, cap, _ = _train(tmp_path, cfg, vec_env="dummy")
-    assert cap.env0[0] is ConstantFeature and cap.env0_wrapper.value == 2.5
+    assert cap.env0[0] is ConstantFeature and cap.env0_wrapper.value == 2.5  # independent: the config's value
     assert cap.obs_shape == (N_OBS + 1,)
     with pytest.raises(ValueError, match="env_wrapper: test_wrappers.ConstantFeature.*other observations"):
         load_policy(run)
@@ -181,6 +182,7 @@ def test_frame_stack_on_native_resumes_and_is_refused_by_evaluation(tmp_path, co
     assert doc["vec_env"] == "native" and doc["wrappers"]["frame_stack"] == 2
     assert np.load(run / "vecnormalize.npz")["obs_mean"].shape == (N_OBS,)
     _, cap2, doc2 = _train(tmp_path, None, resume=run, name="run", timesteps=doc["total_timesteps"] + 64)
+    # independent: the resume asked for 64 steps more
     assert cap2.chain == cap.chain and doc2["total_timesteps"] > doc["total_timesteps"]
     for load in (lambda: load_policy(run), lambda: make_controller(f"ppo:{run}")):
         with pytest.raises(ValueError, match="trained with frame_stack: 2.*evaluating it is refused"):
@@ -322,7 +324,7 @@ def test_every_known_wrapper_resolves_to_a_subclass_of_its_base():
 
     base = {"env_wrapper": gym.Wrapper, "vec_env_wrapper": VecEnvWrapper}
     for key in KNOWN_WRAPPERS:
-        assert len(known_wrapper_names(key)) >= 3
+        assert len(known_wrapper_names(key)) >= 3  # regression value (measured here: 30 env and 3 VecEnv wrappers)
         for module, classes in KNOWN_WRAPPERS[key].items():
             for name in classes:
                 cls = getattr(importlib.import_module(module), name)
@@ -391,7 +393,7 @@ def test_no_module_of_an_allowed_package_is_imported_unless_it_is_a_known_wrappe
     from agents.config import KNOWN_WRAPPERS
 
     modules = [m for p in ("rl_zoo3", "gymnasium", "stable_baselines3", "sb3_contrib") for m in _modules_of(p)]
-    assert "rl_zoo3.benchmark" in modules and len(modules) > 100
+    assert "rl_zoo3.benchmark" in modules and len(modules) > 100  # regression value (measured here: 250 modules)
     names = [(key, f"{m}.AnyName") for m in modules for key in KNOWN_WRAPPERS]
     names += [(key, f"{m}.NotAWrapper") for key in KNOWN_WRAPPERS for m in KNOWN_WRAPPERS[key]]
     (tmp_path / "names.json").write_text(json.dumps(names))
@@ -410,6 +412,6 @@ def test_no_module_of_an_allowed_package_is_imported_unless_it_is_a_known_wrappe
         env={**os.environ, "PYTHONPATH": str(root)},
     )
     assert done.returncode == 0, done.stderr[-3000:]
-    assert int(done.stdout.strip()) == len(names)
+    assert int(done.stdout.strip()) == len(names)  # independent: every name given is refused
     assert not pwned.exists()
     assert not marker.exists(), f"imported: {marker.read_text()[:500]}"
