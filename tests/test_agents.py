@@ -273,6 +273,7 @@ def test_shipped_policies_beat_passive_on_held_out_scenarios(tmp_path):
         assert (POLICY_DIR / algo / "model.zip").is_file(), f"the package must ship a trained {algo.upper()} policy"
     summary = evaluate(["passive", "ppo", "sac"], scenarios=40, seed=2024, out=tmp_path, progress=False)["damped"]
     rates = {name: s["success_rate"] for name, s in summary.items()}
+    # regression values (the docstring above gives the measured rates)
     assert rates["passive"] <= 0.40
     assert rates["ppo (shipped)"] >= 0.85
     assert rates["sac (shipped)"] >= 0.85

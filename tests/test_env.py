@@ -313,9 +313,10 @@ def test_progress_shaping_is_exactly_potential_based(soil, damping, gamma, endin
             break
     assert ending == "any" or (term if ending == "success" else trunc and not term)
     phi_end = 0.0 if term else _potential(info, cfg)
+    # independent: potential-based shaping telescopes (Ng et al., ICML 1999); round-off only
     assert shaped == pytest.approx(discount * phi_end - phi0, abs=1e-9)
     assert phi0 == 0.0  # the rover starts above the surface
-    # the rut term sums to -w * final rut depth
+    # independent: the rut term sums to -w * final rut depth; round-off only
     assert rut == pytest.approx(-cfg.reward_rut * info["rut_depth"], rel=1e-12)
 
 

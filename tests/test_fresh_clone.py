@@ -204,6 +204,7 @@ def test_the_policy_built_to_act_gives_the_full_models_actions(name):
     assert type(policy.model) is type(full.policy)
     obs = np.random.default_rng(7).normal(0.0, 2.0, size=(2000, full.observation_space.shape[0])).astype(np.float32)
     expected, _ = full.predict(policy.normalization.normalize_obs(obs), deterministic=True)
+    # independent: the same network on the same inputs; round-off (measured here: identical, 0.0)
     np.testing.assert_allclose(policy.predict(obs), expected, rtol=0, atol=1e-6)
     optimizer = policy.model.actor.optimizer if policy.algo == "sac" else policy.model.optimizer
     with pytest.raises(RuntimeError, match="cannot train"):

@@ -237,5 +237,5 @@ def test_soak_short():
 @pytest.mark.slow
 def test_soak_one_million_steps():
     total, wall = _soak(1024, 250)
-    assert total >= 1_000_000
+    assert total >= 1_000_000  # independent: the soak's stated size (module docstring: at least 1 M env-steps)
     print(f"soak: {total:,} env-steps in {wall:.1f} s ({total / wall:,.0f} env-steps/s), 0 non-finite")

@@ -29,14 +29,15 @@ def _refused_quickly(call, match: str, seconds: float = 5.0) -> str:
     start = time.perf_counter()
     with pytest.raises(ValueError, match=match) as info:
         call()
+    # independent: a hang guard (an unchecked bomb takes minutes and gigabytes), not a tuned value
     assert time.perf_counter() - start < seconds
     message = str(info.value)
-    assert len(message) < SHORT, message[:1000]
+    assert len(message) < SHORT, message[:1000]  # independent: SHORT, the limit set above
     return message
 
 
 def test_the_alias_bomb_is_the_audits():
-    assert len(ALIAS_BOMB) < 600 and ALIAS_BOMB.count("*") == 72
+    assert len(ALIAS_BOMB) < 600 and ALIAS_BOMB.count("*") == 72  # independent: the audit's file (342 characters)
 
 
 @pytest.mark.parametrize("name", ["soil.yml", "soil.yaml"])
@@ -124,7 +125,7 @@ def test_a_zip_bomb_is_refused_before_anything_is_inflated(tmp_path):
             block = bytes(2**24)
             for _ in range(96):  # 1.5 GiB
                 entry.write(block)
-    assert path.stat().st_size < 5 * 2**20
+    assert path.stat().st_size < 5 * 2**20  # regression value (measured here: 1,565,576 bytes for 1.5 GiB)
     _refused_quickly(lambda: check_zip(path, "labels", max_entry_bytes=2**28), "entry 'data' inflates to 1,610,612,736")
     path.write_bytes(b"not a zip")
     _refused_quickly(lambda: check_zip(path, "labels"), "not a valid zip archive")
@@ -182,7 +183,7 @@ def test_the_shipped_files_still_load():
     for path in sorted((ROOT / "configs").glob("*.yml")) + sorted((ROOT / "agents" / "configs").glob("*.yml")):
         assert load_yaml(path) is not None, path
     names = sorted({p.stem for p in SHIPPED_LABELS.glob("*.json")})
-    assert len(names) >= 15
+    assert len(names) >= 15  # regression value (measured here: 15 shipped label files)
     for name in names:
         assert load_labels(SHIPPED_LABELS, name) is not None, name
 
@@ -205,7 +206,8 @@ def test_identify_refuses_sinkage_in_mm_and_diameters_in_mm_naming_the_unit(tmp_
     mm.write_text("\n".join([",".join(header), *(",".join(r) for r in rows)]) + "\n")
     with pytest.raises(PlateDataError, match=r"sinkage_m reaches .* m, more than a plate test sinks.*in mm\?"):
         read_plate_csv(mm)
-    assert read_plate_csv(source).diameter == pytest.approx(0.06)  # the real file still reads
+    # independent: 60 mm in its name; the real file still reads
+    assert read_plate_csv(source).diameter == pytest.approx(0.06)
 
 
 def test_identify_refuses_the_same_test_given_twice():
@@ -223,7 +225,7 @@ def test_a_yaml_11_string_number_gets_a_hint(tmp_path):
     message = _refused_quickly(lambda: load_soil(path), "k1 must be a real number, got str '1e3'")
     assert "YAML 1.1" in message and "1.0e+3" in message and str(path) in message
     path.write_text("n: 0.8\nk1: 1.0e+3\nk2: 1.0e+6\n")
-    assert load_soil(path).k1 == 1000.0
+    assert load_soil(path).k1 == 1000.0  # independent: 1.0e+3 as written
 
 
 def test_the_command_line_reports_parse_errors_in_one_line_and_debug_shows_the_traceback(monkeypatch, capsys):
@@ -261,7 +263,7 @@ def test_a_rover_dict_is_checked_at_the_envs_gravity_and_the_gravity_bound_is_st
     default = RoverParameters()
     m_s = 0.08 * default.k_s / 2.0  # static compression within the stroke up to 2 m/s^2 only
     env = gym.make("RoverSoilDrop-v0", gravity="moon", rover={"m_s": m_s})
-    assert env.unwrapped.config.rover.gravity == 1.62
+    assert env.unwrapped.config.rover.gravity == 1.62  # independent: the Moon's surface gravity, 1.62 m/s^2
     with pytest.raises(ValueError, match="gravity 3.71 m/s.2.*this rover takes gravity up to 2 m/s"):
         gym.make("RoverSoilDrop-v0", gravity="mars", rover={"m_s": m_s})
     with pytest.raises(ValueError, match="not inside the rover dict"):
@@ -292,7 +294,7 @@ def test_a_zip_bomb_model_is_refused_before_it_is_inflated(tmp_path):
             block = b" " * 2**24
             for _ in range(96):
                 entry.write(block)
-    assert (run / "model.zip").stat().st_size < 5 * 2**20
+    assert (run / "model.zip").stat().st_size < 5 * 2**20  # regression value (measured here: 1,565,577 bytes)
     message = _refused_quickly(lambda: load_policy(run, "ppo"), "inflates to 1,610,612,736 bytes", seconds=60)
     assert str(run / "model.zip") in message
 
@@ -420,6 +422,8 @@ def test_sigint_during_oracle_planning_exits_at_once_without_traceback_or_leftov
     assert child.returncode == 130, err[-2000:]
     assert "Traceback" not in err and "KeyboardInterrupt" not in err, err[-2000:]
     assert err.strip().splitlines()[-1] == "interrupted"
+    # independent: the requirement, out at once after Ctrl-C (2 s); measured: 5 of 5 under 2 s when it was
+    # set (commit cdd1267), 2.52 s and 5.60 s in a full run here at a load average of about 10 on 2 cores
     assert waited < 2.0, f"exited {waited:.2f} s after SIGINT"
     time.sleep(0.5)
     assert _processes_with(marker) == [], "helpers left alive or defunct"
@@ -444,7 +448,7 @@ def test_identify_refuses_a_huge_wheel_and_a_file_as_out_before_the_fit(tmp_path
     taken.write_text("x")
     assert main([*plates, "--out", str(taken), "--no-plots"]) == 2
     assert f"--out {taken}: exists and is not a folder" in capsys.readouterr().err
-    assert time.perf_counter() - start < 10  # refused before the fit (about 20 s)
+    assert time.perf_counter() - start < 10  # independent: refused before the fit (about 20 s)
 
 
 @pytest.mark.parametrize(

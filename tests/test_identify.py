@@ -48,7 +48,7 @@ def _synthetic(model: str, seed: int = 1, **kw) -> list[idf.PlateTest]:
 
 def test_negative_kc_accepted_where_the_modulus_is_positive():
     soil = from_bekker(n=1.4, k_c=-2.3e5, k_phi=1.2e7, width=0.16)
-    assert soil.k1 < 0
+    assert soil.k1 < 0  # independent: k1 = k_c b^(n-1) has the sign of k_c
     z = np.linspace(0.0, 0.05, 6)
     # independent: Bekker's p = (k_c / b + k_phi) z^n by hand; round-off only
     np.testing.assert_allclose(pressure_sinkage(z, soil, 0.16), (-2.3e5 / 0.16 + 1.2e7) * z**1.4, rtol=1e-12)
@@ -178,7 +178,7 @@ def test_wheel_conversion_uses_the_plate_of_radius_b():
     z = np.linspace(0.0, 0.03, 7)
     for b in (0.05, 0.16):
         soil = fit.to_reece(b)
-        assert soil.k1 == 0.0
+        assert soil.k1 == 0.0  # independent: the size-power model has no k_c term
         # the Eq. (1) pressure at width b is the plate model's pressure under a plate of diameter 2 b
         # independent: the same pressure written two ways; round-off only (also below)
         np.testing.assert_allclose(pressure_sinkage(z, soil, b), fit.pressure(2 * b, z), rtol=1e-12)

@@ -37,13 +37,14 @@ def test_training_curves_single_evaluation_is_a_visible_point(tmp_path):
     ax_r, ax_s = fig.axes
     for ax, y in ((ax_r, 3.0), (ax_s, 100.0)):
         line = ax.get_lines()[0]
+        # regression value (measured here: marker size 8); 6: the smallest that reads as a point
         assert line.get_marker() not in (None, "", "None", " ") and line.get_markersize() >= 6
         assert list(line.get_xdata()) == [10_000] and list(line.get_ydata()) == [y]
         lo, hi = ax.get_xlim()
-        assert lo < 10_000 < hi and hi - lo > 1_000  # the point is inside a readable axis
+        assert lo < 10_000 < hi and hi - lo > 1_000  # independent: the point (x = 10,000) inside a readable axis
     assert fig._suptitle is not None and "5 episodes" in fig._suptitle.get_text()
     out = plots.training_curves({"PPO": path}, tmp_path / "tc.png")
-    assert out.stat().st_size > 5_000
+    assert out.stat().st_size > 5_000  # regression value (measured here: 64,774 bytes)
 
 
 @dataclass
@@ -105,15 +106,16 @@ def test_success_vs_soil_four_panels_counts_and_wilson_bars(tmp_path):
     container = ax_h.containers[1]  # ErrorbarContainer of "ppo (shipped)"
     line = container.lines[0]
     rates = [100 * ok[idx == b].mean() for b in range(5)]
-    assert np.allclose(line.get_ydata(), rates)
+    assert np.allclose(line.get_ydata(), rates)  # independent: the rates recomputed here (default tolerance)
     segments = container.lines[2][0].get_segments()
     for b, seg in enumerate(segments):
         low, high = plots.wilson_interval(int(ok[idx == b].sum()), int(np.sum(idx == b)))
-        assert sorted((seg[0][1], seg[1][1])) == pytest.approx([100 * low, 100 * high])
+        assert sorted((seg[0][1], seg[1][1])) == pytest.approx([100 * low, 100 * high])  # independent: recomputed
     # identical PPO and SAC successes stay two visible series: dodged and differently marked
     ppo_x, sac_x = ax_h.containers[1].lines[0].get_xdata(), ax_h.containers[2].lines[0].get_xdata()
     assert np.all(sac_x > ppo_x)
     assert ax_h.containers[1].lines[0].get_marker() != ax_h.containers[2].lines[0].get_marker()
+    # regression value (measured here: 188,912 bytes)
     assert plots.success_vs_soil(successes, scen, tmp_path / "s.png").stat().st_size > 10_000
 
 
@@ -141,7 +143,7 @@ def test_timeseries_zooms_on_the_event_and_marks_pullouts(tmp_path):
     scen = _Scenario(0.9, 1e4, 1e6, 0.3)
     fig = plots.timeseries_figure(traces, scen, {"passive": None, "ppo (shipped)": 0.7})
     ax_stage, *others = fig.axes[:5]
-    assert others[-1].get_xlim() == pytest.approx((0.0, 0.8))  # the last event (0.7 s) + 0.1 s, not 5 s
+    assert others[-1].get_xlim() == pytest.approx((0.0, 0.8))  # independent: the last event (0.7 s) + 0.1 s, not 5 s
     from matplotlib.text import Text
 
     texts = [t.get_text() for t in fig.findobj(Text)]  # the outcome of each controller
@@ -150,6 +152,7 @@ def test_timeseries_zooms_on_the_event_and_marks_pullouts(tmp_path):
     legend = [t.get_text() for t in ax_stage.get_legend().get_texts()]
     assert legend == ["air", "sinkage", "stuck"]
     assert "n = 0.90" in fig._suptitle.get_text()
+    # regression value (measured here: 111,320 bytes)
     assert plots.timeseries(traces, scen, tmp_path / "t.png").stat().st_size > 10_000
 
 
@@ -187,6 +190,7 @@ def test_frame_shows_the_actuator_force():
     gauge_row = 16
     cols_up = np.nonzero(purple(frames[1.0])[gauge_row, 300:461])[0]
     cols_down = np.nonzero(purple(frames[-1.0])[gauge_row, 300:461])[0]
+    # regression value (measured here: 81 and 79, the gauge's middle at 80)
     assert cols_up.min() >= 78 and cols_down.max() <= 82
 
 
@@ -269,6 +273,7 @@ def test_paper_figures_name_the_scenario_and_fit_the_data(tmp_path, monkeypatch)
     kept = []
     monkeypatch.setattr(plt, "close", lambda fig=None: kept.append(fig))
     paths = figures.make_all(tmp_path)
+    # independent: the paper's five figures; regression value (measured here: 87,894 to 166,574 bytes)
     assert len(paths) == 5 and all(p.stat().st_size > 10_000 for p in paths)
     fig6, *responses = kept
     for ax in fig6.axes:
@@ -319,7 +324,7 @@ def test_timeseries_outcome_labels_cover_no_ribbon_and_no_legend(tmp_path):
     stage_box = ax_stage.get_window_extent(renderer)
     ribbons = [Bbox.intersection(p.get_window_extent(renderer), stage_box) for p in ax_stage.patches]
     ribbons = [r for r in ribbons if r is not None]  # the visible part of each ribbon
-    assert len(ribbons) >= 7
+    assert len(ribbons) >= 7  # regression value (measured here: 27 visible ribbons)
     legends = [lg.get_window_extent(renderer) for lg in fig.legends] + [
         ax.get_legend().get_window_extent(renderer) for ax in fig.axes if ax.get_legend() is not None
     ]
@@ -355,6 +360,7 @@ def test_timeseries_actions_are_small_multiples_of_at_most_three_lines():
     assert len(acting) == 5
     drawn = []
     for ax in action_axes:
+        # independent: a readable panel holds at most 3 lines (measured here: 2)
         assert len(ax.get_lines()) <= 3, f"{len(ax.get_lines())} lines in one action panel"
         steps = [ln for ln in ax.get_lines() if ln.get_drawstyle() == "steps-post"]
         assert len(steps) == 1
@@ -386,6 +392,6 @@ def test_identify_fit_legends_are_readable(tmp_path, monkeypatch):
     assert len(legends) == 3  # one per plate diameter, not one per panel
     for legend in legends:
         sizes = [t.get_fontsize() for t in legend.get_texts()]
-        assert min(sizes) >= 8, sizes
+        assert min(sizes) >= 8, sizes  # regression value (measured here: 9 pt); 8 pt: the smallest readable
         labels = [t.get_text() for t in legend.get_texts()]
-        assert all(len(label) <= 12 for label in labels), labels  # short: "test 1", "95 % band", "fit"
+        assert all(len(label) <= 12 for label in labels), labels  # independent: "test 1", "95 % band", "fit"

@@ -174,6 +174,7 @@ def test_one_writer_per_run_folder_and_force_or_resume_on_a_live_run_are_refused
         holder.wait()
     start = time.perf_counter()
     with RunLock(run):  # the OS released the dead holder's lock at once
+        # independent: "at once", a margin for a loaded machine (measured here: 12 ms)
         assert time.perf_counter() - start < 5
     train("ppo", config, timesteps=128, out=run, eval_freq=10_000, progress_bar=False, force=True)
     assert json.loads((run / "status.json").read_text())["state"] == "completed"

@@ -118,5 +118,6 @@ def test_ppo_learns_on_the_adapter():
     # independent: the requested total_timesteps; regression value (measured here: 100 episodes in the buffer)
     assert model.num_timesteps >= 24_576 and len(model.ep_info_buffer) > 0  # VecMonitor saw whole episodes
     ret1, success1 = _deterministic_score(model)
+    # regression values (the docstring gives the measured scores and the reason for the bounds)
     assert success1 >= success0 + 0.2, (success0, success1)
     assert ret1 >= ret0 + 3.0, (ret0, ret1)

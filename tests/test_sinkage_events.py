@@ -138,7 +138,7 @@ def test_locating_a_sinkage_event_takes_about_two_runge_kutta_steps():
         [sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=300, check=True
     )
     located, in_locate, steps = (int(v) for v in out.stdout.split())
-    assert located >= 50  # enough events to average over
+    assert located >= 50  # independent: a floor on the sample to average over, chosen, not measured
     # regression value (measured here: 2.0 RK steps per location, against 4.5 + 1 before the change)
     assert in_locate / located <= 2.5, (located, in_locate, steps)
 

@@ -55,7 +55,7 @@ def test_num_envs_1_matches_single_env_step_by_step(damping_ratio):
             need_reset = t1 or tr1
             ends += need_reset
         np.testing.assert_allclose(o2[0], o1, rtol=0, atol=1e-9)
-    assert ends >= 3
+    assert ends >= 3  # regression value (measured here: 28 and 6 episode ends, as in the docstring)
 
 
 def test_vector_env_bad_actions_and_arguments():
