@@ -19,8 +19,8 @@ import sys
 from pathlib import Path
 
 import pytest
+from conftest import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 pytestmark = pytest.mark.slow
 
 
@@ -30,7 +30,9 @@ def _venv(tmp: Path, extra: str) -> Path:
     subprocess.run([sys.executable, "-m", "venv", str(env_dir)], check=True, timeout=300)
     py = env_dir / "bin" / "python"
     target = f"{ROOT}[{extra}]" if extra else str(ROOT)
-    cmd = [str(py), "-m", "pip", "install", "--quiet", "-c", str(ROOT / "constraints.txt"), target]
+    # --no-compile: no bytecode for every installed module up front (about half of pip's time for
+    # [rl] here); what the tests import is compiled when imported, as without pip's step
+    cmd = [str(py), "-m", "pip", "install", "--quiet", "--no-compile", "-c", str(ROOT / "constraints.txt"), target]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=1500)
     assert proc.returncode == 0, proc.stderr[-3000:]
     return env_dir
@@ -79,9 +81,7 @@ def test_zoo_extra_alone_walks_the_readme(tmp_path):
         proc = _run(env_dir, [py, "-c", code], tmp_path)
         assert proc.returncode == 0, f"README snippet {k}:\n{code}\n{proc.stderr[-2000:]}"
     assert list((tmp_path / "videos").glob("*.mp4")), "RecordVideo wrote no video"
-    zoo = _run(
-        env_dir, [py, "-c", "import agents.paths as p; print(p.POLICIES / 'zoo')"], tmp_path
-    ).stdout.strip()
+    zoo = _run(env_dir, [py, "-c", "import agents.paths as p; print(p.POLICIES / 'zoo')"], tmp_path).stdout.strip()
     enjoy = [
         py,
         "-m",
