@@ -66,6 +66,8 @@ from agents.evaluation.evaluate import evaluate
 from agents.control.suspensions import suspension_for
 from agents.commandline import command_parser
 from agents.commandline import run_command
+from agents.studies import ray_reaper
+from agents.studies.report import write_report
 
 __all__ = ["TrialSettings", "param_space", "run_trial", "sweep", "trial_settings", "write_results"]
 
@@ -212,7 +214,7 @@ def _restore_checkpoint(checkpoint: Any, run: Path) -> None:
         if not (folder / "model.zip").is_file():
             return
         steps = _steps_of(folder)
-        from agents.training import runs
+        from agents.training import runs  # in the trial's worker: runs imports SB3 and torch
 
         latest = runs.latest_checkpoint(run)
         if latest is not None and int(latest.name) >= steps:
@@ -227,7 +229,7 @@ def _train_and_evaluate(settings: TrialSettings, cfg: SweepConfig, study: Path, 
     """Train (or continue) the trial's run and evaluate it on the held-out scenarios; the final metrics."""
     from ray import tune
 
-    from agents.training import runs
+    from agents.training import runs  # in the trial's worker: SB3 and torch, never in the driver
     from agents.training.train import train
 
     run = study / "trials" / name
@@ -318,7 +320,7 @@ def run_trial(config: dict[str, Any], study: str, spec: dict[str, Any]) -> None:
     """
     from ray import tune
 
-    from agents.training.runs import failure_text
+    from agents.training.runs import failure_text  # in the trial's worker (SB3)
 
     cfg = SweepConfig.from_json(spec)
     root = Path(study)
@@ -382,7 +384,6 @@ def _init_ray(address: str | None, cpus: int | None) -> None:
         # the trials got 5 % of a core each. An embedded instance runs them at the driver's
         # priority instead (set RAY_worker_niceness to keep Ray's default).
         os.environ.setdefault("RAY_worker_niceness", "0")
-        from agents.studies import ray_reaper
 
         before = ray_reaper.children_of_self()
     kwargs: dict[str, Any] = {"address": address} if address else {"num_cpus": cpus or os.cpu_count() or 1}
@@ -512,8 +513,6 @@ def sweep(
     rows = write_results(study, statuses)
     finished = bool(rows) and len(rows) >= len(grid) and all(row["status"] in ENDED for row in rows)
     if report and finished:
-        from agents.studies.report import write_report
-
         write_report(study)
     return study
 
