@@ -174,7 +174,7 @@ def test_rollouts_bitwise_identical_in_another_process():
     import sys
 
     code = (
-        "import sys; sys.path.insert(0, sys.argv[1]); import test_vector_env as t; "
+        "import sys; sys.path.insert(0, sys.argv[1]); import test_vector as t; "
         "print(t._digest(t._rollout(64, 250, 123, num_threads=1)))"
     )
     here = _digest(_rollout(64, 250, 123, num_threads=1))
@@ -203,7 +203,7 @@ def test_rollout_matches_the_stored_reference_within_tolerance():
 
 
 def write_reference_rollout() -> None:
-    """Record :data:`REFERENCE_ROLLOUT` (``python tests/test_vector_env.py``); only after a deliberate physics change."""
+    """Record :data:`REFERENCE_ROLLOUT` (``python tests/test_vector.py``); only after a deliberate physics change."""
     np.savez_compressed(REFERENCE_ROLLOUT, **_rollout(32, 250, 123))
     print(f"wrote {REFERENCE_ROLLOUT}")
 
