@@ -1,7 +1,10 @@
 """Fixtures shared by the tests: the repository root, a tiny training config and the env.
 
 ``ROOT`` is also importable (``from conftest import ROOT``) for the few places that need the
-root outside a test: module-level data paths, ``parametrize`` lists and helpers' defaults.
+root outside a test: module-level data paths, ``parametrize`` lists and helpers' defaults. So
+are the helpers that several test files use (one test file per module): ``_write``, the oracle's
+``SMALL`` search and ``_replay_in_plain_env``, ``TINY_SWEEP`` and the process helpers of the sweep
+tests; ``close_figures`` is a fixture (``pytest.mark.usefixtures("close_figures")``).
 
 Under pytest-xdist (``-n auto``) the ``slow`` tests (fresh venvs, training runs, sweeps) run
 first and each worker takes the next test when it is free (see ``pytest_collection_modifyitems``
@@ -10,12 +13,17 @@ and ``pytest_configure``), so that no long test starts last.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
+import numpy as np
 import pytest
 
+from agents.control.oracle import OracleSettings
+from rover_soil_env.envs.config import Scenarios
 from rover_soil_env.envs.spec import ENV_ID
 
 #: The repository (this checkout): ``configs/``, ``agents/``, ``tests/data/``, the README.
@@ -89,3 +97,83 @@ def env() -> Iterator[Any]:
     made = gym.make(ENV_ID)
     yield made
     made.close()
+
+
+# --- helpers and fixtures shared by several test files ----------------------------------------
+
+#: The tiny sweep file of the sweep tests (two trials of 2,048 steps).
+TINY_SWEEP = ROOT / "tests" / "data" / "sweep_tiny.yml"
+
+#: A small oracle search (16 candidates, 2 rounds) for the planner and label tests.
+SMALL = OracleSettings(population=16, rounds=2, hard_rounds=4, refine_passes=1)
+
+
+def _write(tmp_path, text, name="cfg.yml"):
+    """``text`` written to ``tmp_path / name``; returns the path."""
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def _replay_in_plain_env(scen: Scenarios, actions: np.ndarray, **env_kwargs) -> tuple[float, bool, int]:
+    """The plan stepped through ``gym.make(ENV_ID)``: (return, pulled out, steps)."""
+    env = gym.make(ENV_ID, **env_kwargs)
+    options = {"soil": {"n": scen.n[0], "k1": scen.k1[0], "k2": scen.k2[0]}, "drop_height": scen.drop_height[0]}
+    env.reset(seed=0, options=options)
+    total, steps = 0.0, 0
+    for a in actions:
+        _, r, term, trunc, info = env.step(np.array([a], dtype=np.float32))
+        total += r
+        steps += 1
+        if term or trunc:
+            return total, bool(info["pulled_out"]), steps
+    raise AssertionError("the episode did not end within the plan")
+
+
+def _tree(pid: int) -> list:
+    """The live descendants of ``pid`` (psutil processes)."""
+    import psutil
+
+    return psutil.Process(pid).children(recursive=True)
+
+
+def _still_running(procs: list, timeout: float) -> list[str]:
+    """Those of ``procs`` still running after up to ``timeout`` s (zombies count as gone)."""
+    import psutil
+
+    def running(p: psutil.Process) -> bool:
+        try:
+            return p.is_running() and p.status() != psutil.STATUS_ZOMBIE  # is_running: same PID, same start
+        except psutil.NoSuchProcess:
+            return False
+
+    deadline = time.monotonic() + timeout
+    while (left := [p for p in procs if running(p)]) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    out = []
+    for p in left:
+        try:
+            out.append(f"{p.pid} {p.name()}")
+        except psutil.Error:
+            pass
+    return out
+
+
+def _kill_all(procs: list) -> None:
+    import psutil
+
+    for p in procs:
+        try:
+            if p.is_running():  # the same process (start time checked), not a reused PID
+                p.kill()
+        except psutil.Error:
+            pass
+
+
+@pytest.fixture
+def close_figures():
+    """Closes every matplotlib figure after the test."""
+    yield
+    import matplotlib.pyplot as plt
+
+    plt.close("all")

@@ -230,3 +230,8 @@ def test_docs_identify_example_runs_on_the_shipped_plate_files(tmp_path, capsys)
     argv += ["--bootstrap", "4", "--no-plots", "--out", str(tmp_path / "out")]  # the last value wins
     assert _exit_status(lambda: cli.main(argv)) == 0, capsys.readouterr().err
     assert "Smallest cross-diameter error: **size-power**" in capsys.readouterr().out
+
+
+def test_rover_soil_cli_help(root):
+    proc = subprocess.run([sys.executable, "-m", "agents.cli", "--help"], capture_output=True, text=True, cwd=root)
+    assert proc.returncode == 0 and "evaluate" in proc.stdout

@@ -1,4 +1,4 @@
-"""Quarter-rover dynamics: modes, conservation laws, closed forms and a tight scipy reference."""
+"""Quarter-rover dynamics: modes, conservation laws, closed forms and a tight scipy reference; simulate's input bounds."""
 
 import math
 
@@ -12,6 +12,7 @@ from rover_soil_env.dynamics import (
     BuriedWheelError,
     RoverParameters,
     RoverSimulator,
+    SimulationError,
     modal_analysis,
     simulate,
     static_sinkage,
@@ -299,3 +300,25 @@ def test_buried_wheel_raises():
     mud = SoilParameters(n=1.0, k1=10.0, k2=1e3)
     with pytest.raises(BuriedWheelError, match="exceeds the wheel radius"):
         simulate(ROVER, mud, drop_height=0.5, duration=2.0)
+
+
+def test_simulate_bounds_its_output_and_control_samples():
+    r = RoverParameters()
+    soil = soil_preset("dry_sand", r.width)
+    with pytest.raises(ValueError, match="output_dt .* exceeds 1,000,000"):
+        simulate(r, soil, drop_height=0.3, duration=2.0, output_dt=1e-8)
+    with pytest.raises(ValueError, match="control_period .* exceeds 1,000,000"):
+        simulate(r, soil, drop_height=0.3, duration=2.0, force=lambda t, y: 0.0, control_period=1e-9)
+
+
+def test_impact_velocity_and_start_together_is_an_error():
+    from rover_soil_env.dynamics import RoverSimulator
+
+    r = RoverParameters()
+    sim = RoverSimulator(r, soil_preset("dry_sand", r.width))
+    with pytest.raises(ValueError, match="start"):
+        sim.initial_state(impact_velocity=1.0, start="rest")
+
+
+def test_simulation_error_is_not_hidden():
+    assert issubclass(SimulationError, RuntimeError)

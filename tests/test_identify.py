@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -416,3 +417,30 @@ def test_env_takes_a_fit_object_directly(env):
     assert soil == fit.to_reece(0.16)
     env.reset(seed=0, options={"soil": fit, "drop_height": 0.1})
     assert math.isfinite(float(env.step(np.zeros(1, dtype=np.float32))[1]))
+
+
+@pytest.mark.usefixtures("close_figures")
+def test_identify_fit_legends_are_readable(tmp_path, monkeypatch):
+    import matplotlib.pyplot as plt
+
+    from rover_soil_env import identify as idf
+
+    tests = idf.synthetic_plate_tests(
+        "size-power", {"n": 1.3, "k": 1.0e8, "m": -1.2}, (0.06, 0.08, 0.10), repeats=3, points=80, seed=1
+    )
+    # names as in the CMU data set
+    tests = [
+        dataclasses.replace(t, name=f"plate_{t.diameter * 1000:.0f}mm_force-displacement_{j + 1}.csv")
+        for j, t in enumerate(tests)
+    ]
+    result = idf.identify(tests, ["bekker", "size-power"], resamples=4, seed=0)
+    monkeypatch.setattr(plt, "close", lambda *a, **k: None)  # keep the figure to inspect it
+    idf.plot_fits(result, tmp_path / "fits.png")
+    fig = plt.gcf()
+    legends = [ax.get_legend() for ax in fig.axes if ax.get_legend() is not None]
+    assert len(legends) == 3  # one per plate diameter, not one per panel
+    for legend in legends:
+        sizes = [t.get_fontsize() for t in legend.get_texts()]
+        assert min(sizes) >= 8, sizes  # regression value (measured here: 9 pt); 8 pt: the smallest readable
+        labels = [t.get_text() for t in legend.get_texts()]
+        assert all(len(label) <= 12 for label in labels), labels  # independent: "test 1", "95 % band", "fit"

@@ -1,5 +1,6 @@
-"""Event location in the SINKAGE stage: the Dormand-Prince dense output and Newton's method on the
-Runge-Kutta step length (issue 11, cheaper sinkage restarts)."""
+"""The compiled kernel (rover_soil_env.kernel). Event location in the SINKAGE stage: the Dormand-Prince dense
+output and Newton's method on the Runge-Kutta step length (issue 11, cheaper sinkage restarts); the work budget
+of a stage."""
 
 import copy
 import os
@@ -9,6 +10,7 @@ import textwrap
 
 import numpy as np
 import pytest
+from conftest import ROOT
 from scipy import optimize
 
 import rover_soil_env.kernel as kn
@@ -156,3 +158,20 @@ def test_fused_event_value_and_slope_are_bitwise_the_separate_ones(beta2):
         value, slope = oscillator.lin_event_and_deriv(t, q, alpha, beta2)
         assert value == oscillator.lin_event(t, q, alpha, beta2)
         assert slope == oscillator.lin_event_deriv(t, q, alpha, beta2)
+
+
+def test_kernel_work_budget_raises_simulation_error_naming_stage_and_cause():
+    """With the budget lowered to 3 steps (pure-Python kernel), a sinkage stage exhausts it."""
+    code = (
+        "import rover_soil_env.kernel.stages as st\n"
+        "st.MAX_RK_STEPS_PER_CALL = 3\n"
+        "from rover_soil_env import RoverParameters, SimulationError, simulate, soil_preset\n"
+        "r = RoverParameters()\n"
+        "try:\n"
+        "    simulate(r, soil_preset('dry_sand', r.width), drop_height=0.0, duration=0.5)\n"
+        "except SimulationError as exc:\n"
+        "    print(exc)\n"
+    )
+    env = dict(os.environ, ROVER_SOIL_ENV_JIT="0")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, env=env, timeout=120)
+    assert "work budget exceeded" in proc.stdout and "'sinkage'" in proc.stdout and "likely cause" in proc.stdout

@@ -1,26 +1,18 @@
-"""Evaluation and training plots, rendered frames and the render modes (fast, headless)."""
+"""Evaluation and training plots (agents.plots; fast, headless)."""
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
-import gymnasium as gym
 import numpy as np
 import pytest
 
-from rover_soil_env.envs.spec import ENV_ID
-
 pytest.importorskip("matplotlib")
+
+pytestmark = pytest.mark.usefixtures("close_figures")
+
+
 plots = pytest.importorskip("agents.plots")
-
-
-@pytest.fixture(autouse=True)
-def _close_figures():
-    yield
-    import matplotlib.pyplot as plt
-
-    plt.close("all")
 
 
 def test_pretty_labels():
@@ -156,137 +148,6 @@ def test_timeseries_zooms_on_the_event_and_marks_pullouts(tmp_path):
     assert plots.timeseries(traces, scen, tmp_path / "t.png").stat().st_size > 10_000
 
 
-# --- rendered frames and render modes ---------------------------------------------------------
-pytest.importorskip("PIL")
-
-
-def _env_after(actions, mode="rgb_array", **reset):
-    env = gym.make(ENV_ID, render_mode=mode)
-    env.reset(seed=0, options=reset or {"soil": "dry_sand", "drop_height": 0.3})
-    info = {}
-    for a in actions:
-        _, _, term, _, info = env.step(np.array([a], dtype=np.float32))
-        if term:
-            break
-    return env, info
-
-
-def test_frame_shows_the_actuator_force():
-    from rover_soil_env.envs.rendering import ACTUATOR
-
-    def purple(frame):
-        return np.all(frame == np.array(ACTUATOR, dtype=np.uint8), axis=-1)
-
-    frames = {}
-    for a in (-1.0, 0.0, 1.0):
-        env, _ = _env_after([0.0] * 10 + [a])
-        frames[a] = env.render()
-    # same state up to the last step (in the air: the actuator moves only the masses relative to each other)
-    area = {a: int(purple(f[120:]).sum()) for a, f in frames.items()}  # below the text panel
-    assert area[0.0] < 200 < area[1.0] and area[-1.0] > 200  # regression value (measured here: 0 and about 1200 px)
-    up, down = purple(frames[1.0][120:]), purple(frames[-1.0][120:])
-    assert not np.array_equal(up, down)
-    # the gauge in the text panel fills to the right for +1 and to the left for -1
-    gauge_row = 16
-    cols_up = np.nonzero(purple(frames[1.0])[gauge_row, 300:461])[0]
-    cols_down = np.nonzero(purple(frames[-1.0])[gauge_row, 300:461])[0]
-    # regression value (measured here: 81 and 79, the gauge's middle at 80)
-    assert cols_up.min() >= 78 and cols_down.max() <= 82
-
-
-def test_frame_shows_success():
-    from agents.training.policies import make_controller
-    from rover_soil_env.envs.rendering import SUCCESS_RGB
-
-    ctl = make_controller("pump", {})
-    env = gym.make(ENV_ID, render_mode="rgb_array")
-    obs, _ = env.reset(seed=0, options={"soil": "dry_sand", "drop_height": 0.3})
-    ctl.reset(env.unwrapped.config)
-    before = None
-    for _ in range(250):
-        before = env.render()
-        obs, _, term, trunc, info = env.step(ctl.act(obs))
-        if term or trunc:
-            break
-    assert info["pulled_out"]  # regression value (measured here: the pump pulls out of dry sand at 0.3 m)
-    after = env.render()
-    green = np.array(SUCCESS_RGB, dtype=np.uint8)
-    assert np.all(after[100, 5:20] == green) and not np.any(np.all(before == green, axis=-1))
-
-
-def test_render_mode_rgb_array_list():
-    env, _ = _env_after([0.0] * 5, mode="rgb_array_list")
-    frames = env.render()
-    assert isinstance(frames, list) and len(frames) == 6  # the reset frame and one per step
-    assert all(f.shape == (640, 480, 3) and f.dtype == np.uint8 for f in frames)
-    assert not np.array_equal(frames[0], frames[-1])
-    assert env.render() == []  # emptied by render()
-    env.step(np.zeros(1, dtype=np.float32))
-    assert len(env.render()) == 1
-    env.reset(seed=1)
-    env.step(np.zeros(1, dtype=np.float32))
-    assert len(env.render()) == 2  # reset clears the collection
-    assert type(env.unwrapped).__name__ == "RoverSoilDropEnv"  # native, not Gymnasium's RenderCollection
-
-
-def test_render_mode_human_headless(monkeypatch):
-    pygame = pytest.importorskip("pygame")
-    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
-    env = gym.make(ENV_ID, render_mode="human")
-    assert type(env.unwrapped).__name__ == "RoverSoilDropEnv"  # native, not HumanRendering
-    env.reset(seed=0)
-    for _ in range(3):
-        env.step(np.zeros(1, dtype=np.float32))
-    assert env.render() is None
-    surface = pygame.display.get_surface()
-    assert surface is not None and surface.get_size() == (480, 640)
-    shown = np.transpose(pygame.surfarray.array3d(surface), (1, 0, 2))
-    expected = gym.make(ENV_ID, render_mode="rgb_array")
-    expected.reset(seed=0)
-    for _ in range(3):
-        expected.step(np.zeros(1, dtype=np.float32))
-    assert np.array_equal(shown, expected.render())
-    env.close()
-    assert pygame.display.get_surface() is None
-
-
-def test_human_mode_without_pygame_names_the_extra(monkeypatch):
-    import sys
-
-    from rover_soil_env.extras import MissingExtraError
-
-    monkeypatch.setitem(sys.modules, "pygame", None)  # import pygame now raises ImportError
-    with pytest.raises(MissingExtraError, match=r"rover-soil-env\[render\]"):
-        gym.make(ENV_ID, render_mode="human")
-
-
-def test_metadata_render_modes(env):
-    assert env.unwrapped.metadata["render_modes"] == ["rgb_array", "human", "rgb_array_list"]
-    assert env.unwrapped.metadata["render_fps"] == 50
-
-
-def test_paper_figures_name_the_scenario_and_fit_the_data(tmp_path, monkeypatch):
-    import matplotlib.pyplot as plt
-
-    from rover_soil_env.validation import figures
-
-    kept = []
-    monkeypatch.setattr(plt, "close", lambda fig=None: kept.append(fig))
-    paths = figures.make_all(tmp_path)
-    # independent: the paper's five figures; regression value (measured here: 87,894 to 166,574 bytes)
-    assert len(paths) == 5 and all(p.stat().st_size > 10_000 for p in paths)
-    fig6, *responses = kept
-    for ax in fig6.axes:
-        # independent: the curves run from 0 to r/2 = 65 mm of the default wheel (r = 0.13 m)
-        assert ax.get_xlim() == pytest.approx((0.0, 65.0))
-        assert max(line.get_xdata().max() for line in ax.get_lines()) == pytest.approx(65.0)
-    assert "Fig. 6" in fig6._suptitle.get_text()
-    for fig, number in zip(responses, ("Fig. 8", "Fig. 9", "Fig. 10", "Fig. 11"), strict=True):
-        text = fig._suptitle.get_text()
-        # independent: dry sand's published n = 1.1, the Mars free-fall speed sqrt(2 * 3.71 * 0.3) = 1.49 m/s
-        assert number in text and "dry_sand" in text and "n = 1.1" in text and "1.49 m/s" in text
-
-
 def _bbox_overlap(a, b) -> bool:
     return a.x0 < b.x1 and b.x0 < a.x1 and a.y0 < b.y1 and b.y0 < a.y1
 
@@ -369,29 +230,3 @@ def test_timeseries_actions_are_small_multiples_of_at_most_three_lines():
     named = " ".join(ax.get_ylabel() + " " + ax.get_title(loc="left") for ax in action_axes)
     for name in traces:  # every controller is named: its panel, or "action 0 throughout" for the passive ones
         assert plots.pretty_label(name) in named
-
-
-def test_identify_fit_legends_are_readable(tmp_path, monkeypatch):
-    import matplotlib.pyplot as plt
-
-    from rover_soil_env import identify as idf
-
-    tests = idf.synthetic_plate_tests(
-        "size-power", {"n": 1.3, "k": 1.0e8, "m": -1.2}, (0.06, 0.08, 0.10), repeats=3, points=80, seed=1
-    )
-    # names as in the CMU data set
-    tests = [
-        dataclasses.replace(t, name=f"plate_{t.diameter * 1000:.0f}mm_force-displacement_{j + 1}.csv")
-        for j, t in enumerate(tests)
-    ]
-    result = idf.identify(tests, ["bekker", "size-power"], resamples=4, seed=0)
-    monkeypatch.setattr(plt, "close", lambda *a, **k: None)  # keep the figure to inspect it
-    idf.plot_fits(result, tmp_path / "fits.png")
-    fig = plt.gcf()
-    legends = [ax.get_legend() for ax in fig.axes if ax.get_legend() is not None]
-    assert len(legends) == 3  # one per plate diameter, not one per panel
-    for legend in legends:
-        sizes = [t.get_fontsize() for t in legend.get_texts()]
-        assert min(sizes) >= 8, sizes  # regression value (measured here: 9 pt); 8 pt: the smallest readable
-        labels = [t.get_text() for t in legend.get_texts()]
-        assert all(len(label) <= 12 for label in labels), labels  # independent: "test 1", "95 % band", "fit"

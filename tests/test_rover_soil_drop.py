@@ -1,8 +1,10 @@
-"""RoverSoilDrop-v0: registration, checkers, determinism, bounds, errors, physics agreement."""
+"""RoverSoilDrop-v0 (rover_soil_env.envs.rover_soil_drop): registration, checkers, determinism, bounds, errors,
+physics agreement, stepping after the end and strict values."""
 
 import copy
 import math
 import pickle
+import time
 import warnings
 
 import gymnasium as gym
@@ -11,7 +13,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import rover_soil_env
-from rover_soil_env.dynamics import simulate
+from rover_soil_env.dynamics import RoverParameters, simulate
 from rover_soil_env.envs import RoverSoilDropEnv
 from rover_soil_env.envs.core import ENV_RTOL
 from rover_soil_env.soil import SOIL_PRESETS, SoilParameters, soil_preset
@@ -331,38 +333,6 @@ def test_shaping_gamma_matches_the_shipped_training_configs(root):
         assert doc["RoverSoilDrop-v0"]["gamma"] == EnvConfig().shaping_gamma, name
 
 
-def test_render_rgb_array_changes_with_state():
-    env = gym.make(ENV_ID, render_mode="rgb_array")
-    env.reset(seed=3, options={"drop_height": 0.3})
-    f0 = env.render()
-    for _ in range(40):
-        _, _, term, trunc, _ = env.step(np.zeros(1, dtype=np.float32))
-        if term or trunc:  # stepping on would warn: the episode is over
-            break
-    f1 = env.render()
-    assert f0.shape == f1.shape == (640, 480, 3) and f0.dtype == np.uint8
-    assert len(np.unique(f0.reshape(-1, 3), axis=0)) > 4  # regression value (measured here: 182 colours)
-    assert not np.array_equal(f0, f1)
-
-
-def test_record_video(tmp_path):
-    pytest.importorskip("moviepy")
-    from gymnasium.wrappers import RecordVideo
-
-    env = RecordVideo(
-        gym.make(ENV_ID, render_mode="rgb_array"),
-        str(tmp_path / "videos"),
-        episode_trigger=lambda e: True,
-        disable_logger=True,
-    )
-    env.reset(seed=0)
-    for _ in range(30):
-        env.step(np.zeros(1, dtype=np.float32))
-    env.close()
-    videos = list((tmp_path / "videos").glob("*.mp4"))
-    assert videos and videos[0].stat().st_size > 1000  # regression value (measured here: 16,554 bytes)
-
-
 @pytest.mark.slow
 def test_sb3_trains_with_subproc_vec_env_forkserver(tmp_path):
     sb3 = pytest.importorskip("stable_baselines3")
@@ -382,3 +352,78 @@ def test_sb3_trains_with_subproc_vec_env_forkserver(tmp_path):
         assert model.num_timesteps >= 256  # independent: the requested total_timesteps
     finally:
         venv.close()
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"rover": {"m_us": 1e-9}}, "m_us must be in"),  # below the mass range (issue 20)
+        ({"rover": {"k_s": 1e20}}, "fastest rate"),
+        ({"damping_ratio": 1e7}, "damping_ratio"),
+        ({"damping_ratio": 1e152}, "damping_ratio"),
+        ({"rover": {"c_s": 1e300}}, "fastest rate"),
+        ({"gravity": 1e-300}, "gravity"),
+        ({"progress_scale": 5e-324}, "progress_scale"),
+        ({"control_period": 1e-9}, "control_period"),
+        ({"reward_success": 1e300}, "reward_success"),
+    ],
+)
+def test_parameters_that_hung_or_went_non_finite_are_refused(kwargs, name):
+    start = time.perf_counter()
+    with pytest.raises(ValueError, match=name):
+        gym.make(ENV_ID, **kwargs)
+    # independent: the hardening review's requirement, refused within a second (measured here: <= 0.2 ms)
+    assert time.perf_counter() - start < 1.0
+
+
+def _terminated_env():
+    env = gym.make(ENV_ID, damping_ratio=0.0)
+    env.reset(seed=0, options={"soil": "dry_sand", "drop_height": 0.45})
+    for _ in range(250):  # independent: the episode's 250-step time limit (README)
+        obs, reward, term, trunc, info = env.step(np.zeros(1, dtype=np.float32))
+        if term:
+            return env, obs, reward, info
+    # regression value (measured here: pulled out at step 37, t = 0.74 s)
+    raise AssertionError("the undamped passive rover should pull out from 0.45 m on dry sand")
+
+
+def test_step_after_termination_pays_nothing_and_freezes():
+    env, obs, reward, info = _terminated_env()
+    assert info["pulled_out"] and info["reward_success"] == 10.0  # independent: the default reward_success (EnvConfig)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        results = [env.step(np.array([1.0], dtype=np.float32)) for _ in range(20)]  # within the TimeLimit
+    ours = [w for w in caught if "after the episode terminated" in str(w.message)]
+    assert len(ours) == 1  # independent: RoverSoilDropEnv.step warns once (its _warned_after_end flag)
+    for obs2, reward2, term2, trunc2, info2 in results:
+        assert reward2 == 0.0 and term2 and not trunc2  # independent: a terminated episode pays nothing more
+        np.testing.assert_array_equal(obs2, obs)
+        assert info2["t"] == info["t"] and info2["reward_success"] == 0.0
+
+
+@pytest.mark.parametrize("action", [True, np.array([True]), "0.5", np.array(["0.5"]), 0.5 + 0.1j, np.zeros((1, 1))])
+def test_actions_must_be_real_numbers_of_shape_1(env, action):
+    env.reset(seed=0)
+    with pytest.raises((TypeError, ValueError), match="action"):
+        env.step(action)
+    env.step(0.5)  # a plain scalar is fine
+    env.step(np.array([0.5], dtype=np.float32))
+    venv = gym.make_vec(ENV_ID, num_envs=2)
+    venv.reset(seed=0)
+    with pytest.raises((TypeError, ValueError), match="actions"):
+        venv.step(np.array([[True], [False]]))
+
+
+@pytest.mark.parametrize(
+    ("make", "name"),
+    [
+        (lambda: gym.make(ENV_ID, damping_ratio=True), "damping_ratio must be a real number"),
+        (lambda: gym.make(ENV_ID).reset(options={"drop_height": "0.3"}), "drop_height"),
+        (lambda: gym.make(ENV_ID).reset(options={"soil": {"n": 1, "k1": "1e3", "k2": 1e5}}), "k1 must be a real"),
+        (lambda: RoverParameters(stroke_min="abc"), "stroke_min must be a real number"),
+        (lambda: gym.make(ENV_ID, rover={"m_s": "42"}), "m_s must be a real number"),
+    ],
+)
+def test_lenient_values_are_refused(make, name):
+    with pytest.raises((TypeError, ValueError), match=name):
+        make()

@@ -1,5 +1,5 @@
-"""Run folders as units (issue 20): checkpoints survive SIGKILL at any step, a resume keeps its
-state, and one process writes a run folder at a time."""
+"""Run folders as units (agents.training.runs, issue 20): checkpoints survive SIGKILL at any step, a resume keeps its
+state, one process writes a run folder at a time, and an interrupted or failed run is marked and resumable."""
 
 from __future__ import annotations
 
@@ -9,13 +9,17 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
+from conftest import ROOT
 
 pytest.importorskip("stable_baselines3")
 
-import rover_soil_env  # noqa: E402
+import rover_soil_env
+from agents.training.policies import load_policy
 
 ENV_ID = rover_soil_env.ENV_ID
 
@@ -200,3 +204,86 @@ def test_resume_keeps_the_evaluation_settings_and_a_changed_episode_count_is_pad
         results = ev["results"]
     assert results.shape == (6, 3)
     assert np.isnan(results[:4, 2]).all() and np.isfinite(results[:4, :2]).all() and np.isfinite(results[4:]).all()
+
+
+def _small_ppo(tiny_config) -> Path:
+    """PPO on 2 envs with rollouts of 2 x 64 steps, a budget of 100,000 (cut short by each test)."""
+    return tiny_config(n_timesteps=100_000, n_steps=64, batch_size=64, policy_kwargs=None)
+
+
+@pytest.mark.slow
+def test_sigint_saves_a_resumable_state_and_resume_appends_history(tmp_path, tiny_config):
+    cfg, run = _small_ppo(tiny_config), tmp_path / "run"
+    cmd = [sys.executable, "-m", "agents.training.train", "--algo", "ppo", "--config", str(cfg), "--out", str(run)]
+    cmd += ["--eval-freq", "256", "--eval-episodes", "2", "--checkpoint-freq", "512", "--no-progress"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 240
+    while time.time() < deadline and not (run / "checkpoints").is_dir():
+        time.sleep(0.5)
+    time.sleep(2.0)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=240)
+    assert proc.returncode == 0, err[-2000:]
+    assert json.loads((run / "status.json").read_text())["state"] == "interrupted"
+    for name in ("model.zip", "config.yml", "vecnormalize.npz", "evaluations.npz", "checksums.json"):
+        assert (run / name).is_file(), name
+    before = np.load(run / "evaluations.npz")["timesteps"].tolist()
+    steps = yaml.safe_load((run / "config.yml").read_text())["total_timesteps"]
+    assert before and steps > 0  # independent: interrupted after the first checkpoint (the loop above waits for it)
+    cmd = [
+        sys.executable,
+        "-m",
+        "agents.training.train",
+        "--algo",
+        "ppo",
+        "--resume",
+        str(run),
+        "--timesteps",
+        str(steps + 512),
+    ]
+    cmd += ["--eval-freq", "256", "--eval-episodes", "2", "--no-progress"]
+    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    after = np.load(run / "evaluations.npz")["timesteps"].tolist()
+    # independent: the resume trains 512 steps more with an evaluation every 256: appended, not overwritten
+    assert after[: len(before)] == before and len(after) > len(before)
+    assert json.loads((run / "status.json").read_text())["state"] == "completed"
+    history = yaml.safe_load((run / "config.yml").read_text())["history"]
+    assert [h["state"] for h in history] == ["interrupted", "completed"]
+
+
+@pytest.mark.slow
+def test_resume_from_the_latest_checkpoint_and_failed_runs_marked(tmp_path, tiny_config, monkeypatch):
+    from agents.training import runs
+    from agents.training.schema import ConfigError
+    from agents.training.train import train
+
+    cfg, run = _small_ppo(tiny_config), tmp_path / "run"
+    original = runs.RunCheckpoint._on_step
+    calls = {"n": 0}
+
+    def fail_after_a_checkpoint(self):
+        keep = original(self)
+        if runs.latest_checkpoint(self.run) is not None:
+            calls["n"] += 1
+            raise RuntimeError("simulated crash")
+        return keep
+
+    monkeypatch.setattr(runs.RunCheckpoint, "_on_step", fail_after_a_checkpoint)
+    with pytest.raises(RuntimeError, match="simulated crash"):
+        train(
+            "ppo", cfg, timesteps=4096, out=run, eval_freq=256, eval_episodes=2, checkpoint_freq=256, progress_bar=False
+        )
+    status = json.loads((run / "status.json").read_text())
+    assert status["state"] == "failed" and "simulated crash" in status["error"]
+    assert not (run / "model.zip").exists()
+    with pytest.raises(ValueError, match="failed"):
+        load_policy(run)
+    monkeypatch.setattr(runs.RunCheckpoint, "_on_step", original)
+    with pytest.raises(ConfigError, match="already holds a run"):
+        train("ppo", cfg, timesteps=256, out=run, progress_bar=False)
+    train("ppo", None, timesteps=512, resume=run, eval_freq=256, eval_episodes=2, progress_bar=False)  # new total
+    assert json.loads((run / "status.json").read_text())["state"] == "completed"
+    assert (run / "model.zip").is_file()
+    train("ppo", cfg, timesteps=128, out=run, eval_freq=10_000, progress_bar=False, force=True)
+    assert not (run / "checkpoints").exists() or not list((run / "checkpoints").iterdir())

@@ -1,38 +1,12 @@
-"""The Stable-Baselines3 VecEnv adapter over the native vector env, and SameStep autoreset."""
+"""The Stable-Baselines3 VecEnv adapter over the native vector env (rover_soil_env.sb3)."""
 
 import numpy as np
 import pytest
 
 pytest.importorskip("stable_baselines3")
 
-from rover_soil_env.envs import RoverSoilDropVectorEnv  # noqa: E402
-from rover_soil_env.sb3 import RoverSoilVecEnv, make_native_vec_env  # noqa: E402
-
-
-def test_same_step_autoreset_matches_next_step_stream():
-    """SameStep returns, in the ending step, what NextStep returns over two steps."""
-    same = RoverSoilDropVectorEnv(num_envs=1, autoreset_mode="SameStep", damping_ratio=0.0)
-    nxt = RoverSoilDropVectorEnv(num_envs=1, damping_ratio=0.0)
-    o_s, _ = same.reset(seed=3)
-    o_n, _ = nxt.reset(seed=3)
-    rng = np.random.default_rng(0)
-    ends = 0
-    for _ in range(600):
-        a = rng.uniform(-1, 1, size=(1, 1))
-        o_s, r_s, t_s, tr_s, info_s = same.step(a)
-        o_n, r_n, t_n, tr_n, _ = nxt.step(a)
-        np.testing.assert_array_equal(r_s, r_n)
-        np.testing.assert_array_equal(t_s, t_n)
-        if t_s[0] or tr_s[0]:
-            ends += 1
-            np.testing.assert_array_equal(info_s["final_obs"][0], o_n[0])
-            assert info_s["_final_obs"][0]
-            o_n, r0, *_ = nxt.step(a)  # NextStep: the reset happens now
-            assert r0[0] == 0.0  # independent: Gymnasium's NextStep autoreset contract
-        np.testing.assert_array_equal(o_s, o_n)
-    assert ends >= 2  # regression value (measured here: 21 episode ends)
-    with pytest.raises(ValueError, match="autoreset_mode"):
-        RoverSoilDropVectorEnv(num_envs=1, autoreset_mode="Disabled")
+from rover_soil_env.envs import RoverSoilDropVectorEnv
+from rover_soil_env.sb3 import RoverSoilVecEnv, make_native_vec_env
 
 
 def test_sb3_vecenv_semantics():

@@ -1,4 +1,4 @@
-"""Terramechanics: Eqs. (1)-(26) against adaptive quadrature, closed forms and the paper's figures."""
+"""Terramechanics: Eqs. (1)-(26) against adaptive quadrature, closed forms and the paper's figures; bad input refused."""
 
 import math
 
@@ -304,3 +304,21 @@ def test_stress_areas_against_quadrature_and_triangle():
     peak = float(tm.normal_stress(thm, th1, thm, soil, R, B))
     # independent: triangle area 1/2 theta_1 fac_ns sigma_m; round-off (measured: exact)
     assert float(tri_sig) == pytest.approx(0.5 * th1 * fac_ns * peak, rel=1e-12)
+
+
+def test_terramechanics_refuses_nan_and_out_of_range():
+    from rover_soil_env import terramechanics as tm
+
+    soil = soil_preset("dry_sand", 0.16)
+    for call, name in (
+        (lambda: tm.pressure_sinkage(math.nan, soil, 0.16), "sinkage"),
+        (lambda: tm.janosi_shear(math.nan, 0.01, soil), "normal_stress"),
+        (lambda: tm.slip_ratio(math.nan, 1.0), "travel_speed"),
+        (lambda: tm.normal_stress(math.nan, 0.3, 0.1, soil, 0.13, 0.16), "theta"),
+        (lambda: tm.series_coefficients(-1.0, 1e5, 0.13, 0.16), "n must be in"),
+        (lambda: tm.driven_wheel_forces(0.02, 0.1, soil, 0.13, 0.16, n_nodes=0), "n_nodes"),
+    ):
+        with pytest.raises(ValueError, match=name):
+            call()
+    with pytest.raises(ValueError, match="k2 must be in"):
+        soil.with_(k2=1e308)

@@ -1,4 +1,4 @@
-"""The natively vectorised RoverSoilDrop-v0 (gym.make_vec)."""
+"""The natively vectorised RoverSoilDrop-v0 (gym.make_vec; rover_soil_env.envs.vector), and SameStep autoreset."""
 
 from pathlib import Path
 
@@ -217,6 +217,49 @@ def test_num_threads_argument():
     for bad in (0, available_threads() + 1, 1.5, True):
         with pytest.raises(ValueError, match="num_threads"):
             RoverSoilDropVectorEnv(num_envs=4, num_threads=bad)
+
+
+def test_same_step_autoreset_matches_next_step_stream():
+    """SameStep returns, in the ending step, what NextStep returns over two steps."""
+    same = RoverSoilDropVectorEnv(num_envs=1, autoreset_mode="SameStep", damping_ratio=0.0)
+    nxt = RoverSoilDropVectorEnv(num_envs=1, damping_ratio=0.0)
+    o_s, _ = same.reset(seed=3)
+    o_n, _ = nxt.reset(seed=3)
+    rng = np.random.default_rng(0)
+    ends = 0
+    for _ in range(600):
+        a = rng.uniform(-1, 1, size=(1, 1))
+        o_s, r_s, t_s, tr_s, info_s = same.step(a)
+        o_n, r_n, t_n, tr_n, _ = nxt.step(a)
+        np.testing.assert_array_equal(r_s, r_n)
+        np.testing.assert_array_equal(t_s, t_n)
+        if t_s[0] or tr_s[0]:
+            ends += 1
+            np.testing.assert_array_equal(info_s["final_obs"][0], o_n[0])
+            assert info_s["_final_obs"][0]
+            o_n, r0, *_ = nxt.step(a)  # NextStep: the reset happens now
+            assert r0[0] == 0.0  # independent: Gymnasium's NextStep autoreset contract
+        np.testing.assert_array_equal(o_s, o_n)
+    assert ends >= 2  # regression value (measured here: 21 episode ends)
+    with pytest.raises(ValueError, match="autoreset_mode"):
+        RoverSoilDropVectorEnv(num_envs=1, autoreset_mode="Disabled")
+
+
+def test_same_step_final_info_masks_mark_only_the_ended_envs():
+    venv = RoverSoilDropVectorEnv(num_envs=8, autoreset_mode="SameStep", damping_ratio=0.0)
+    venv.reset(seed=3)
+    rng = np.random.default_rng(0)
+    seen = 0
+    for _ in range(300):
+        _, _, term, trunc, info = venv.step(rng.uniform(-1, 1, size=(8, 1)))
+        done = term | trunc
+        if done.any():
+            seen += 1
+            final = info["final_info"]
+            np.testing.assert_array_equal(info["_final_info"], done)
+            for key in ("t", "pulled_out", "rut_depth"):
+                np.testing.assert_array_equal(final[f"_{key}"], done)
+    assert seen > 0  # regression value (measured here: 58 of the 300 steps end an episode, 59 ends in all)
 
 
 if __name__ == "__main__":
