@@ -11,7 +11,9 @@ machine; the table gives the medians over the rounds and the median of the per-r
 ``sample_scenarios`` of the default ``EnvConfig``, random actions, rovers reset when their
 episode ends. It times the whole batch per control period (the env-step rate) and, in a second
 pass over the same seed, each group of rovers by the stage it starts the period in (as
-``scripts/stage_cost.py``), with CPU time of the process.
+``scripts/stage_cost.py``), with CPU time of the process. Last, it times the single env through
+``gym.make`` (default wrappers, random actions, autoreset) next to ``Pendulum-v1`` in the same
+process.
 """
 
 from __future__ import annotations
@@ -90,6 +92,31 @@ for s in range(n):
 out["us_overall"] = 1e6 * t.sum() / count.sum()
 if counted:
     out["rk_computed_overall"] = rke.sum() / count.sum()
+
+import gymnasium as gym
+import rover_soil_env  # noqa: F401  (registers the env)
+from rover_soil_env.envs.spec import ENV_ID
+
+
+def single_env_rate(env_id, steps=20000):
+    env = gym.make(env_id)
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    acts = [env.action_space.sample() for _ in range(steps)]
+    for a in acts[:1000]:  # warm-up
+        if any(env.step(a)[2:4]):
+            env.reset()
+    t0 = time.process_time()
+    for a in acts:
+        _, _, term, trunc, _ = env.step(a)
+        if term or trunc:
+            env.reset()
+    return steps / (time.process_time() - t0)
+
+
+out["single_steps_per_s"] = single_env_rate(ENV_ID)
+out["pendulum_steps_per_s"] = single_env_rate("Pendulum-v1")
+out["single_over_pendulum"] = out["single_steps_per_s"] / out["pendulum_steps_per_s"]
 print(json.dumps(out))
 """
 
@@ -123,6 +150,9 @@ def before_after_table(baseline: Path, rounds: int = 5, envs: int = 4096, period
     rows += [(f"us per env-step, rovers starting the period in {s}", f"us_{s}", "{:.3f}") for s in stages]
     rows += [(f"Runge-Kutta steps computed per env-step, {s}", f"rk_computed_{s}", "{:.3f}") for s in stages]
     rows += [("Runge-Kutta steps computed per env-step, overall", "rk_computed_overall", "{:.3f}")]
+    rows += [("single env (gym.make, random actions), steps/s", "single_steps_per_s", "{:,.0f}")]
+    rows += [("Pendulum-v1 (gym.make) in the same probe, steps/s", "pendulum_steps_per_s", "{:,.0f}")]
+    rows += [("single env / Pendulum-v1", "single_over_pendulum", "{:.2f}")]
     lines = [
         f"{envs} rovers (one thread), {periods} control periods of random actions, {rounds} rounds alternating "
         f"baseline and this tree; CPU time of each probe process. Baseline: `{baseline}`; load average "

@@ -24,7 +24,7 @@ line per section goes to stderr (the suite runs for minutes):
    time there, else from the first log event), with the command that made each run;
 7. the main job, ``rover-soil evaluate`` on its defaults in fresh processes
    (:mod:`benchmarks.main_job`);
-8. (``--baseline TREE``) the batch step of this tree against an earlier source tree, measured
+8. (``--baseline TREE``) the batch step and the single env of this tree against an earlier source tree, measured
    alternately in one run (:mod:`benchmarks.baseline`).
 
 Every rate is the median of several repeats after a warm-up; timings share the machine with
@@ -324,7 +324,7 @@ def run(quick: bool = False, training_runs: dict[str, Path] | None = None, basel
     if baseline is not None:
         sections.append(
             (
-                "8. Before and after: the batch step against a baseline tree",
+                "8. Before and after: the batch step and the single env against a baseline tree",
                 lambda: before_after_table(baseline, 3 if quick else 5),
             )
         )

@@ -226,6 +226,53 @@ def test_actions_clipped_nan_raises(env):
         env.step(np.zeros(2, dtype=np.float32))
 
 
+def test_the_single_env_step_gives_the_batch_step_bit_for_bit():
+    """The single env's one-call path (RoverBatch.step_first, info_first) against the general
+    batch step and info_one on the same rover: every observation, reward, flag and info value."""
+    from rover_soil_env.envs import RoverBatch
+
+    env = gym.make(ENV_ID)
+    obs, _ = env.reset(seed=5)
+    core = env.unwrapped
+    twin = RoverBatch(core.config, 1)
+    rng = np.random.default_rng(2)
+    ends, done = 0, True
+    for k in range(3000):
+        if done:
+            n, k1, k2 = core._batch.soil[0]
+            twin.reset(
+                np.zeros(1, dtype=np.int64),
+                np.array([n]),
+                np.array([k1]),
+                np.array([k2]),
+                core._batch.drop_height.copy(),
+            )
+        action = rng.uniform(-1.5, 1.5, 1).astype(np.float32)
+        obs, reward, terminated, truncated, info = env.step(action)
+        twin.step(np.clip(action.astype(float), -1.0, 1.0), np.ones(1, dtype=np.bool_))
+        expected = twin.info_one(0)
+        assert obs.tobytes() == twin.obs[0].astype(np.float32).tobytes()
+        assert reward == float(twin.reward_terms[0].sum()) and terminated == bool(twin.terminated()[0])
+        assert list(info)[:-1] == list(expected) and all(info[key] == expected[key] for key in expected)
+        assert all(type(info[key]) is type(expected[key]) for key in expected)
+        done = terminated or truncated
+        if done:
+            ends += 1
+            env.reset(seed=k)
+    assert ends > 10  # regression value (measured here: 17 episodes end in 3000 steps)
+
+
+def test_a_non_finite_step_of_the_single_env_is_refused_naming_it():
+    from rover_soil_env.dynamics import SimulationError
+    from rover_soil_env.envs.core import EP_W_TIME
+
+    env = gym.make(ENV_ID)
+    env.reset(seed=0)
+    env.unwrapped._batch.ep[EP_W_TIME] = np.inf  # a weight validation never lets through
+    with pytest.raises(SimulationError, match="non-finite observation .* or reward terms"):
+        env.step(np.zeros(1, dtype=np.float32))
+
+
 def test_reset_options_fix_the_scenario():
     env = gym.make(ENV_ID, observation_mode="privileged")
     obs, info = env.reset(seed=1, options={"soil": "lete_sand", "drop_height": 0.2})

@@ -154,7 +154,7 @@ class EpisodeMetrics:
         shortfalls: tuple[np.ndarray, np.ndarray],
     ) -> None:
         """Add one control period of the ``live`` episodes (arrays of shape (N,); ``info`` the batch's,
-        ``shortfalls`` its :meth:`~rover_soil_env.envs.core.RoverBatch.success_shortfalls`)."""
+        ``shortfalls`` its :meth:`~rover_soil_env.envs.batch.RoverBatch.success_shortfalls`)."""
         self.ret[live] += reward[live]
         self.peak_accel[live] = np.maximum(self.peak_accel[live], np.abs(body_accel[live]))
         sinking = info["stage"] == "sinkage"

@@ -1,7 +1,8 @@
 """Gymnasium environments of rover-soil-env.
 
 Modules: :mod:`.spec` (observation and reward tables), :mod:`.config` (:class:`EnvConfig`,
-the scenario sampler), :mod:`.core` (:class:`RoverBatch`, the batched episode core),
+the scenario sampler), :mod:`.core` (the compiled step and its layouts), :mod:`.batch`
+(:class:`RoverBatch`, the batched episode core),
 :mod:`.rover_soil_drop` (the single env), :mod:`.vector` (the native vector env) and
 :mod:`.rendering`. The names below load lazily, so that :mod:`.spec` and :mod:`.config` can be
 used without importing Gymnasium.
@@ -16,7 +17,7 @@ _LAZY = {
     "DEFAULT_MAX_EPISODE_STEPS": ".spec",
     "RoverSoilDropEnv": ".rover_soil_drop",
     "RoverSoilDropVectorEnv": ".vector",
-    "RoverBatch": ".core",
+    "RoverBatch": ".batch",
     "EnvConfig": ".config",
     "Scenarios": ".config",
     "sample_scenarios": ".config",

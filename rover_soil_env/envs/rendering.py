@@ -14,7 +14,7 @@ import numpy as np
 
 from ..dynamics import RoverParameters
 from ..extras import require
-from .core import RoverBatch
+from .batch import RoverBatch
 
 Image = require("PIL.Image", "render", 'render_mode="rgb_array"')
 ImageDraw = require("PIL.ImageDraw", "render", 'render_mode="rgb_array"')

@@ -9,8 +9,8 @@ from gymnasium import spaces
 
 from ..checks import ParameterTypeError
 from ..soil import SoilParameters
+from .batch import RoverBatch
 from .config import EnvConfig, check_config_kwargs, check_options, sample_scenarios
-from .core import RoverBatch
 from .spec import ENV_ID, RENDER_MODES, arguments_markdown, observation_markdown, reward_markdown
 
 
@@ -133,8 +133,6 @@ class RoverSoilDropEnv(gym.Env):
         self.metadata = dict(self.metadata, render_fps=int(round(1.0 / self.config.control_period)))
         self._batch = RoverBatch(self.config, 1)
         self.observation_space, self.action_space = env_spaces(self.config)
-        self._action = np.zeros(1)
-        self._active = np.ones(1, dtype=np.bool_)
         self._has_reset = False
 
     # ------------------------------------------------------------------------------------
@@ -160,11 +158,9 @@ class RoverSoilDropEnv(gym.Env):
         clipped = a < -1.0 or a > 1.0
         if self._terminated:
             return self._step_after_end(clipped)
-        self._action[0] = min(1.0, max(-1.0, a))
-        self._batch.step(self._action, self._active)
-        terminated = bool(self._batch.terminated()[0])
+        terminated = self._batch.step_first(min(1.0, max(-1.0, a)))
         self._terminated = terminated
-        info = self._batch.info_one(0)
+        info = self._batch.info_first()
         info["action_clipped"] = clipped
         reward = float(self._batch.reward_terms[0].sum())
         if self.render_mode is not None:
@@ -299,6 +295,11 @@ def real_array(name: str, value: Any) -> np.ndarray:
 
 def scalar_action(action: Any) -> float:
     """The one number of an action of shape (1,) or a scalar (``ValueError``/``TypeError`` otherwise)."""
+    if type(action) is np.ndarray and action.shape == (1,) and action.dtype.kind == "f":
+        a = float(action[0])  # the common case (a float array from a policy or the action space), checked alone
+        if not math.isfinite(a):
+            raise ValueError(f"action must be finite, got {a!r}")
+        return a
     arr = real_array("action", action)
     if arr.shape not in ((), (1,)):
         raise ValueError(f"action must have shape (1,) or be a scalar, got shape {arr.shape}")

@@ -9,8 +9,8 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from ..soil import SoilParameters
+from .batch import RoverBatch
 from .config import EnvConfig, check_config_kwargs, check_options, check_scenarios, sample_scenarios
-from .core import RoverBatch
 from .rover_soil_drop import RoverSoilDropEnv, env_spaces, real_array
 from .spec import DEFAULT_MAX_EPISODE_STEPS
 
