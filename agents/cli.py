@@ -11,11 +11,11 @@ Exit status, the same for every subcommand:
   file, values out of range, a missing input file -- or a missing extra. The command prints one
   line ``error: ...`` on stderr (no traceback, no usage text; progress lines may precede it) and
   stops before writing results. Subcommands report it with :func:`rover_soil_env.extras.bad_input`;
-  their parsers (:func:`command_parser`) print argparse's errors the same way.
+  their parsers (:func:`agents.commandline.command_parser`) print argparse's errors the same way.
 * The errors that bad input files raise below the subcommands' own checks (the project's
   ``ValueError`` subclasses, ``OSError``, YAML, JSON, zip and pickle errors, and a
   ``RecursionError`` or ``MemoryError`` while parsing) are caught here too and reported the same
-  way, in one line cut to :data:`MAX_MESSAGE` characters; ``--debug`` anywhere on the command
+  way, in one line cut to :data:`agents.commandline.MAX_MESSAGE` characters; ``--debug`` anywhere on the command
   line shows the traceback instead.
 * 130: interrupted (Ctrl-C), with one line and no traceback.
 * Anything else (a traceback, status 1) is a bug, not bad input, except that output piped into a

@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import pickle
 import sys
+import zipfile
 from collections.abc import Callable, Sequence
 
 from rover_soil_env import extras
@@ -90,8 +92,6 @@ INTERRUPTED = 130
 
 def input_errors() -> tuple[type[BaseException], ...]:
     """The exception types that mean bad input when they reach the command line (see the module doc)."""
-    import pickle
-    import zipfile
 
     types: list[type[BaseException]] = [
         ValueError,

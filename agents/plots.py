@@ -202,7 +202,7 @@ def success_vs_soil_figure(
     Args:
         successes: ``{label: [success per scenario]}``, in the order of ``scenarios``.
         scenarios: Objects with ``n``, ``k1`` [Pa], ``k2`` [N/m^3] and ``drop_height`` [m]
-            (:class:`agents.evaluation.evaluate.Scenario`).
+            (one :class:`rover_soil_env.envs.config.Scenarios` of floats each, :func:`agents.control.scenarios.rows`).
         bins: Equal-width bins per panel (in the sampled coordinate: log10 for k1, k2).
         title: Figure title (default: the number of scenarios).
 

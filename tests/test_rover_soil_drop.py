@@ -228,34 +228,40 @@ def test_actions_clipped_nan_raises(env):
 
 def test_the_single_env_step_gives_the_batch_step_bit_for_bit():
     """The single env's one-call path (RoverBatch.step_first, info_first) against the general
-    batch step and info_one on the same rover: every observation, reward, flag and info value."""
-    from rover_soil_env.envs import RoverBatch
+    batch step and info_one on the same rover: every observation, reward, flag and info value.
 
-    env = gym.make(ENV_ID)
-    obs, _ = env.reset(seed=5)
-    core = env.unwrapped
-    twin = RoverBatch(core.config, 1)
+    The env class itself, without gym.make's wrappers: importing rl_zoo3 patches Gymnasium's
+    TimeLimit (it adds ``TimeLimit.truncated`` to info), so other tests in this process change them.
+    """
+    from rover_soil_env.envs import RoverBatch
+    from rover_soil_env.envs.spec import DEFAULT_MAX_EPISODE_STEPS
+
+    env = RoverSoilDropEnv()
+    env.reset(seed=5)
+    twin = RoverBatch(env.config, 1)
     rng = np.random.default_rng(2)
-    ends, done = 0, True
+    ends, done, steps = 0, True, 0
     for k in range(3000):
         if done:
-            n, k1, k2 = core._batch.soil[0]
+            n, k1, k2 = env._batch.soil[0]
             twin.reset(
                 np.zeros(1, dtype=np.int64),
                 np.array([n]),
                 np.array([k1]),
                 np.array([k2]),
-                core._batch.drop_height.copy(),
+                env._batch.drop_height.copy(),
             )
+            steps = 0
         action = rng.uniform(-1.5, 1.5, 1).astype(np.float32)
         obs, reward, terminated, truncated, info = env.step(action)
+        steps += 1
         twin.step(np.clip(action.astype(float), -1.0, 1.0), np.ones(1, dtype=np.bool_))
         expected = twin.info_one(0)
         assert obs.tobytes() == twin.obs[0].astype(np.float32).tobytes()
         assert reward == float(twin.reward_terms[0].sum()) and terminated == bool(twin.terminated()[0])
-        assert list(info)[:-1] == list(expected) and all(info[key] == expected[key] for key in expected)
+        assert list(info) == [*expected, "action_clipped"] and all(info[key] == expected[key] for key in expected)
         assert all(type(info[key]) is type(expected[key]) for key in expected)
-        done = terminated or truncated
+        done = terminated or steps == DEFAULT_MAX_EPISODE_STEPS
         if done:
             ends += 1
             env.reset(seed=k)

@@ -1,4 +1,4 @@
-# The study behind the README's multi-seed table: `rover-soil sweep --config configs/sweep.yml`.
+# The study behind the multi-seed table of docs/sweeps.md: `rover-soil sweep --config configs/sweep.yml`.
 # PPO and SAC, 5 seeds each, on both suspension settings (damping_ratio 0.3, the default, and
 # 0.0: undamped, the actuator alone): 20 trials of a few minutes each on this machine (2 cores:
 # two trials at a time). Keys: docs/sweeps.md and agents/studies/config.py.

@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 import warnings
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import Executor, Future
@@ -238,7 +239,7 @@ def _evaluate_here(
     showcase: int,
     progress: str | None,
 ) -> tuple[list[EpisodeResult], str]:
-    """One controller on every scenario (:func:`run_batch`) and its description."""
+    """One controller on every scenario (:func:`agents.control.rollout.play`) and its description."""
     if is_policy(spec):
         import torch
 
@@ -420,7 +421,7 @@ def evaluate(
 
     ``out`` defaults to a new ``results/eval-<time>`` folder; an existing results or run folder
     is refused unless ``force``. ``env_kwargs`` are merged over the project config's and the
-    setting's (a sweep trial evaluates on its own env setting; see :func:`suspension_for`).
+    setting's (a sweep trial evaluates on its own env setting; see :func:`agents.control.suspensions.suspension_for`).
 
     ``figure_workers`` (1 or 2): with 2, two worker processes import matplotlib while the first
     setting is evaluated and draw each setting's figures while the next one is evaluated (the
@@ -480,7 +481,6 @@ def evaluate(
 
 def default_out() -> Path:
     """A new results folder ``results/eval-<YYYYmmdd-HHMMSS>`` under the current directory."""
-    import time
 
     return Path("results") / f"eval-{time.strftime('%Y%m%d-%H%M%S')}"
 

@@ -93,7 +93,7 @@ COMMON_METRICS = (
 
 @dataclass
 class Evaluation:
-    """What :func:`run_evaluation` measured on one suspension setting.
+    """What :func:`agents.evaluation.evaluate.run_evaluation` measured on one suspension setting.
 
     Attributes:
         summary: ``{label: metrics}``, in controller order (see :func:`summarise`, the score

@@ -14,7 +14,7 @@ default damped set the oracle's gain is either below 0.1 or above 9 (scenarios t
 fails and the oracle solves), so any threshold in [0.1, 9] gives the same scores there; with a
 purely numerical threshold (1e-6) the means are dominated by those ill-conditioned scenarios.
 How controllers compare on the fine terms is reported directly (energy and time against the
-oracle's, :func:`agents.evaluation.evaluate.oracle_table`). Aggregates are the mean and the interquartile mean (IQM, the mean
+oracle's, :func:`agents.evaluation.report.oracle_table`). Aggregates are the mean and the interquartile mean (IQM, the mean
 of the middle 50 %, Agarwal et al. 2021) over scenarios, with 95 % percentile bootstrap
 intervals from :func:`scipy.stats.bootstrap` (seeded, so tables are reproducible).
 """

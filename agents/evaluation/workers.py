@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import multiprocessing
 import sys
+import threading
 import warnings
 from collections.abc import Sequence
 from concurrent.futures import Future, ProcessPoolExecutor
@@ -82,8 +84,6 @@ def figure_pool() -> ProcessPoolExecutor:
     The forkserver that forks them preloads :mod:`agents.evaluation.worker_preload` (torch, SB3, scipy.stats,
     pyplot, fonts) unless it is running already, so they start with it in memory.
     """
-    import multiprocessing
-    import threading
 
     multiprocessing.set_forkserver_preload(["agents.evaluation.worker_preload"])
     pool = process_pool(2)

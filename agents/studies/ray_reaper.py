@@ -33,7 +33,7 @@ has run) the pipe closes too and the reaper finds nothing, or Ray processes in t
 shutdown, to stop: harmless. Limits: a process started by one of them after the last look and
 orphaned before the reaper saw it (under ``POLL_S`` seconds), and anything once the reaper
 itself is SIGKILLed, are missed, and a child that the driver forks without ``exec`` holds
-the pipe open until it exits; ``ray stop --force`` cleans up leftovers (README, "Sweeps").
+the pipe open until it exits; ``ray stop --force`` cleans up leftovers (docs/sweeps.md).
 POSIX only: on Windows (no SIGSTOP, no ``select`` on a pipe) :func:`start` does nothing.
 """
 
@@ -175,11 +175,19 @@ def reap(procs: Mapping[int, float], grace: float = GRACE_S) -> tuple[int, int]:
     return len(frozen), len(left)
 
 
+#: What ``python -m agents.studies.ray_reaper`` takes (it is started by :func:`start`, not by hand).
+USAGE = "usage: python -m agents.studies.ray_reaper PID:START [PID:START ...]  (started by rover-soil sweep)"
+
+
 def _parse(args: Sequence[str]) -> Procs:
+    """``PID:START`` arguments as ``{pid: start time}``; ``ValueError`` naming a malformed one."""
     procs = {}
     for arg in args:
         pid, _, start = arg.partition(":")
-        procs[int(pid)] = float(start)
+        try:
+            procs[int(pid)] = float(start)
+        except ValueError:
+            raise ValueError(f"expected PID:START, got {arg!r}") from None
     return procs
 
 
@@ -192,7 +200,15 @@ def _driver_gone(stdin: IO[bytes], timeout: float) -> bool:
 def main(argv: Sequence[str] | None = None) -> int:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # a Ctrl-C meant for the driver
     signal.signal(signal.SIGHUP, signal.SIG_IGN)
-    roots = _parse(sys.argv[1:] if argv is None else argv)
+    args = list(sys.argv[1:] if argv is None else argv)
+    if not args or args[0] in ("-h", "--help"):
+        print(USAGE, file=sys.stderr if not args else sys.stdout)
+        return 0 if args else 2
+    try:
+        roots = _parse(args)
+    except ValueError as exc:
+        print(f"{USAGE}\nerror: {exc}", file=sys.stderr)
+        return 2
     watched = descendants(roots, _table())
     sys.stdout.buffer.write(READY + b"\n")
     sys.stdout.flush()

@@ -45,6 +45,7 @@ from rover_soil_env.extras import pyplot
 from agents.plots import pretty_label, style
 from agents.commandline import command_parser
 from agents.commandline import run_command
+import warnings
 
 __all__ = [
     "Configuration",
@@ -112,7 +113,6 @@ def interval_estimates(
     ``StratifiedBootstrap`` draws its indices from numpy's global generator (not from the
     ``random_state`` it is given), so that is seeded here and restored afterwards.
     """
-    import warnings
 
     from rliable import library as rly
 

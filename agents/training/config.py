@@ -1,4 +1,4 @@
-"""Configuration files: RL Baselines3 Zoo hyperparameter YAMLs and the project config.
+"""Training configs: RL Baselines3 Zoo hyperparameter YAMLs (the project config is :mod:`agents.training.project`).
 
 Zoo format (``configs/ppo.yml``, ``configs/sac.yml``): one top-level key, the env id
 ``RoverSoilDrop-v0``, holding zoo keys (``n_envs``, ``n_timesteps``, ``policy``,
@@ -6,7 +6,8 @@ Zoo format (``configs/ppo.yml``, ``configs/sac.yml``): one top-level key, the en
 ``frame_stack``) and constructor arguments of the Stable-Baselines3 algorithm. The same file
 works with ``python -m rl_zoo3.train``.
 
-Wrappers (:func:`wrapper_entries`, :func:`resolve_wrappers`) are read as the zoo reads them
+Wrappers (:mod:`agents.training.wrappers`: :func:`~agents.training.wrappers.wrapper_entries`,
+:func:`~agents.training.wrappers.resolve_wrappers`) are read as the zoo reads them
 (``rl_zoo3.utils.get_wrapper_class``): ``"module.Class"``, ``{"module.Class": {kwargs}}`` or a
 list of those, applied in list order. Naming a class imports its module, as the zoo does (an
 import runs that installed module's top-level code; the YAML itself only holds names and
@@ -14,8 +15,6 @@ plain values), and the class must then be a subclass of ``gymnasium.Wrapper``
 (``env_wrapper``) or of SB3's ``VecEnvWrapper`` (``vec_env_wrapper``) that accepts the given
 keyword arguments; nothing else is called or instantiated while loading.
 
-Project config (``configs/project.yml``): evaluation scenarios and tuning settings that are
-not hyperparameters (the zoo would reject them).
 """
 
 from __future__ import annotations

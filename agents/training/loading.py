@@ -17,7 +17,7 @@ holds:
 * ``config.yml``: read with ``yaml.safe_load``; holds the observation spec the policy was trained
   with (checked against the env's) and its wrappers. A policy trained with wrappers that change
   what it observes (``frame_stack``, an ``env_wrapper`` or ``vec_env_wrapper`` other than
-  :data:`agents.training.wrappers.OBSERVATION_NEUTRAL_WRAPPERS`) is refused by :func:`load_policy`, naming
+  :data:`agents.training.wrappers.OBSERVATION_NEUTRAL_WRAPPERS`) is refused by :func:`agents.training.policies.load_policy`, naming
   them: the evaluation runs policies on the native batch of rovers, which has none of them.
   ``rover-soil train --resume`` rebuilds them (:func:`load_model` with ``observation_space``).
 * ``checksums.json``: SHA-256 of the files above, verified on load when present (the shipped
@@ -26,6 +26,7 @@ holds:
 
 from __future__ import annotations
 
+import io
 import pickle
 import re
 import warnings
@@ -317,7 +318,6 @@ def _not_weights_only(path: Path, exc: BaseException) -> UnsafeFileError:
     in the file, so only the reason it gives is kept, in a form the file cannot fill with text
     of its own (an unsupported global's dotted name, or an opcode's number).
     """
-    import io
 
     import torch
 

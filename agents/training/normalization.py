@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import pickle
 import warnings
 import zipfile
 from dataclasses import dataclass
@@ -128,7 +129,6 @@ def load_normalization(
                 f"copy of this project or pass --trust-pickle (trust_pickle=True) if you trust its source"
             )
         warnings.warn(f"unpickling {pkl} (trust_pickle=True): this runs code from the file", stacklevel=2)
-        import pickle
 
         with pkl.open("rb") as fh:
             try:
