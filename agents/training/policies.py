@@ -9,7 +9,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from agents import paths
-from agents.control.controllers import CLASSICAL, Controller
+from agents.control.controllers import Controller, make_classical
 from agents.files import verify_checksums
 from agents.training.loading import ALGOS, load_inference_policy, read_run_config, zoo_stats_dir
 from agents.training.normalization import NORM_FILE, PICKLE_NORM_FILE, Normalization, load_normalization
@@ -213,14 +213,4 @@ def make_controller(
         if algo in ("ppo", "sac"):
             return PolicyController(algo=algo, run_dir=run_dir, name=spec, trust_pickle=trust_pickle)
         raise ValueError(f"unknown controller {spec!r}: trained policies are 'ppo:RUN_DIR' or 'sac:RUN_DIR'")
-    if spec not in CLASSICAL:
-        raise ValueError(
-            f"unknown controller {spec!r}; known: {sorted(CLASSICAL)}, 'ppo' and 'sac' (shipped), "
-            "'ppo:RUN_DIR', 'sac:RUN_DIR'"
-        )
-    kwargs = dict((params or {}).get(spec, {}))
-    cls = CLASSICAL[spec]
-    try:
-        return cls(**kwargs)
-    except TypeError as exc:
-        raise ValueError(f"bad parameters for controller {spec!r}: {exc}") from None
+    return make_classical(spec, params)
