@@ -21,10 +21,13 @@ import numpy as np
 
 from rover_soil_env.envs import RoverBatch
 from rover_soil_env.envs.config import EnvConfig, Scenarios
+from rover_soil_env.envs.core import STAGE_NAME_ARRAY
 from rover_soil_env.envs.spec import DEFAULT_MAX_EPISODE_STEPS, observation_index
 
 BODY_ACCELERATION = observation_index("body_acceleration")
 #: The info keys of a trace, one value per control period from the reset on (plus ``action``).
+#: The stage code of the sinkage stage (``RoverBatch.stage_index``).
+SINKAGE = list(STAGE_NAME_ARRAY).index("sinkage")
 TRACE_KEYS = ("t", "z_s", "z_us", "soil_force", "stage", "rut_depth")
 
 
@@ -150,16 +153,16 @@ class EpisodeMetrics:
         live: np.ndarray,
         reward: np.ndarray,
         body_accel: np.ndarray,
-        info: dict[str, Any],
+        sinking: np.ndarray,
+        rut_depth: np.ndarray,
         shortfalls: tuple[np.ndarray, np.ndarray],
     ) -> None:
-        """Add one control period of the ``live`` episodes (arrays of shape (N,); ``info`` the batch's,
-        ``shortfalls`` its :meth:`~rover_soil_env.envs.batch.RoverBatch.success_shortfalls`)."""
+        """Add one control period of the ``live`` episodes (arrays of shape (N,); ``shortfalls`` the
+        batch's :meth:`~rover_soil_env.envs.batch.RoverBatch.success_shortfalls`)."""
         self.ret[live] += reward[live]
         self.peak_accel[live] = np.maximum(self.peak_accel[live], np.abs(body_accel[live]))
-        sinking = info["stage"] == "sinkage"
         first_end = live & self._was_sinking & ~sinking & np.isnan(self.impact)
-        self.impact[first_end] = info["rut_depth"][first_end]
+        self.impact[first_end] = rut_depth[first_end]
         self._was_sinking |= sinking & live
         # the approach is measured once the impact is over (the first sinkage stage ended):
         # at the touchdown itself the wheel is at the surface, which says nothing of an escape
@@ -188,6 +191,12 @@ class Played:
     outcome: Outcome
     trace: dict[str, list] | None = None
     actions: np.ndarray | None = None
+
+
+def traced(batch: RoverBatch, i: int) -> dict[str, Any]:
+    """The :data:`TRACE_KEYS` of rover ``i`` now (its ``info_one`` values)."""
+    info = batch.info_one(i)
+    return {k: info[k] for k in TRACE_KEYS}
 
 
 def checked_actions(actions: np.ndarray, count: int, live: np.ndarray) -> np.ndarray:
@@ -235,22 +244,28 @@ def play(
     ended_at = np.full(count, max_steps)
     metrics = EpisodeMetrics(count)
     played = np.zeros((count, max_steps), dtype=np.float32) if record else None
-    info = batch.info_arrays()
-    series = None if trace is None else {**{k: [info[k][trace]] for k in TRACE_KEYS}, "action": [0.0]}
+    series = None if trace is None else {**{k: [v] for k, v in traced(batch, trace).items()}, "action": [0.0]}
     periods: Iterable[int] = range(max_steps) if steps is None else steps(range(max_steps))
+    obs = batch.obs.astype(np.float32)
     for t in periods:
         live = ~done
-        obs = batch.obs.astype(np.float32)
         a = checked_actions(actor(t, obs, live), count, live)
         if played is not None:
             played[live, t] = a[live]
         batch.step(np.clip(a, -1.0, 1.0).astype(np.float64), live)
         obs = batch.obs.astype(np.float32)
-        info = batch.info_arrays()
-        metrics.update(live, batch.reward(), obs[:, BODY_ACCELERATION].astype(float), info, batch.success_shortfalls())
+        sinking = batch.stage_index() == SINKAGE
+        metrics.update(
+            live,
+            batch.reward(),
+            obs[:, BODY_ACCELERATION].astype(float),
+            sinking,
+            batch.rut_depth(),
+            batch.success_shortfalls(),
+        )
         if series is not None and trace is not None and live[trace]:
-            for k in TRACE_KEYS:
-                series[k].append(info[k][trace])
+            for k, v in traced(batch, trace).items():
+                series[k].append(v)
             series["action"].append(float(np.clip(a[trace], -1, 1)))
         ending = live & batch.terminated()
         success |= ending & batch.success()
@@ -259,6 +274,7 @@ def play(
         done |= ending
         if done.all():
             break
+    info = batch.info_arrays()
     clear, cm = metrics.clearance_shortfall, metrics.cm_shortfall
     clear[success] = 0.0
     cm[success] = 0.0
