@@ -53,9 +53,9 @@ def score(
     name: str, params: dict[str, Any], episodes: int, seed: int, env_kwargs: dict[str, Any]
 ) -> tuple[float, float]:
     """(success rate, median time to pull-out [s]) of one parameter set on training scenarios."""
-    kwargs = {**env_kwargs, **CLASSICAL[name](**params).env_overrides}
-    cfg = EnvConfig(**kwargs)
     copies = [CLASSICAL[name](**params) for _ in range(episodes)]
+    kwargs = {**env_kwargs, **copies[0].env_overrides}
+    cfg = EnvConfig(**kwargs)
     for c in copies:
         c.reset(cfg)
     outcome = play(cfg, training_scenarios(episodes, seed, kwargs), per_rover(copies), num_threads=None).outcome
