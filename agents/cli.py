@@ -36,7 +36,6 @@ from rover_soil_env.extras import BAD_INPUT, quiet_broken_pipe
 
 
 def _usage() -> str:
-
     lines = [f"rover-soil {__version__}", "usage: rover-soil {" + ",".join(COMMANDS) + "} [options]", ""]
     lines += [f"  {name:10s} {help_}   [extra: {extra}]" for name, (_, help_, extra, _) in COMMANDS.items()]
     lines += [

@@ -486,7 +486,6 @@ def default_out() -> Path:
 
 
 def build_parser() -> argparse.ArgumentParser:
-
     p = command_parser("evaluate", __doc__.split("\n\n")[0])
     p.add_argument(
         "--controllers",

@@ -383,7 +383,6 @@ def oracle_labels(
 
 
 def build_parser() -> argparse.ArgumentParser:
-
     p = command_parser(
         "oracle", "Plan the oracle (an upper bound that knows the soil) on an evaluation set and write its labels."
     )

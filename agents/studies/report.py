@@ -452,7 +452,6 @@ def _report_tables(
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-
     p = command_parser("sweep-report", __doc__.split("\n\n")[0])
     p.add_argument("study", help="study folder of rover-soil sweep")
     p.add_argument("--reps", type=int, default=DEFAULT_REPS, help="bootstrap resamples of mean and IQM (>= 100)")

@@ -596,7 +596,6 @@ def write_results(study: Path, statuses: dict[str, str] | None = None) -> list[d
 
 
 def build_parser() -> argparse.ArgumentParser:
-
     p = command_parser("sweep", "Multi-seed training and hyperparameter sweeps on Ray Tune.")
     p.add_argument("--config", help="sweep file: a path or a packaged name (sweep)")
     p.add_argument("--out", help="study folder (default studies/<name>-<time>)")

@@ -180,7 +180,6 @@ class PolicyController(Controller):
     policy: Any = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
-
         if self.algo not in ("ppo", "sac"):
             raise ValueError(f"algo must be one of ['ppo', 'sac'], got {self.algo!r}")
         self.policy = load_policy(self.run_dir, self.algo, trust_pickle=self.trust_pickle)

@@ -308,7 +308,6 @@ class EvalHistory(EvalCallback):
         return keep_going
 
     def _save_with_best(self, folder: Path) -> None:
-
         vn = self.model.get_vec_normalize_env()
         if vn is not None:
             save_normalization(folder / NORM_FILE, vn)

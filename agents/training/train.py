@@ -499,7 +499,6 @@ def _setting(given: int | None, previous: dict[str, Any], key: str, default: int
 
 
 def build_parser() -> argparse.ArgumentParser:
-
     p = command_parser("train", "Train PPO or SAC on RoverSoilDrop-v0.")
     p.add_argument(
         "--algo",

@@ -88,7 +88,6 @@ def tune(
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-
     p = command_parser("tune", __doc__.split("\n\n")[0])
     p.add_argument("--episodes", type=int, default=200, help="training scenarios per parameter set (>= 1)")
     p.add_argument("--seed", type=int, default=1000, help="env seed of the first training scenario (>= 0)")
