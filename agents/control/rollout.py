@@ -211,6 +211,30 @@ def checked_actions(actions: np.ndarray, count: int, live: np.ndarray) -> np.nda
     return a
 
 
+def final_outcome(
+    batch: RoverBatch, metrics: EpisodeMetrics, success: np.ndarray, buried: np.ndarray, ended_at: np.ndarray
+) -> Outcome:
+    """The :class:`Outcome` of every episode of ``batch`` once all have ended (or the horizon passed)."""
+    info = batch.info_arrays()
+    clear, cm = metrics.clearance_shortfall, metrics.cm_shortfall
+    clear[success] = 0.0
+    cm[success] = 0.0
+    never = np.isnan(clear)  # the impact never ended within the horizon
+    return Outcome(
+        ret=metrics.ret,
+        success=success,
+        buried=buried,
+        steps=ended_at,
+        time=info["t"],
+        energy=info["actuator_work"],
+        peak_accel=metrics.peak_accel,
+        impact_sinkage=metrics.impact_sinkage(info["rut_depth"]),
+        final_rut=info["rut_depth"],
+        clearance_shortfall=np.where(never, np.inf, clear),
+        cm_shortfall=np.where(never, np.inf, cm),
+    )
+
+
 def play(
     cfg: EnvConfig,
     scenarios: Scenarios,
@@ -274,25 +298,7 @@ def play(
         done |= ending
         if done.all():
             break
-    info = batch.info_arrays()
-    clear, cm = metrics.clearance_shortfall, metrics.cm_shortfall
-    clear[success] = 0.0
-    cm[success] = 0.0
-    never = np.isnan(clear)  # the impact never ended within the horizon
-    outcome = Outcome(
-        ret=metrics.ret,
-        success=success,
-        buried=buried,
-        steps=ended_at,
-        time=info["t"],
-        energy=info["actuator_work"],
-        peak_accel=metrics.peak_accel,
-        impact_sinkage=metrics.impact_sinkage(info["rut_depth"]),
-        final_rut=info["rut_depth"],
-        clearance_shortfall=np.where(never, np.inf, clear),
-        cm_shortfall=np.where(never, np.inf, cm),
-    )
-    return Played(outcome, series, played)
+    return Played(final_outcome(batch, metrics, success, buried, ended_at), series, played)
 
 
 def rollout(
