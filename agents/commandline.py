@@ -21,7 +21,7 @@ from rover_soil_env.extras import BAD_INPUT, quiet_broken_pipe
 COMMANDS: dict[str, tuple[str, str, str, tuple[str, ...]]] = {
     "train": (
         "agents.training.train",
-        "train PPO or SAC from a config",
+        "train PPO, SAC, TQC or CrossQ from a config",
         "rl",
         ("stable_baselines3", "torch", "yaml", "tqdm"),
     ),

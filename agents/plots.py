@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from agents.algorithms import ALGORITHMS, is_algo
 from rover_soil_env.extras import pyplot
 
 #: (line style, marker) per series, in order; markers differ for every one of the first seven.
@@ -54,11 +55,11 @@ def warm_up() -> None:
 def pretty_label(label: str) -> str:
     """Legend text of an evaluation or training label: ``"ppo (shipped)"`` -> ``"PPO (shipped)"``.
 
-    Algorithm names (``ppo``, ``sac``) are upper-cased; classical controller names are kept.
+    Algorithm names get their usual spelling (``PPO``, ``SAC``, ``TQC``, ``CrossQ``); classical controller names are kept.
     """
     head, sep, tail = label.partition(" ")
-    if head.lower() in ("ppo", "sac"):
-        return head.upper() + sep + tail
+    if is_algo(head.lower()):
+        return ALGORITHMS[head.lower()].label + sep + tail
     return label
 
 

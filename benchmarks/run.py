@@ -277,15 +277,35 @@ def eval_curve(run: Path) -> tuple[float, list[tuple[float, int, float]]]:
     return start, sorted(points)
 
 
+def held_out_success(run: Path) -> float:
+    """Success of the run's final policy on the held-out set of ``rover-soil evaluate --suspension damped``
+    (200 scenarios, seed 2024), deterministic, through the same loader as the evaluation."""
+    from agents.control.rollout import batched, play
+    from agents.control.scenarios import scenario_set
+    from agents.training.loading import read_run_config
+    from agents.training.policies import make_controller
+    from rover_soil_env.envs import EnvConfig
+
+    ctl = make_controller(f"{read_run_config(run)['algo']}:{run}")
+    cfg = EnvConfig()
+    ctl.reset(cfg)
+    return float(
+        np.mean(play(cfg, scenario_set(200, 2024), batched(lambda obs: ctl.act_batch(obs).reshape(-1))).outcome.success)
+    )
+
+
 def table_training(runs: dict[str, Path], levels: Sequence[float] = (0.90, 0.93)) -> str:
-    """Time to ``levels`` eval success for each ``algo -> run folder``, with the run's command."""
+    """Time to ``levels`` eval success for each ``label -> run folder``, the final policy's held-out
+    success, and the run's command and wall time."""
     head = " | ".join(f"time to {100 * lv:.0f} % [s] (steps)" for lv in levels)
     lines = [
         "Read from `rover-soil train` runs: wall time from the command's start to the first evaluation "
-        "(EvalCallback, deterministic policy) at or above the level.",
+        "(EvalCallback, deterministic policy, 50 episodes of the training distribution) at or above the level; "
+        "held-out: the final policy on the 200 scenarios of `rover-soil evaluate --suspension damped` "
+        "(seed 2024; the oracle solves 94.0 %).",
         "",
-        f"| algo | {head} | final eval success | run wall time [s] | command |",
-        "|---|" + "---|" * len(levels) + "---|---|---|",
+        f"| run | {head} | final eval success | held-out success | run wall time [s] | command |",
+        "|---|" + "---|" * len(levels) + "---|---|---|---|",
     ]
     for algo, run in runs.items():
         start, points = eval_curve(run)
@@ -302,7 +322,8 @@ def table_training(runs: dict[str, Path], levels: Sequence[float] = (0.90, 0.93)
                     command = f"`{line[5:]}`"
                 if line.startswith("END: ") and "WALL: " in line:
                     wall = line.split("WALL: ")[1].split()[0]
-        lines.append(f"| {algo} | {' | '.join(cells)} | {final} | {wall} | {command} |")
+        held_out = f"{100 * held_out_success(run):.1f} %"
+        lines.append(f"| {algo} | {' | '.join(cells)} | {final} | {held_out} | {wall} | {command} |")
     return "\n".join(lines)
 
 

@@ -11,7 +11,10 @@ from agents.training.config import load_train_config
 from agents.training.schema import ConfigError
 
 
-@pytest.mark.parametrize(("name", "algo"), [("ppo", "ppo"), ("sac", "sac"), ("ppo_fast", "ppo"), ("sac_fast", "sac")])
+@pytest.mark.parametrize(
+    ("name", "algo"),
+    [("ppo", "ppo"), ("sac", "sac"), ("ppo_fast", "ppo"), ("sac_fast", "sac"), ("sbx_sac_fast", "sbx-sac")],
+)
 def test_shipped_configs_load(root, name, algo):
     cfg = load_train_config(root / "configs" / f"{name}.yml", algo)
     assert cfg.n_timesteps > 0 and cfg.policy == "MlpPolicy"  # independent: a valid config

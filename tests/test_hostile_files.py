@@ -636,8 +636,12 @@ def test_buffer_bytes_is_what_sb3_allocates_and_the_shipped_configs_are_far_belo
         cfg.frame_stack = frame_stack
         assert buffer_bytes(cfg)[2] == allocated, (algo, hp, n_envs, frame_stack, env_kwargs)
         venv.close()
-    for name in ("ppo", "ppo_fast", "ppo_undamped", "sac", "sac_fast", "sac_native", "sac_undamped"):
-        cfg = load_train_config(name, name.split("_")[0])
+    for name, algo in [(n, n.split("_")[0]) for n in ("ppo", "ppo_fast", "ppo_undamped", "sac", "sac_fast")] + [
+        ("sac_native", "sac"),
+        ("sac_undamped", "sac"),
+        ("sbx_sac_fast", "sbx-sac"),
+    ]:
+        cfg = load_train_config(name, algo)
         assert buffer_bytes(cfg)[2] < MAX_BUFFER_BYTES / 500, name  # 0.2 MB and 22 MB against 16 GiB
 
 

@@ -267,3 +267,55 @@ def test_loading_a_policy_to_act_does_not_import_the_compiler():
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
     assert done.stdout.strip() == "False"
+
+
+# --- SBX (JAX) actors: actor.npz -------------------------------------------------------------
+
+
+def _sbx_model(net_arch=(16, 16)):
+    sbx = pytest.importorskip("sbx")
+    from stable_baselines3.common.env_util import make_vec_env
+
+    return sbx.SAC("MlpPolicy", make_vec_env(ENV_ID, n_envs=1), policy_kwargs={"net_arch": list(net_arch)}, seed=3)
+
+
+def test_sbx_actor_from_plain_arrays_acts_as_sbx_does(tmp_path):
+    """actor.npz, read without pickle, gives SBX's own deterministic actions to float32 rounding."""
+    from agents.training.actors import load_actor, save_actor
+
+    model = _sbx_model((16, 8))
+    save_actor(tmp_path / "actor.npz", model)
+    actor = load_actor(tmp_path / "actor.npz", [16, 8], model.observation_space, model.action_space)
+    obs = np.random.default_rng(0).normal(0.0, 2.0, (256, 7)).astype(np.float32)
+    want, _ = model.predict(obs, deterministic=True)
+    got, _ = actor.predict(obs)
+    assert got.shape == want.shape == (256, 1) and got.dtype == np.float32
+    assert np.max(np.abs(got - want)) < 1e-5
+    assert np.std(want) > 1e-3  # the comparison sees a policy that acts, not a constant
+    single, _ = actor.predict(obs[0])
+    assert single.shape == (1,) and single[0] == pytest.approx(float(got[0, 0]), abs=1e-6)
+    with pytest.raises(ValueError, match="deterministically only"):
+        actor.predict(obs, deterministic=False)
+
+
+def test_sbx_actor_file_is_checked_before_use(tmp_path):
+    """Missing, pickled, misshapen or non-finite entries are refused naming the file and the entry."""
+    from agents.training.actors import load_actor, save_actor
+
+    model = _sbx_model()
+    spaces = (model.observation_space, model.action_space)
+    path = tmp_path / "actor.npz"
+    with pytest.raises(ValueError, match="missing"):
+        load_actor(path, [16, 16], *spaces)
+    save_actor(path, model)
+    with pytest.raises(ValueError, match="expected"):
+        load_actor(path, [16, 32], *spaces)  # another net_arch than the file's
+    good = dict(np.load(path))
+    for name, bad in (
+        ("kernel_1", good["kernel_1"].astype(np.float64)),
+        ("bias_0", np.full(16, np.nan, dtype=np.float32)),
+        ("kernel_0", np.array([object()], dtype=object)),
+    ):
+        np.savez(path, **{**good, name: bad})
+        with pytest.raises(ValueError, match=f"{path}"):
+            load_actor(path, [16, 16], *spaces)

@@ -36,8 +36,14 @@ def _small_config(tiny_config, algo):
             clip_range=0.2,
             policy_kwargs="dict(net_arch=[16, 16], activation_fn=nn.Tanh)",
         )
+    extra = {
+        "sac": {"policy_kwargs": "dict(net_arch=[16, 16])"},
+        "tqc": {"policy_kwargs": "dict(net_arch=[16, 16], n_quantiles=5)", "top_quantiles_to_drop_per_net": 1},
+        "crossq": {"policy_kwargs": "dict(net_arch=dict(pi=[16, 16], qf=[32, 32]))", "policy_delay": 2},
+        "sbx-sac": {"policy_kwargs": "dict(net_arch=[16, 16])"},
+    }[algo]
     return tiny_config(
-        "sac.yml",
+        f"{algo}.yml",
         n_envs=1,
         n_timesteps=300,
         normalize="{'norm_obs': True, 'norm_reward': False}",
@@ -47,15 +53,17 @@ def _small_config(tiny_config, algo):
         batch_size=32,
         train_freq=8,
         gradient_steps=2,
-        policy_kwargs="dict(net_arch=[16, 16])",
+        **extra,
     )
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("algo", ["ppo", "sac"])
+@pytest.mark.parametrize("algo", ["ppo", "sac", "tqc", "crossq", "sbx-sac"])
 def test_train_writes_every_artefact(tmp_path, tiny_config, env, algo):
     from agents.training.train import train
 
+    if algo == "sbx-sac":
+        pytest.importorskip("sbx")
     run = train(
         algo,
         _small_config(tiny_config, algo),
@@ -70,7 +78,11 @@ def test_train_writes_every_artefact(tmp_path, tiny_config, env, algo):
         assert (run / name).is_file(), name
     assert not list(run.rglob("*.pkl"))  # nothing a loader would have to unpickle
     assert json.loads((run / "status.json").read_text())["state"] == "completed"
-    assert set(json.loads((run / "checksums.json").read_text())) == {"model.zip", "vecnormalize.npz", "config.yml"}
+    # a JAX learner's actor as plain arrays, in the run, each checkpoint and best/
+    saved = {"model.zip", "vecnormalize.npz", "config.yml"} | ({"actor.npz"} if algo == "sbx-sac" else set())
+    assert set(json.loads((run / "checksums.json").read_text())) == saved
+    if algo == "sbx-sac":
+        assert all((folder / "actor.npz").is_file() for folder in [run / "best", *(run / "checkpoints").iterdir()])
     assert any((run / "checkpoints").iterdir()) and any((run / "tb").iterdir()) and (run / "best").is_dir()
     resolved = yaml.safe_load((run / "config.yml").read_text())
     # independent: the requested n_timesteps
@@ -231,3 +243,19 @@ def test_best_model_is_saved_with_its_normalisation(tmp_path, tiny_config):
         (best / name).unlink(missing_ok=True)
     with pytest.raises(ValueError, match="normalis.*vecnormalize.npz"):
         load_policy(best)
+
+
+@pytest.mark.slow
+def test_an_sbx_run_resumes_only_when_its_pickle_is_trusted(tmp_path, tiny_config):
+    """SBX keeps its networks and optimisers only inside model.zip's pickle: --resume refuses it unless trusted."""
+    pytest.importorskip("sbx")
+    from agents.files import UnsafeFileError
+    from agents.training.train import train
+
+    cfg = _small_config(tiny_config, "sbx-sac")
+    run = train("sbx-sac", cfg, timesteps=200, out=tmp_path / "run", eval_freq=10_000, progress_bar=False)
+    with pytest.raises(UnsafeFileError, match=r"'policy'.*SBX-SAC keeps its networks.*--trust-pickle"):
+        train(None, None, timesteps=400, resume=run, eval_freq=10_000, progress_bar=False)
+    with pytest.warns(UserWarning):
+        train(None, None, timesteps=400, resume=run, eval_freq=10_000, progress_bar=False, trust_pickle=True)
+    assert yaml.safe_load((run / "config.yml").read_text())["total_timesteps"] >= 400

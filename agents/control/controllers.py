@@ -18,6 +18,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from agents import paths
+from agents.algorithms import ALGOS
 from rover_soil_env.checks import check_range
 from rover_soil_env.envs.config import EnvConfig
 from rover_soil_env.envs.spec import observation_index
@@ -230,7 +231,7 @@ def make_classical(spec: str, params: dict[str, dict[str, Any]] | None = None) -
     if spec not in CLASSICAL:
         raise ValueError(
             f"unknown controller {spec!r}; known: {sorted(CLASSICAL)}, 'ppo' and 'sac' (shipped), "
-            "'ppo:RUN_DIR', 'sac:RUN_DIR'"
+            f"ALGO:RUN_DIR with ALGO one of {list(ALGOS)}"
         )
     kwargs = dict((params or {}).get(spec, {}))
     cls = CLASSICAL[spec]

@@ -3,7 +3,7 @@
 Usage::
 
     rover-soil evaluate [--controllers passive-undamped passive pump capacity-pump ppo sac oracle
-                         ppo:RUN_DIR sac:RUN_DIR] [--suspension damped undamped]
+                         ALGO:RUN_DIR] [--suspension damped undamped]
                         [--scenarios 200] [--seed 2024] [--out DIR]
 
 Every controller runs the same scenario set: soils and drop heights drawn once from the
@@ -53,6 +53,7 @@ from typing import Any
 import numpy as np
 
 import rover_soil_env  # noqa: F401  (registers the env)
+from agents.algorithms import ALGOS, is_algo
 from agents.commandline import command_parser, run_command
 from agents.control.controllers import tuned_controller_params
 from agents.control.oracle import OracleSettings
@@ -226,8 +227,8 @@ def run_evaluation(
 
 
 def is_policy(spec: str) -> bool:
-    """Whether a resolved controller spec is a trained policy (``ppo:RUN_DIR``, ``sac:RUN_DIR``)."""
-    return spec.split(":", 1)[0] in ("ppo", "sac") and ":" in spec
+    """Whether a resolved controller spec is a trained policy (``ALGO:RUN_DIR``, ALGO one of :data:`agents.algorithms.ALGOS`)."""
+    return is_algo(spec.split(":", 1)[0]) and ":" in spec
 
 
 def _evaluate_here(
@@ -492,7 +493,7 @@ def build_parser() -> argparse.ArgumentParser:
         nargs="+",
         metavar="NAME",
         help="classical: passive, passive-undamped, pump, capacity-pump; trained: ppo, sac (shipped), "
-        "ppo:RUN_DIR, sac:RUN_DIR; oracle (default: all of "
+        f"ALGO:RUN_DIR with ALGO one of {', '.join(ALGOS)}; oracle (default: all of "
         + ", ".join(DEFAULT_CONTROLLERS)
         + "; passive is the reference in the undamped setting)",
     )

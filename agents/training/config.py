@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from agents import paths
+from agents.algorithms import ALGORITHMS, ALGOS, is_algo
 from agents.training.schema import (
     HYPERPARAMETERS,
     NORMALIZE,
@@ -133,13 +134,10 @@ class TrainConfig:
 
 
 def algo_class(algo: str) -> Any:
-    """The Stable-Baselines3 class of ``algo`` (``ppo`` or ``sac``)."""
-    from stable_baselines3 import PPO, SAC
-
-    classes = {"ppo": PPO, "sac": SAC}
-    if algo not in classes:
-        raise ConfigError(f"--algo must be one of {sorted(classes)}, got {algo!r}")
-    return classes[algo]
+    """The training class of ``algo`` (:data:`agents.algorithms.ALGOS`)."""
+    if not is_algo(algo):
+        raise ConfigError(f"--algo must be one of {list(ALGOS)}, got {algo!r}")
+    return ALGORITHMS[algo].load_class()
 
 
 def parse_literal(text: str, path: Path, key: str) -> Any:
@@ -422,10 +420,11 @@ MAX_BUFFER_BYTES = 16 * 2**30
 
 
 def _default(cfg: TrainConfig, key: str) -> Any:
-    """``key`` of the config, else the algorithm's default (its constructor's signature)."""
+    """``key`` of the config, else the algorithm's default (its constructor's signature; None if it has no such argument)."""
     if key in cfg.raw:
         return cfg.raw[key]
-    return inspect.signature(algo_class(cfg.algo).__init__).parameters[key].default
+    parameter = inspect.signature(algo_class(cfg.algo).__init__).parameters.get(key)
+    return None if parameter is None else parameter.default
 
 
 def buffer_bytes(cfg: TrainConfig) -> tuple[int, int, int]:
@@ -517,6 +516,11 @@ def _check_policy_kwargs(algo: str, policy_kwargs: dict[str, Any]) -> None:
         if key == "net_arch":
             check_net_arch(algo, value)
         elif key == "activation_fn":
+            if ALGORITHMS[algo].framework != "torch":
+                raise ValueError(
+                    f"key 'policy_kwargs.activation_fn' is not allowed for {algo} (a JAX learner: its actor is saved "
+                    "as plain arrays with ReLU layers, the default)"
+                )
             if not (isinstance(value, type) and value.__module__.startswith("torch.nn")):
                 raise ValueError(f"key 'policy_kwargs.activation_fn' must be nn.<Activation>, got {short(value)}")
         else:

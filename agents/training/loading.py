@@ -39,7 +39,9 @@ from typing import Any
 
 import numpy as np
 
+from agents.algorithms import ALGORITHMS
 from agents.files import UnsafeFileError
+from agents.training.actors import ACTOR_FILE, NumpyActor, load_actor
 from agents.training.config import algo_class, parse_literal, parse_schedule
 from rover_soil_env.envs.config import EnvConfig
 from rover_soil_env.envs.rover_soil_drop import env_spaces
@@ -53,7 +55,6 @@ MODEL_MAX_BYTES = 512 * 2**20
 MODEL_ENTRY_MAX_BYTES = 512 * 2**20
 MODEL_DATA_MAX_BYTES = 16 * 2**20
 RUN_CONFIG_MAX_BYTES = 4 * 2**20
-ALGOS = ("ppo", "sac")
 
 
 def _zoo_loader() -> Any:
@@ -181,6 +182,10 @@ def _custom_objects(
     else:
         freq = TrainFreq(int(train_freq), TrainFrequencyUnit.STEP)
     clip = hyper.get("clip_range", 0.2)
+    # TQC and CrossQ keep an automatic target entropy as a numpy scalar, which SB3 pickles
+    target_entropy = hyper.get("target_entropy", "auto")
+    if target_entropy == "auto" or not isinstance(target_entropy, int | float):
+        target_entropy = -np.prod(act_space.shape).astype(np.float32)
     replacements: dict[str, Any] = {
         "policy_class": cls.policy_aliases["MlpPolicy"],
         "observation_space": obs_space,
@@ -199,12 +204,19 @@ def _custom_objects(
         "ep_info_buffer": deque(maxlen=window),
         "ep_success_buffer": deque(maxlen=window),
         "action_noise": None,
+        "target_entropy": target_entropy,
     }
     serialized = sorted(k for k, v in data.items() if isinstance(v, dict) and ":serialized:" in v)
     unknown = [k for k in serialized if k not in replacements]
     if unknown:
+        why = (
+            f" ({ALGORITHMS[algo].label} keeps its networks and optimiser states only there; evaluating the run "
+            f"needs none of them: it reads {ACTOR_FILE})"
+            if ALGORITHMS[algo].framework == "jax"
+            else ""
+        )
         raise UnsafeFileError(
-            f"model.zip holds pickled entries {unknown} that this loader cannot rebuild without unpickling; "
+            f"model.zip holds pickled entries {unknown} that this loader cannot rebuild without unpickling{why}; "
             "pass --trust-pickle (trust_pickle=True) only if you trust the file"
         )
     return {k: replacements[k] for k in serialized}
@@ -239,7 +251,9 @@ def _read_archive(
         (data.get("policy_class") or {}).get("__module__") if isinstance(data.get("policy_class"), dict) else None
     )
     if stored_module != expected_module:
-        raise ValueError(f"{path}: a policy of {stored_module!r}, not a {algo.upper()} policy ({expected_module!r})")
+        raise ValueError(
+            f"{path}: a policy of {stored_module!r}, not a {ALGORITHMS[algo].label} policy ({expected_module!r})"
+        )
     obs_space, act_space = env_spaces(cfg)
     obs_space = obs_space if observation_space is None else observation_space
     _check_space(data.get("observation_space"), obs_space, "observation space", path)
@@ -272,7 +286,7 @@ def load_model(
     builds only the policy network, to act.
 
     Args:
-        algo: ``"ppo"`` or ``"sac"``; the archive's policy class must match it.
+        algo: One of :data:`agents.algorithms.ALGOS`; the archive's policy class must match it.
         run: The run folder.
         cfg: The env configuration the policy will act in (spaces and observation spec).
         trust_pickle: Let SB3 unpickle entries this loader cannot rebuild (warns).
@@ -381,6 +395,8 @@ def load_inference_policy(algo: str, run: str | Path, cfg: EnvConfig, *, trust_p
     """
     from stable_baselines3.common.save_util import load_from_zip_file
 
+    if ALGORITHMS[algo].framework == "jax":
+        return _load_jax_actor(algo, Path(run), cfg)
     path, data, custom = _read_archive(algo, Path(run), cfg, trust_pickle, None)
     stored_kwargs = data.get("policy_kwargs", {})
     policy_kwargs = custom.get("policy_kwargs", stored_kwargs)
@@ -402,6 +418,31 @@ def load_inference_policy(algo: str, run: str | Path, cfg: EnvConfig, *, trust_p
         raise ValueError(f"{path}: cannot load the weights ({type(exc).__name__}: {short(exc)})") from None
     policy.set_training_mode(False)
     return policy
+
+
+#: Hidden layers of SBX's actor when a config gives no ``net_arch`` (``sbx.sac.policies.SACPolicy``).
+SBX_DEFAULT_NET_ARCH = [256, 256]
+
+
+def _load_jax_actor(algo: str, run: Path, cfg: EnvConfig) -> NumpyActor:
+    """The actor of an SBX run from its ``actor.npz`` (:mod:`agents.training.actors`); ``model.zip``,
+    which pickles the networks, is not read. The layer widths come from the run's ``config.yml``."""
+    run_config = read_run_config(run)
+    hyper = run_config.get("hyperparameters", {}) if isinstance(run_config.get("hyperparameters"), dict) else {}
+    policy_kwargs = hyper.get("policy_kwargs", {}) or {}
+    if isinstance(policy_kwargs, str):
+        policy_kwargs = parse_literal(policy_kwargs, run / "config.yml", "policy_kwargs")
+    net_arch = policy_kwargs.get("net_arch", SBX_DEFAULT_NET_ARCH) if isinstance(policy_kwargs, dict) else None
+    if isinstance(net_arch, dict):
+        net_arch = net_arch.get("pi")
+    if not isinstance(net_arch, list) or not all(
+        isinstance(w, int) and not isinstance(w, bool) and w > 0 for w in net_arch
+    ):
+        raise ValueError(
+            f"{run / 'config.yml'}: policy_kwargs.net_arch of an {algo} run must list positive widths, got {short(net_arch)}"
+        )
+    obs_space, act_space = env_spaces(cfg)
+    return load_actor(run / ACTOR_FILE, net_arch, obs_space, act_space)
 
 
 def model_path(run: Path) -> Path:

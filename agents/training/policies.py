@@ -9,9 +9,10 @@ from typing import Any, ClassVar
 import numpy as np
 
 from agents import paths
+from agents.algorithms import ALGOS, is_algo
 from agents.control.controllers import Controller, make_classical
 from agents.files import verify_checksums
-from agents.training.loading import ALGOS, load_inference_policy, read_run_config, zoo_stats_dir
+from agents.training.loading import load_inference_policy, read_run_config, zoo_stats_dir
 from agents.training.normalization import NORM_FILE, PICKLE_NORM_FILE, Normalization, load_normalization
 from agents.training.schema import ConfigError
 from agents.training.status import read_status
@@ -165,7 +166,7 @@ def load_policy(name_or_dir: str | Path, algo: str | None = None, *, trust_pickl
 
 @dataclass
 class PolicyController(Controller):
-    """A trained Stable-Baselines3 policy (PPO or SAC) with its frozen normalisation statistics.
+    """A trained policy (PPO, SAC, TQC or CrossQ) with its frozen normalisation statistics.
 
     ``run_dir`` is a run folder of ``rover-soil train`` or a shipped policy; it is loaded by
     :func:`agents.training.policies.load_policy`, which runs no code from its files (``trust_pickle``
@@ -180,8 +181,8 @@ class PolicyController(Controller):
     policy: Any = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
-        if self.algo not in ("ppo", "sac"):
-            raise ValueError(f"algo must be one of ['ppo', 'sac'], got {self.algo!r}")
+        if not is_algo(self.algo):
+            raise ValueError(f"algo must be one of {list(ALGOS)}, got {self.algo!r}")
         self.policy = load_policy(self.run_dir, self.algo, trust_pickle=self.trust_pickle)
         if not self.name:
             self.name = f"{self.algo}:{self.run_dir}"
@@ -202,14 +203,16 @@ class PolicyController(Controller):
 def make_controller(
     spec: str, params: dict[str, dict[str, Any]] | None = None, trust_pickle: bool = False
 ) -> Controller:
-    """Controller from a command-line spec: a classical name, or ``ppo:RUN_DIR`` / ``sac:RUN_DIR``.
+    """Controller from a command-line spec: a classical name, or ``ALGO:RUN_DIR`` (``ppo``, ``sac``, ``tqc``, ``crossq``).
 
     ``params`` maps classical names to keyword arguments (the tuned values of the project config);
     ``trust_pickle`` lets a trained policy's folder hold pickled files (warns).
     """
     if ":" in spec:
         algo, run_dir = spec.split(":", 1)
-        if algo in ("ppo", "sac"):
+        if is_algo(algo):
             return PolicyController(algo=algo, run_dir=run_dir, name=spec, trust_pickle=trust_pickle)
-        raise ValueError(f"unknown controller {spec!r}: trained policies are 'ppo:RUN_DIR' or 'sac:RUN_DIR'")
+        raise ValueError(
+            f"unknown controller {spec!r}: trained policies are ALGO:RUN_DIR with ALGO one of {list(ALGOS)}"
+        )
     return make_classical(spec, params)

@@ -31,7 +31,8 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 
-from agents.files import atomic_save, atomic_write_text, verify_checksums, write_checksums
+from agents.files import CHECKSUMMED, atomic_save, atomic_write_text, verify_checksums, write_checksums
+from agents.training.actors import ACTOR_FILE, save_actor
 from agents.training.normalization import NORM_FILE, save_normalization
 from agents.training.schema import ConfigError
 from agents.training.status import RUN_FILES, looks_like_run, read_status, write_status
@@ -239,13 +240,20 @@ def save_state(run: Path, model: Any, config_doc: dict[str, Any], replay_buffer:
 
     run.mkdir(parents=True, exist_ok=True)
     atomic_save(run / "model.zip", lambda tmp: model.save(tmp))
+    _save_actor_if_jax(run, model)
     vn = model.get_vec_normalize_env()
     if vn is not None:
         save_normalization(run / "vecnormalize.npz", vn)
     if replay_buffer:
         save_replay_buffer(run / "replay_buffer.npz", model)
     atomic_write_text(run / "config.yml", dump_yaml(config_doc))
-    write_checksums(run)
+    write_checksums(run, (*CHECKSUMMED, ACTOR_FILE))
+
+
+def _save_actor_if_jax(folder: Path, model: Any) -> None:
+    """``actor.npz`` beside the model of a JAX learner (SBX), which pickles its networks in ``model.zip``."""
+    if type(model).__module__.split(".")[0] == "sbx":
+        save_actor(folder / ACTOR_FILE, model)
 
 
 # --------------------------------------------------------------------------------------
@@ -308,6 +316,7 @@ class EvalHistory(EvalCallback):
         return keep_going
 
     def _save_with_best(self, folder: Path) -> None:
+        _save_actor_if_jax(folder, self.model)
         vn = self.model.get_vec_normalize_env()
         if vn is not None:
             save_normalization(folder / NORM_FILE, vn)
@@ -316,7 +325,7 @@ class EvalHistory(EvalCallback):
         if self.config_doc is not None:
             doc = self.config_doc(self.num_timesteps)
             atomic_write_text(folder / "config.yml", dump_yaml(doc))
-        write_checksums(folder, (BEST_MODEL, NORM_FILE, "config.yml"))
+        write_checksums(folder, (BEST_MODEL, NORM_FILE, "config.yml", ACTOR_FILE))
 
 
 class RunCheckpoint(BaseCallback):

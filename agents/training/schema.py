@@ -12,6 +12,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from agents.algorithms import ALGORITHMS
 from rover_soil_env.files import short
 
 __all__ = [
@@ -122,6 +123,23 @@ _COMMON = {
     "batch_size": Rule("int", 1, 1e7),
 }
 
+_OFF_POLICY = {
+    **_COMMON,
+    "buffer_size": Rule("int", 1, 1e9),
+    "learning_starts": Rule("int", 0, 1e9),
+    "train_freq": Rule("train_freq", 1, 1e9),
+    "gradient_steps": Rule("int", -1, 1e6),
+    "ent_coef": Rule("ent_coef", 0.0, 100.0, low_open=True),
+    "target_entropy": Rule("target_entropy"),
+    "use_sde_at_warmup": Rule("bool"),
+    "optimize_memory_usage": Rule("bool"),
+}
+_OFF_POLICY_TARGET = {
+    **_OFF_POLICY,
+    "tau": Rule("float", 0.0, 1.0, low_open=True),
+    "target_update_interval": Rule("int", 1, 1e9),
+}
+
 #: Hyperparameters of the algorithms' constructors that a config may set, with their rules.
 HYPERPARAMETERS: dict[str, dict[str, Rule]] = {
     "ppo": {
@@ -137,18 +155,16 @@ HYPERPARAMETERS: dict[str, dict[str, Rule]] = {
         "max_grad_norm": Rule("float", 0.0, 1e6, low_open=True),
         "target_kl": Rule("optional_float", 0.0, 100.0, low_open=True),
     },
-    "sac": {
-        **_COMMON,
-        "buffer_size": Rule("int", 1, 1e9),
-        "learning_starts": Rule("int", 0, 1e9),
-        "tau": Rule("float", 0.0, 1.0, low_open=True),
-        "train_freq": Rule("train_freq", 1, 1e9),
-        "gradient_steps": Rule("int", -1, 1e6),
-        "ent_coef": Rule("ent_coef", 0.0, 100.0, low_open=True),
-        "target_update_interval": Rule("int", 1, 1e9),
-        "target_entropy": Rule("target_entropy"),
-        "use_sde_at_warmup": Rule("bool"),
-        "optimize_memory_usage": Rule("bool"),
+    "sac": _OFF_POLICY_TARGET,
+    "tqc": {**_OFF_POLICY_TARGET, "top_quantiles_to_drop_per_net": Rule("int", 0, 1e4)},
+    # CrossQ has no target network (no tau, no target_update_interval); the actor learns every
+    # policy_delay critic updates
+    "crossq": {**_OFF_POLICY, "policy_delay": Rule("int", 1, 1e6)},
+    # SBX's SAC: no target_update_interval or optimize_memory_usage; a separate critic learning rate
+    "sbx-sac": {
+        **{k: v for k, v in _OFF_POLICY_TARGET.items() if k not in ("target_update_interval", "optimize_memory_usage")},
+        "qf_learning_rate": Rule("float", 0.0, 1.0, low_open=True),
+        "policy_delay": Rule("int", 1, 1e6),
     },
 }
 
@@ -161,21 +177,37 @@ NORMALIZE: dict[str, Rule] = {
     "clip_reward": Rule("float", 0.0, 1e6, low_open=True),
 }
 
+_OFF_POLICY_POLICY = {
+    "log_std_init": Rule("float", -20.0, 5.0),
+    "n_critics": Rule("int", 1, 100),
+    "share_features_extractor": Rule("bool"),
+    "use_expln": Rule("bool"),
+}
+
 #: ``policy_kwargs`` keys per algorithm (``net_arch`` and ``activation_fn`` are checked apart).
 POLICY_KWARGS: dict[str, dict[str, Rule]] = {
     "ppo": {"log_std_init": Rule("float", -20.0, 5.0), "ortho_init": Rule("bool"), "full_std": Rule("bool")},
-    "sac": {
-        "log_std_init": Rule("float", -20.0, 5.0),
+    "sac": _OFF_POLICY_POLICY,
+    "tqc": {**_OFF_POLICY_POLICY, "n_quantiles": Rule("int", 1, 1000)},
+    "crossq": {
+        **_OFF_POLICY_POLICY,
+        "batch_norm": Rule("bool"),
+        "batch_norm_momentum": Rule("float", 0.0, 1.0, low_open=True),
+        "batch_norm_eps": Rule("float", 0.0, 1.0, low_open=True),
+        "renorm_warmup_steps": Rule("int", 0, 1e9),
+    },
+    # JAX networks: ReLU only (actor.npz), no torch activation_fn (_check_policy_kwargs)
+    "sbx-sac": {
         "n_critics": Rule("int", 1, 100),
-        "share_features_extractor": Rule("bool"),
-        "use_expln": Rule("bool"),
+        "layer_norm": Rule("bool"),
+        "dropout_rate": Rule("float", 0.0, 1.0),
     },
 }
 
 
 def check_net_arch(algo: str, value: Any) -> None:
-    """``net_arch``: a list of layer widths, or (PPO) ``dict(pi=[...], vf=[...])`` / (SAC) ``dict(pi=[...], qf=[...])``."""
-    heads = {"ppo": ("pi", "vf"), "sac": ("pi", "qf")}[algo]
+    """``net_arch``: a list of layer widths, or (PPO) ``dict(pi=[...], vf=[...])`` / (SAC, TQC, CrossQ) ``dict(pi=[...], qf=[...])``."""
+    heads = ("pi", ALGORITHMS[algo].critic_head)
 
     def widths(v: Any) -> bool:
         return isinstance(v, list) and all(_number(w, Rule("int", 1, 1e5), True) for w in v)

@@ -18,6 +18,7 @@ RUN_FILES = (
     "checksums.json",
     "vecnormalize.npz",
     "vecnormalize.pkl",
+    "actor.npz",
     "evaluations.npz",
     "replay_buffer.npz",
     "training_curves.png",

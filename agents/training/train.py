@@ -1,4 +1,4 @@
-"""Train PPO or SAC on ``RoverSoilDrop-v0`` from an RL-Zoo-format config.
+"""Train PPO, SAC, TQC or CrossQ on ``RoverSoilDrop-v0`` from an RL-Zoo-format config.
 
 Usage::
 
@@ -38,6 +38,7 @@ from typing import Any
 
 import numpy as np
 
+from agents.algorithms import ALGOS, is_algo
 from agents.commandline import command_parser, run_command
 from agents.plots import training_curves
 from agents.training import runs
@@ -49,7 +50,7 @@ from agents.training.config import (
     check_n_envs,
     load_train_config,
 )
-from agents.training.loading import ALGOS, load_model, read_run_config
+from agents.training.loading import load_model, read_run_config
 from agents.training.normalization import load_normalization
 from agents.training.schema import ConfigError
 from agents.training.vec_envs import NATIVE_EVAL_ENVS, VEC_ENV_KINDS, build_vec_env, resolve_vec_env
@@ -174,7 +175,7 @@ class _Session:
     seed: int
     venv: Any  # the training VecEnv
     eval_env: Any  # the EvalCallback's VecEnv
-    model: Any  # the PPO or SAC model
+    model: Any  # the SB3 or sb3-contrib model
     history: list[Any]  # the earlier sessions' entries of the run's ``config.yml``
     started: float = field(default_factory=time.perf_counter)
 
@@ -234,7 +235,7 @@ def _resolve_run(
     eval_freq = _setting(eval_freq, previous, "eval_freq", DEFAULT_EVAL_FREQ)
     eval_episodes = _setting(eval_episodes, previous, "eval_episodes", DEFAULT_EVAL_EPISODES)
     if algo is None:
-        raise ConfigError("--algo is required (ppo or sac) unless --resume DIR, which reads the run's")
+        raise ConfigError(f"--algo is required ({', '.join(ALGOS)}) unless --resume DIR, which reads the run's")
     cls = algo_class(algo)
     if config is None:
         raise ConfigError("--config is required (for example configs/ppo.yml)")
@@ -290,8 +291,10 @@ def _resume_source(
         raise ConfigError(f"--resume {resume}: neither a model.zip with its config.yml nor a checkpoint to resume from")
     previous = read_run_config(source)
     trained_with = previous.get("algo")
-    if trained_with not in ALGOS:
-        raise ConfigError(f"--resume {resume}: {source / 'config.yml'}: algo is {short(trained_with)}, not ppo or sac")
+    if not is_algo(trained_with):
+        raise ConfigError(
+            f"--resume {resume}: {source / 'config.yml'}: algo is {short(trained_with)}, not one of {list(ALGOS)}"
+        )
     if algo is None:
         algo = trained_with
     elif trained_with != algo:
@@ -499,13 +502,17 @@ def _setting(given: int | None, previous: dict[str, Any], key: str, default: int
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = command_parser("train", "Train PPO or SAC on RoverSoilDrop-v0.")
+    p = command_parser("train", "Train PPO, SAC, TQC or CrossQ on RoverSoilDrop-v0.")
     p.add_argument(
         "--algo",
-        choices=["ppo", "sac"],
-        help="algorithm (Stable-Baselines3); required unless --resume (then the run's; must agree)",
+        choices=list(ALGOS),
+        help="algorithm (ppo, sac: Stable-Baselines3; tqc, crossq: sb3-contrib); required unless --resume "
+        "(then the run's; must agree)",
     )
-    p.add_argument("--config", help="RL Zoo config: a path or a packaged name (ppo, sac); required unless --resume")
+    p.add_argument(
+        "--config",
+        help="RL Zoo config: a path or a packaged name (ppo, sac, tqc_fast, ...: configs/); required unless --resume",
+    )
     p.add_argument(
         "--timesteps",
         type=int,
@@ -541,7 +548,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if args.algo is None and not args.resume:
-        print("error: --algo is required (ppo or sac) unless --resume DIR, which reads the run's", file=sys.stderr)
+        print(
+            f"error: --algo is required ({', '.join(ALGOS)}) unless --resume DIR, which reads the run's",
+            file=sys.stderr,
+        )
         return BAD_INPUT
     from rover_soil_env.kernel.jit import cache_ready
 
