@@ -175,3 +175,40 @@ def test_kernel_work_budget_raises_simulation_error_naming_stage_and_cause():
     env = dict(os.environ, ROVER_SOIL_ENV_JIT="0")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, env=env, timeout=120)
     assert "work budget exceeded" in proc.stdout and "'sinkage'" in proc.stdout and "likely cause" in proc.stdout
+
+
+def _hermite_reference(d0: float, dd0: float, d1: float, dd1: float, h: float) -> float:
+    """Total variation of the cubic Hermite interpolant on a grid of 200,001 points, refined at its turning point."""
+    s = np.linspace(0.0, 1.0, 200_001)
+    b = h * dd0
+    c = 3.0 * (d1 - d0) - h * (2.0 * dd0 + dd1)
+    e = 2.0 * (d0 - d1) + h * (dd0 + dd1)
+    poly = np.polynomial.Polynomial([d0, b, c, e])
+    values = poly(s)
+    turning = [r.real for r in poly.deriv().roots() if abs(r.imag) < 1e-12 and 0.0 < r.real < 1.0]
+    grid = np.sort(np.concatenate([s, turning]))
+    return float(np.sum(np.abs(np.diff(poly(grid))))) if turning else float(np.sum(np.abs(np.diff(values))))
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_hermite_travel_is_the_total_variation_of_the_interpolant(seed):
+    """The closed-form turning point (issue 23) against the polynomial's roots on a fine grid, at steps where
+    d' changes sign (from 1e-7 to 1 s long, end rates of either sign and any ratio)."""
+    rng = np.random.default_rng(seed)
+    for _ in range(200):
+        h = 10.0 ** rng.uniform(-7, 0)
+        d0, d1 = rng.normal(0.0, 0.02, 2)
+        dd0 = rng.choice([-1.0, 1.0]) * 10.0 ** rng.uniform(-3, 1)
+        dd1 = -np.sign(dd0) * 10.0 ** rng.uniform(-3, 1)
+        got = dopri.hermite_travel(d0, dd0, d1, dd1, h)
+        want = _hermite_reference(d0, dd0, d1, dd1, h)
+        assert got >= abs(d1 - d0) - 1e-18
+        assert got == pytest.approx(want, rel=1e-9, abs=1e-15)
+
+
+def test_hermite_turning_point_is_a_root_in_the_unit_interval():
+    """Both branches of the quadratic formula (either sign of c), the linear case (e = 0) and a root at an end."""
+    for b, c, e in [(1.0, -2.0, 0.5), (-1.0, 2.0, -0.5), (1.0, -1.0, 0.0), (1e-300, -1.0, 0.3), (-3.0, 0.0, 2.0)]:
+        s = dopri.hermite_turning_point(b, c, e)
+        assert 0.0 <= s <= 1.0
+        assert b + 2.0 * c * s + 3.0 * e * s * s == pytest.approx(0.0, abs=1e-12 * (abs(b) + abs(c) + abs(e)))

@@ -192,7 +192,15 @@ def test_the_cycle_finder_finds_a_cycle():
 
 #: The application's rooms from the bottom up: a module imports its own room and those below.
 ROOMS = ("base", "agents.control", "agents.training", "agents.evaluation", "agents.studies", "agents.cli")
-BASE = {"agents", "agents.paths", "agents.files", "agents.processes", "agents.plots", "agents.commandline"}
+BASE = {
+    "agents",
+    "agents.algorithms",
+    "agents.paths",
+    "agents.files",
+    "agents.processes",
+    "agents.plots",
+    "agents.commandline",
+}
 
 
 def _room(module: str) -> int:
@@ -310,6 +318,8 @@ def test_kernel_layout_names_every_index_once():
         "last_step": layout.F_H,
         "actuator_net_work": layout.F_WORK,
         "actuator_work": layout.F_ABSWORK,
+        "rut_force_depth": layout.F_RUT_AT,
+        "rut_force": layout.F_RUT_FORCE,
     }
     js = {
         "stage": layout.J_STAGE,

@@ -211,6 +211,7 @@ class RoverBatch:
             self.episode,
             self.ep,
             self._first_action,
+            self._first_row,
             self.lo,
             self.hi,
             self.obs,

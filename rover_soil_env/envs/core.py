@@ -181,7 +181,7 @@ def env_params(cfg: EnvConfig) -> np.ndarray:
 # --------------------------------------------------------------------------------------
 
 
-@kn.jit
+@kn.jit_inline
 def success_shortfalls(y, ep, prm):
     """How far the rover is from success [m]: ``(max(0, z_us + clearance), max(0, z_cm - z_cm_standing))``,
     the wheel clearance and the centre-of-mass height still missing (both 0 at the goal; down is +)."""
@@ -190,7 +190,7 @@ def success_shortfalls(y, ep, prm):
     return max(0.0, y[Z_US] + ep[EP_CLEAR]), max(0.0, zc - ep[EP_ZC_STAR])
 
 
-@kn.jit
+@kn.jit_inline
 def potential(y, ep, prm):
     """Progress potential ``Phi = -(max(0, z_us + clearance) + max(0, z_cm - z_cm_standing)) / scale``:
     the two :func:`success_shortfalls`, summed and scaled."""
@@ -205,7 +205,7 @@ def shortfall_rows(Y, PRM, ep, OUT):
         OUT[i, 0], OUT[i, 1] = success_shortfalls(Y[i], ep, PRM[i])
 
 
-@kn.jit
+@kn.jit_inline
 def observe(y, int_state, episode, ep, lo, hi, obs):
     """Fill ``obs`` (the spec's order) and clip it to [lo, hi]; returns True when a value was clipped."""
     obs[OBS_STROKE] = y[Z_S] - y[Z_US] - ep[EP_DSTATIC]
@@ -230,7 +230,7 @@ def observe(y, int_state, episode, ep, lo, hi, obs):
     return clipped
 
 
-@kn.jit
+@kn.jit_inline
 def soil_force_now(y, int_state, u, prm):
     """Soil reaction on the wheel [N]: the loading curve in SINKAGE, the needed reaction in STUCK."""
     if int_state[J_STAGE] == kn.SINKAGE:
@@ -240,23 +240,19 @@ def soil_force_now(y, int_state, u, prm):
     return 0.0
 
 
-@kn.jit
-def step_rover(i, Y, FLOAT_STATE, INT_STATE, PRM, EPISODE, ep, actions, lo, hi, OBS, REWC, OUT, K, V):
-    """One control period of rover ``i`` (see :func:`step_batch`); ``K``, ``V`` are its scratch arrays."""
-    dt = ep[EP_DT]
-    prm, y, float_state, int_state, episode, rew = PRM[i], Y[i], FLOAT_STATE[i], INT_STATE[i], EPISODE[i], REWC[i]
-    a = actions[i]
-    u = a * ep[EP_FMAX]
-    v_s0 = y[V_S]
-    w0 = float_state[F_ABSWORK]
-    rut0 = max(0.0, float_state[F_ZMAX])
-    status = kn.advance_state(y, float_state, int_state, float_state[F_T] + dt, u, prm, K, V, False)
+@kn.jit_inline
+def transition(y, float_state, int_state, u, dt, prm, K, V):
+    """The physics of one control period: the kernel advances the rover by ``dt`` [s] under the
+    constant force ``u`` [N]; returns its status (``OK``, ``BURIED`` or a failure code)."""
+    return kn.advance_state(y, float_state, int_state, float_state[F_T] + dt, u, prm, K, V, False)
+
+
+@kn.jit_inline
+def terminal(y, int_state, status, ep, prm):
+    """``(success, buried)`` after a period: buried when the wheel reached its radius; success when
+    the wheel has landed, is in the air again, clears the surface by ``success_clearance`` and the
+    centre of mass is back at its standing height."""
     buried = status == kn.BURIED
-    OUT[i, OUT_STATUS] = status
-    acc = (y[V_S] - v_s0) / dt
-    episode[EPISODE_BODY_ACCELERATION] = acc
-    episode[EPISODE_LAST_ACTION] = a
-    episode[EPISODE_SOIL_FORCE] = soil_force_now(y, int_state, u, prm)
     mt = prm[M_S] + prm[M_US]
     zc = (prm[M_S] * y[Z_S] + prm[M_US] * y[Z_US]) / mt
     success = (
@@ -266,18 +262,51 @@ def step_rover(i, Y, FLOAT_STATE, INT_STATE, PRM, EPISODE, ep, actions, lo, hi, 
         and y[Z_US] <= -ep[EP_CLEAR]
         and zc <= ep[EP_ZC_STAR]
     )
+    return success, buried
+
+
+@kn.jit_inline
+def reward(y, float_state, episode, ep, prm, success, buried, acc, work_before, rut_before, rew):
+    """The reward terms of a period into ``rew`` (the spec's ``REW_*`` order) and the new potential
+    into ``episode``; ``work_before`` [J] and ``rut_before`` [m] are the actuator work and rut depth
+    at the period's start, ``acc`` [m/s^2] the body's mean acceleration over it."""
+    dt = ep[EP_DT]
     # Phi = 0 at termination makes the shaping exactly potential-based (Ng et al. 1999):
     # the discounted return changes by -Phi(s_0) only, so the optimal policy does not change.
     phi = 0.0 if success or buried else potential(y, ep, prm)
     g = prm[GRAV]
     rew[REW_SUCCESS] = ep[EP_W_SUCCESS] if success else 0.0
     rew[REW_TIME] = -ep[EP_W_TIME] * dt
-    rew[REW_ENERGY] = -ep[EP_W_ENERGY] * (float_state[F_ABSWORK] - w0)
+    rew[REW_ENERGY] = -ep[EP_W_ENERGY] * (float_state[F_ABSWORK] - work_before)
     rew[REW_ACCEL] = -ep[EP_W_ACCEL] * (acc / g) ** 2 * dt
-    rew[REW_RUT] = -ep[EP_W_RUT] * (max(0.0, float_state[F_ZMAX]) - rut0)
+    rew[REW_RUT] = -ep[EP_W_RUT] * (max(0.0, float_state[F_ZMAX]) - rut_before)
     rew[REW_PROGRESS] = ep[EP_W_PROGRESS] * (ep[EP_GAMMA] * phi - episode[EPISODE_POTENTIAL])
     rew[REW_BURIED] = -ep[EP_W_BURIED] if buried else 0.0
     episode[EPISODE_POTENTIAL] = phi
+
+
+@kn.jit_inline
+def step_rover(i, Y, FLOAT_STATE, INT_STATE, PRM, EPISODE, ep, actions, lo, hi, OBS, REWC, OUT, K, V):
+    """One control period of rover ``i`` (see :func:`step_batch`); ``K``, ``V`` are its scratch arrays.
+
+    Four compiled parts, as Gymnasium's ``phys2d`` splits a step: :func:`transition` (the physics),
+    :func:`terminal`, :func:`reward` and :func:`observe`; numba inlines them into one loop body.
+    """
+    dt = ep[EP_DT]
+    prm, y, float_state, int_state, episode = PRM[i], Y[i], FLOAT_STATE[i], INT_STATE[i], EPISODE[i]
+    a = actions[i]
+    u = a * ep[EP_FMAX]
+    v_s0 = y[V_S]
+    work_before = float_state[F_ABSWORK]
+    rut_before = max(0.0, float_state[F_ZMAX])
+    status = transition(y, float_state, int_state, u, dt, prm, K, V)
+    OUT[i, OUT_STATUS] = status
+    acc = (y[V_S] - v_s0) / dt
+    episode[EPISODE_BODY_ACCELERATION] = acc
+    episode[EPISODE_LAST_ACTION] = a
+    episode[EPISODE_SOIL_FORCE] = soil_force_now(y, int_state, u, prm)
+    success, buried = terminal(y, int_state, status, ep, prm)
+    reward(y, float_state, episode, ep, prm, success, buried, acc, work_before, rut_before, REWC[i])
     OUT[i, OUT_SUCCESS] = 1 if success else 0
     OUT[i, OUT_BURIED] = 1 if buried else 0
     OUT[i, OUT_CLIPPED] = 1 if observe(y, int_state, episode, ep, lo, hi, OBS[i]) else 0
@@ -301,7 +330,17 @@ def step_batch(Y, FLOAT_STATE, INT_STATE, PRM, EPISODE, ep, actions, active, lo,
     """
     K = np.empty((N_RK_STAGES, N_Y))
     V = np.empty((N_SCRATCH_ROWS, 5))
-    for i in range(Y.shape[0]):
+    step_range(
+        0, Y.shape[0], Y, FLOAT_STATE, INT_STATE, PRM, EPISODE, ep, actions, active, lo, hi, OBS, REWC, OUT, K, V
+    )
+
+
+@kn.jit
+def step_range(start, stop, Y, FLOAT_STATE, INT_STATE, PRM, EPISODE, ep, actions, active, lo, hi, OBS, REWC, OUT, K, V):
+    """:func:`step_rover` of the active rovers ``start`` to ``stop - 1`` with one pair of scratch
+    arrays: the one loop that every batch step runs (serial, each thread's block, the single env),
+    so that the inlined control period is compiled once."""
+    for i in range(start, stop):
         if active[i]:
             step_rover(i, Y, FLOAT_STATE, INT_STATE, PRM, EPISODE, ep, actions, lo, hi, OBS, REWC, OUT, K, V)
 
@@ -353,12 +392,13 @@ def gather_info(Y, FLOAT_STATE, INT_STATE, EPISODE, OUT, SOIL, DROP, i, INFO):
 
 
 @kn.jit
-def step_first(Y, FLOAT_STATE, INT_STATE, PRM, EPISODE, ep, actions, lo, hi, OBS, REWC, OUT, SOIL, DROP, INFO):
-    """:func:`step_batch` of rover 0 alone (the single env), then its info into ``INFO``
-    (:func:`gather_info`); returns True when its observation and reward terms are all finite."""
+def step_first(Y, FLOAT_STATE, INT_STATE, PRM, EPISODE, ep, actions, FIRST, lo, hi, OBS, REWC, OUT, SOIL, DROP, INFO):
+    """:func:`step_batch` of rover 0 alone (the single env; ``FIRST`` is an active mask of rover 0
+    only), then its info into ``INFO`` (:func:`gather_info`); returns True when its observation and
+    reward terms are all finite."""
     K = np.empty((N_RK_STAGES, N_Y))
     V = np.empty((N_SCRATCH_ROWS, 5))
-    step_rover(0, Y, FLOAT_STATE, INT_STATE, PRM, EPISODE, ep, actions, lo, hi, OBS, REWC, OUT, K, V)
+    step_range(0, 1, Y, FLOAT_STATE, INT_STATE, PRM, EPISODE, ep, actions, FIRST, lo, hi, OBS, REWC, OUT, K, V)
     gather_info(Y, FLOAT_STATE, INT_STATE, EPISODE, OUT, SOIL, DROP, 0, INFO)
     for j in range(OBS.shape[1]):
         if not np.isfinite(OBS[0, j]):
@@ -381,9 +421,10 @@ def step_batch_parallel(Y, FLOAT_STATE, INT_STATE, PRM, EPISODE, ep, actions, ac
     for c in kn.prange(chunks):
         K = np.empty((N_RK_STAGES, N_Y))
         V = np.empty((N_SCRATCH_ROWS, 5))
-        for i in range(c * n // chunks, (c + 1) * n // chunks):
-            if active[i]:
-                step_rover(i, Y, FLOAT_STATE, INT_STATE, PRM, EPISODE, ep, actions, lo, hi, OBS, REWC, OUT, K, V)
+        first, last = c * n // chunks, (c + 1) * n // chunks
+        step_range(
+            first, last, Y, FLOAT_STATE, INT_STATE, PRM, EPISODE, ep, actions, active, lo, hi, OBS, REWC, OUT, K, V
+        )
 
 
 @kn.jit

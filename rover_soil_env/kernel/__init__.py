@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from .driver import KernelState, advance, advance_state
 from .forces import reaction, soil_force, soil_work, suspension_push, zone_of
-from .jit import JIT_ENABLED, available_threads, drop_stale_cache, jit, parallel_jit, prange
+from .jit import JIT_ENABLED, available_threads, drop_stale_cache, jit, jit_inline, parallel_jit, prange
 from .layout import (
     AIR,
     BND_STAGE,
@@ -59,6 +59,7 @@ __all__ = [
     "drop_stale_cache",
     "fixed_params",
     "jit",
+    "jit_inline",
     "new_scratch",
     "pack_params",
     "parallel_jit",

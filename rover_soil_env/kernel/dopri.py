@@ -9,6 +9,8 @@ dense output (:func:`dense_state`), which gives the first guess of an event's ti
 
 from __future__ import annotations
 
+import math
+
 from .forces import bump_linear, soil_force
 from .jit import drop_stale_cache, jit
 from .layout import (
@@ -174,28 +176,43 @@ def dense_state(y, h, x, K, out):
         )
 
 
-#: Bisections for the turning point of the Hermite interpolant (2^-60 of the step).
-HERMITE_BISECTIONS = 60
-
-
 @jit
 def hermite_travel(d0, dd0, d1, dd1, h):
-    """Total variation of d over one RK step, from the cubic Hermite interpolant."""
+    """Total variation of d over one RK step, from the cubic Hermite interpolant.
+
+    ``H(s) = d0 + s (b + s (c + s e))`` on ``s`` in [0, 1]. Where ``d'`` changes sign over the step,
+    its one turning point is the root in (0, 1) of ``H'(s) = b + 2 c s + 3 e s^2``, taken from the
+    quadratic formula in the form without cancellation (``q = -(c + sign(c) sqrt(c^2 - 3 e b))``,
+    roots ``q / (3 e)`` and ``b / q``). ``H`` is stationary there, so a root off by ``ds`` moves the
+    travel by ``O(ds^2)``: the result agrees with a bisection to 2^-60 (the kernel until issue 23)
+    to within rounding.
+    """
     if dd0 * dd1 >= 0.0:
         return abs(d1 - d0)
     b = h * dd0
     c = 3.0 * (d1 - d0) - h * (2.0 * dd0 + dd1)
     e = 2.0 * (d0 - d1) + h * (dd0 + dd1)
-    # H'(s) = b + 2 c s + 3 e s^2 = 0 with a sign change on (0, 1)
-    lo, hi = 0.0, 1.0
-    flo = b
-    for _ in range(HERMITE_BISECTIONS):
-        mid = 0.5 * (lo + hi)
-        fm = b + 2.0 * c * mid + 3.0 * e * mid * mid
-        if (fm > 0.0) == (flo > 0.0):
-            lo, flo = mid, fm
-        else:
-            hi = mid
-    s = 0.5 * (lo + hi)
+    s = hermite_turning_point(b, c, e)
     d_ext = d0 + s * (b + s * (c + s * e))
     return abs(d_ext - d0) + abs(d1 - d_ext)
+
+
+@jit
+def hermite_turning_point(b, c, e):
+    """The root in [0, 1] of ``b + 2 c s + 3 e s^2``, given that it changes sign on [0, 1]; the
+    nearer root, clipped to [0, 1], where rounding puts both just outside."""
+    if e == 0.0:
+        s = -b / (2.0 * c) if c != 0.0 else 0.5
+    else:
+        disc = max(c * c - 3.0 * e * b, 0.0)
+        q = -(c + math.copysign(math.sqrt(disc), c))
+        if q == 0.0:
+            s = 0.5
+        else:
+            r1 = q / (3.0 * e)
+            r2 = b / q
+            # the distance of each root outside [0, 1] (0 inside): take the nearer
+            out1 = max(-r1, r1 - 1.0, 0.0)
+            out2 = max(-r2, r2 - 1.0, 0.0)
+            s = r1 if out1 <= out2 else r2
+    return min(max(s, 0.0), 1.0)

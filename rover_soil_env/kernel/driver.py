@@ -10,7 +10,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .jit import drop_stale_cache, jit
+from .jit import drop_stale_cache, jit_inline
 from .layout import (
     AIR,
     F_ABSWORK,
@@ -39,7 +39,7 @@ from .stages import advance_air, advance_sinkage, advance_stuck
 drop_stale_cache(__file__)
 
 
-@jit
+@jit_inline
 def advance_state(y, float_state, int_state, t_end, u, prm, K, V, stop_on_stage):
     """Integrate one rover from ``float_state[F_T]`` to ``t_end`` with constant force ``u`` [N]; returns a status.
 

@@ -8,7 +8,24 @@ the wheel down (``u > 0`` extends the suspension); ``m_s z_s'' = m_s g - P`` and
 from __future__ import annotations
 
 from .jit import drop_stale_cache, jit
-from .layout import C_S, D_MAX, D_MIN, GRAV, K_BUMP, K_S, M_US, N_FIXED, P_EXP, V_S, V_US, Z_S, Z_US
+from .layout import (
+    C_S,
+    D_MAX,
+    D_MIN,
+    F_RUT_AT,
+    F_RUT_FORCE,
+    F_ZMAX,
+    GRAV,
+    K_BUMP,
+    K_S,
+    M_US,
+    N_FIXED,
+    P_EXP,
+    V_S,
+    V_US,
+    Z_S,
+    Z_US,
+)
 
 drop_stale_cache(__file__)
 
@@ -22,6 +39,22 @@ def soil_force(z, prm):
     for k in range(prm.shape[0] - 1, N_FIXED - 1, -1):
         acc = acc * z + prm[k]
     return z ** prm[P_EXP] * acc
+
+
+@jit
+def rut_force(float_state, prm):
+    """``F(z_max)`` [N], the loading curve at the rut bottom: :func:`soil_force`, computed again only
+    when the rut depth has changed since the last call.
+
+    A rover sits at the same rut bottom for many control periods (STUCK, AIR), and the power law
+    costs more than the rest of a STUCK period's arithmetic. The cache starts valid on a zeroed
+    record (``F(0) = 0``); a caller that changes a rover's soil law resets its record.
+    """
+    z = float_state[F_ZMAX]
+    if z != float_state[F_RUT_AT]:
+        float_state[F_RUT_FORCE] = soil_force(z, prm)
+        float_state[F_RUT_AT] = z
+    return float_state[F_RUT_FORCE]
 
 
 @jit

@@ -1,7 +1,8 @@
 """The ``jit`` decorators of the kernel and numba's cache hygiene.
 
 Every compiled function of the package goes through :func:`jit`: ``numba.njit(cache=True,
-nogil=True)`` when numba is importable, else the plain Python function. Loops over rovers that
+nogil=True)`` when numba is importable, else the plain Python function; :func:`jit_inline` is the
+same, inlined into its callers. Loops over rovers that
 run on several cores go through :func:`parallel_jit` (``parallel=True``, loops written with
 :data:`prange`). ``ROVER_SOIL_ENV_JIT=0`` in the environment runs the kernel as pure Python (for
 debugging or coverage), with ``prange`` as ``range``.
@@ -37,6 +38,23 @@ def jit(fn: F) -> F:
     if _numba_njit is None:
         return fn
     compiled: F = _numba_njit(cache=True, nogil=True)(fn)
+    return compiled
+
+
+def jit_inline(fn: F) -> F:
+    """:func:`jit` with ``inline="always"``: numba inlines the function into each caller at its own IR
+    level, before LLVM, so no call is made.
+
+    For the few functions on the hot path of a control period (the driver's dispatch to the stage
+    advancers, the AIR and STUCK advancers, the parts of the env's step): a call between compiled
+    functions costs about as much as a STUCK period's arithmetic, and LLVM does not inline
+    functions of this size by itself. Each inlined function is compiled again into every caller,
+    so this is kept to functions with one or two call sites (issue 23: the batch step 1.36x,
+    ``python -m benchmarks.baseline``).
+    """
+    if _numba_njit is None:
+        return fn
+    compiled: F = _numba_njit(cache=True, nogil=True, inline="always")(fn)
     return compiled
 
 

@@ -95,6 +95,8 @@ FLOAT_STATE_FIELDS: tuple[tuple[str, str, str], ...] = (
     ("last_step", "s", "last accepted sinkage step length (0: none yet)"),
     ("actuator_net_work", "J", "-int u d' dt"),
     ("actuator_work", "J", "int |u d'| dt"),
+    ("rut_force_depth", "m", "the rut depth at which rut_force was last computed"),
+    ("rut_force", "N", "F(rut_force_depth): the loading curve at the rut bottom, kept between periods"),
 )
 _FLOAT_STATE_NAMES = tuple(f[0] for f in FLOAT_STATE_FIELDS)
 F_T = _FLOAT_STATE_NAMES.index("t")
@@ -102,6 +104,8 @@ F_ZMAX = _FLOAT_STATE_NAMES.index("rut_depth")
 F_H = _FLOAT_STATE_NAMES.index("last_step")
 F_WORK = _FLOAT_STATE_NAMES.index("actuator_net_work")
 F_ABSWORK = _FLOAT_STATE_NAMES.index("actuator_work")
+F_RUT_AT = _FLOAT_STATE_NAMES.index("rut_force_depth")
+F_RUT_FORCE = _FLOAT_STATE_NAMES.index("rut_force")
 N_FLOAT_STATE = len(FLOAT_STATE_FIELDS)
 
 #: ``int_state``: (name, meaning).

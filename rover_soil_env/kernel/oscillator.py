@@ -203,20 +203,32 @@ def upper_bound(T, q, alpha, beta2):
     ``|eC| <= 1`` and ``|eS| <= t`` (damping at least critical, ``alpha >= sqrt(-beta2)``).
     The smaller of that and ``E(0) + T max(E', 0)`` (E' bounded the same way) is returned.
     """
+    osc, osc_d = oscillation_bounds(T, q, alpha, beta2)
+    return bound_with(T, q, osc, osc_d)
+
+
+@jit
+def oscillation_bounds(T, q, alpha, beta2):
+    """``(osc, osc_d)``: bounds on [0, T] of the oscillatory part ``|A eC + B eS|`` of E and of
+    that of E' (:func:`upper_bound`). They depend on ``(A, B)`` through squares and absolute
+    values only, so events whose ``(A, B)`` are negatives of each other (the two bump-zone
+    boundaries, pull-out and resumed sinkage) share them bit for bit."""
+    # the derivative has the same form: E' = q1 + 2 q2 t + A' eC + B' eS
+    a_d = q[4] - alpha * q[3]
+    b_d = -alpha * q[4] - beta2 * q[3]
+    if beta2 > 0.0:
+        return math.sqrt(q[3] * q[3] + q[4] * q[4] / beta2), math.sqrt(a_d * a_d + b_d * b_d / beta2)
+    return abs(q[3]) + abs(q[4]) * T, abs(a_d) + abs(b_d) * T
+
+
+@jit
+def bound_with(T, q, osc, osc_d):
+    """:func:`upper_bound` from the oscillation bounds of :func:`oscillation_bounds`."""
     poly = max(q[0], q[0] + T * (q[1] + T * q[2]))
     if q[2] < 0.0:
         tv = -q[1] / (2.0 * q[2])
         if 0.0 < tv < T:
             poly = max(poly, q[0] + tv * (q[1] + tv * q[2]))
-    # the derivative has the same form: E' = q1 + 2 q2 t + A' eC + B' eS
-    a_d = q[4] - alpha * q[3]
-    b_d = -alpha * q[4] - beta2 * q[3]
-    if beta2 > 0.0:
-        osc = math.sqrt(q[3] * q[3] + q[4] * q[4] / beta2)
-        osc_d = math.sqrt(a_d * a_d + b_d * b_d / beta2)
-    else:
-        osc = abs(q[3]) + abs(q[4]) * T
-        osc_d = abs(a_d) + abs(b_d) * T
     scale = abs(q[0]) + abs(q[1]) * T + abs(q[2]) * T * T + osc
     # second bound, tight for short intervals: E(t) <= E(0) + t max E'
     slope = max(q[1], q[1] + 2.0 * q[2] * T) + osc_d
@@ -237,11 +249,30 @@ def first_rise(T, q, alpha, beta2, w, on_boundary):
         return math.inf
     if not on_boundary and upper_bound(T, q, alpha, beta2) < 0.0:
         return math.inf  # E cannot reach zero on [0, T]: no scan needed
+    return scan_rise(T, q, alpha, beta2, w, on_boundary)
+
+
+@jit
+def first_rise_bounded(T, q, alpha, beta2, w, on_boundary, osc, osc_d):
+    """:func:`first_rise` with the oscillation bounds of ``q`` given (:func:`oscillation_bounds`,
+    computed once for a pair of events); the same result, bit for bit."""
+    if T <= 0.0:
+        return math.inf
+    if not on_boundary and bound_with(T, q, osc, osc_d) < 0.0:
+        return math.inf
+    return scan_rise(T, q, alpha, beta2, w, on_boundary)
+
+
+@jit
+def scan_rise(T, q, alpha, beta2, w, on_boundary):
+    """The scan of :func:`first_rise` once the bound has not excluded a crossing."""
     h_max = SCAN_PIECE_RAD / w if w > 0.0 else T
     n_sub = max(1, int(math.ceil(T / h_max)))
     h = T / n_sub
     ta = 0.0
-    ea = lin_event(0.0, q, alpha, beta2)
+    # E(0) and E'(0) without transcendental calls: eC(0) = 1 and eS(0) = 0 exactly, so these are
+    # lin_event(0) and lin_event_deriv(0) up to the sign of a zero, which no test below reads
+    ea = q[0] + q[3]
     if not on_boundary and ea >= 0.0:
         return 0.0
     noise = 0.0
@@ -261,7 +292,7 @@ def first_rise(T, q, alpha, beta2, w, on_boundary):
             fa = -abs(eb) if first_on_bnd else ea
             return brent_lin(q, alpha, beta2, ta, tb, fa, eb, False)
         if k == 1:
-            da = lin_event_deriv(ta, q, alpha, beta2)
+            da = q[1] + (q[4] - alpha * q[3])
         if da > 0.0 and db < 0.0:
             tm = brent_lin(q, alpha, beta2, ta, tb, da, db, True)
             em = lin_event(tm, q, alpha, beta2)
@@ -273,12 +304,14 @@ def first_rise(T, q, alpha, beta2, w, on_boundary):
 
 
 @jit
-def oscillator_travel(T, y0d, v0d, alpha, w0sq):
+def oscillator_travel(T, y0d, v0d, alpha, w0sq, y_end):
     """Total variation of ``d(t) = d_eq + y0d eC + (v0d + alpha y0d) eS`` on [0, T].
 
     ``d'(t) = e^{-alpha t} (v0d C - p S)`` with ``p = alpha v0d + w0^2 y0d`` vanishes at
     ``tan(beta t) = v0d beta / p`` (every pi / beta; underdamped), ``tanh(gamma t) = v0d gamma / p``
     (overdamped) or ``t = v0d / p`` (critical): the turning points are summed exactly.
+    ``y_end`` is ``d(T) - d_eq``, which the caller has already computed for the state at ``T``
+    (the same expression, so the same bits, as this function would compute).
     """
     beta2 = w0sq - alpha * alpha
     b = v0d + alpha * y0d
@@ -310,5 +343,4 @@ def oscillator_travel(T, y0d, v0d, alpha, w0sq):
             cur = y0d * ec + b * es
             total += abs(cur - prev)
             prev = cur
-    ec, es = damped_cos_sin(T, alpha, beta2)
-    return total + abs(y0d * ec + b * es - prev)
+    return total + abs(y_end - prev)

@@ -19,8 +19,8 @@ from __future__ import annotations
 import math
 
 from .dopri import dense_state, dp_step, hermite_travel
-from .forces import bump_linear, reaction, soil_force
-from .jit import drop_stale_cache, jit
+from .forces import bump_linear, reaction, rut_force, soil_force
+from .jit import drop_stale_cache, jit, jit_inline
 from .layout import (
     AIR,
     BND_DN,
@@ -74,7 +74,7 @@ from .layout import (
     Z_S,
     Z_US,
 )
-from .oscillator import damped_cos_sin, first_rise, oscillator_travel
+from .oscillator import damped_cos_sin, first_rise, first_rise_bounded, oscillation_bounds, oscillator_travel
 
 drop_stale_cache(__file__)
 
@@ -111,7 +111,7 @@ LOCATE_RTOL = 1e-12  # of the step length
 LOCATE_ATOL = 1e-18  # [s]
 
 
-@jit
+@jit_inline
 def zone_events(zone, d_eq, y0d, v0d, alpha, prm, q_up, q_dn):
     """Event coefficients for leaving the current bump zone; returns (have_up, have_dn)."""
     b = v0d + alpha * y0d
@@ -133,6 +133,20 @@ def zone_events(zone, d_eq, y0d, v0d, alpha, prm, q_up, q_dn):
     return have_up, have_dn
 
 
+@jit_inline
+def zone_rises(T, V, alpha, beta2, w, bnd, have_up, have_dn):
+    """``(t_up, t_dn)``: the first rises of the bump-zone events of :func:`zone_events` (inf where
+    absent). In the free zone both exist and their oscillating parts are negatives of each other,
+    so one :func:`oscillation_bounds` serves both."""
+    if have_up and have_dn:
+        osc, osc_d = oscillation_bounds(T, V[ROW_UP], alpha, beta2)
+        t_up = first_rise_bounded(T, V[ROW_UP], alpha, beta2, w, (bnd & BND_UP) != 0, osc, osc_d)
+        return t_up, first_rise_bounded(T, V[ROW_DN], alpha, beta2, w, (bnd & BND_DN) != 0, osc, osc_d)
+    t_up = first_rise(T, V[ROW_UP], alpha, beta2, w, (bnd & BND_UP) != 0) if have_up else math.inf
+    t_dn = first_rise(T, V[ROW_DN], alpha, beta2, w, (bnd & BND_DN) != 0) if have_dn else math.inf
+    return t_up, t_dn
+
+
 @jit
 def after_zone_change(int_state, new_zone):
     """Switch the bump zone to ``new_zone``; the boundary just crossed starts the new zone's event."""
@@ -152,7 +166,7 @@ def enter_contact(int_state, stage, float_state):
         # keep float_state[F_H]: the last sinkage step is a better first guess than the cold-start estimate
 
 
-@jit
+@jit_inline
 def advance_air(y, float_state, int_state, t_end, u, prm, V):
     """AIR: free-falling centre of mass plus the flexible mode (Eq. 32), in closed form.
 
@@ -188,8 +202,7 @@ def advance_air(y, float_state, int_state, t_end, u, prm, V):
     q[4] = -ms / mt * (v0d + alpha * y0d)
     t_land = first_rise(T, q, alpha, beta2, w, (bnd & BND_STAGE) != 0)
     have_up, have_dn = zone_events(zone, d_eq, y0d, v0d, alpha, prm, V[ROW_UP], V[ROW_DN])
-    t_up = first_rise(T, V[ROW_UP], alpha, beta2, w, (bnd & BND_UP) != 0) if have_up else math.inf
-    t_dn = first_rise(T, V[ROW_DN], alpha, beta2, w, (bnd & BND_DN) != 0) if have_dn else math.inf
+    t_up, t_dn = zone_rises(T, V, alpha, beta2, w, bnd, have_up, have_dn)
     t_ev = min(t_land, t_up, t_dn, T)
     # state at t_ev
     ec, es = damped_cos_sin(t_ev, alpha, beta2)
@@ -204,7 +217,7 @@ def advance_air(y, float_state, int_state, t_end, u, prm, V):
     y[V_US] = vct - ms / mt * vd
     float_state[F_WORK] -= u * (d - d0)
     if u != 0.0:
-        float_state[F_ABSWORK] += abs(u) * oscillator_travel(t_ev, y0d, v0d, alpha, w0sq)
+        float_state[F_ABSWORK] += abs(u) * oscillator_travel(t_ev, y0d, v0d, alpha, w0sq, yd)
     int_state[J_BND] = 0
     if t_land > T and t_up > T and t_dn > T:
         float_state[F_T] = t_end
@@ -217,7 +230,7 @@ def advance_air(y, float_state, int_state, t_end, u, prm, V):
         else:  # grazing landing at zero speed
             y[V_US] = 0.0
             r = reaction(y, u, zone, prm)
-            if 0.0 <= r <= soil_force(zmax, prm):
+            if 0.0 <= r <= rut_force(float_state, prm):
                 enter_contact(int_state, STUCK, float_state)
                 int_state[J_BND] = 0
             elif r > 0.0:
@@ -230,7 +243,7 @@ def advance_air(y, float_state, int_state, t_end, u, prm, V):
         after_zone_change(int_state, zone + 1 if t_ev == t_up else zone - 1)
 
 
-@jit
+@jit_inline
 def advance_stuck(y, float_state, int_state, t_end, u, prm, V):
     """STUCK: the wheel rests at the rut bottom and the body rings on the spring, in closed form.
 
@@ -258,14 +271,15 @@ def advance_stuck(y, float_state, int_state, t_end, u, prm, V):
     b_c = k * (v0d + alpha * y0d) - c * (alpha * v0d + w0sq * y0d)
     q = V[ROW_R0]  # pull-out when R <= 0: -R rises to >= 0
     q[0], q[1], q[2], q[3], q[4] = -r_const, 0.0, 0.0, -a_c, -b_c
-    t_out = first_rise(T, q, alpha, beta2, w, (bnd & BND_STAGE) != 0)
-    f_max = soil_force(zmax, prm)
+    f_max = rut_force(float_state, prm)
     q = V[ROW_RF]  # resume sinkage when R >= F(zmax)
     q[0], q[1], q[2], q[3], q[4] = r_const - f_max, 0.0, 0.0, a_c, b_c
-    t_sink = first_rise(T, q, alpha, beta2, w, (bnd & BND_RF) != 0)
+    # the two events' oscillating parts are negatives of each other: one bound serves both
+    osc, osc_d = oscillation_bounds(T, q, alpha, beta2)
+    t_out = first_rise_bounded(T, V[ROW_R0], alpha, beta2, w, (bnd & BND_STAGE) != 0, osc, osc_d)
+    t_sink = first_rise_bounded(T, q, alpha, beta2, w, (bnd & BND_RF) != 0, osc, osc_d)
     have_up, have_dn = zone_events(zone, d_eq, y0d, v0d, alpha, prm, V[ROW_UP], V[ROW_DN])
-    t_up = first_rise(T, V[ROW_UP], alpha, beta2, w, (bnd & BND_UP) != 0) if have_up else math.inf
-    t_dn = first_rise(T, V[ROW_DN], alpha, beta2, w, (bnd & BND_DN) != 0) if have_dn else math.inf
+    t_up, t_dn = zone_rises(T, V, alpha, beta2, w, bnd, have_up, have_dn)
     t_ev = min(t_out, t_sink, t_up, t_dn, T)
     ec, es = damped_cos_sin(t_ev, alpha, beta2)
     yd = y0d * ec + (v0d + alpha * y0d) * es
@@ -276,7 +290,7 @@ def advance_stuck(y, float_state, int_state, t_end, u, prm, V):
     y[V_US] = 0.0
     float_state[F_WORK] -= u * (d_eq + yd - d0)
     if u != 0.0:
-        float_state[F_ABSWORK] += abs(u) * oscillator_travel(t_ev, y0d, v0d, alpha, w0sq)
+        float_state[F_ABSWORK] += abs(u) * oscillator_travel(t_ev, y0d, v0d, alpha, w0sq, yd)
     int_state[J_BND] = 0
     if t_out > T and t_sink > T and t_up > T and t_dn > T:
         float_state[F_T] = t_end
@@ -433,7 +447,7 @@ def enter_after_v_zero(y, float_state, int_state, u, prm):
         int_state[J_STAGE] = AIR
         int_state[J_FLAGS] |= FLAG_LEFT
         int_state[J_BND] = BND_STAGE
-    elif r <= soil_force(zmax, prm):
+    elif r <= rut_force(float_state, prm):
         int_state[J_STAGE] = STUCK
         int_state[J_BND] = 0  # R < F(zmax) strictly: no event starts on its boundary
     else:
