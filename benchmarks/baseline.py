@@ -11,9 +11,10 @@ machine; the table gives the medians over the rounds and the median of the per-r
 ``sample_scenarios`` of the default ``EnvConfig``, random actions, rovers reset when their
 episode ends. It times the whole batch per control period (the env-step rate) and, in a second
 pass over the same seed, each group of rovers by the stage it starts the period in (as
-``scripts/stage_cost.py``), with CPU time of the process. Last, it times the single env through
-``gym.make`` (default wrappers, random actions, autoreset) next to ``Pendulum-v1`` in the same
-process.
+``scripts/stage_cost.py``), with CPU time of the process. Then it times the vector env through
+``gym.make_vec`` at the same size on one thread and on every thread (wall time, as
+``benchmarks.run`` section 2), and last the single env through ``gym.make`` (default wrappers,
+random actions, autoreset) next to ``Pendulum-v1`` in the same process.
 """
 
 from __future__ import annotations
@@ -114,6 +115,26 @@ def single_env_rate(env_id, steps=20000):
     return steps / (time.process_time() - t0)
 
 
+def vector_env_rate(threads, steps=250):
+    # gym.make_vec at `envs` envs, random actions, wall time (as benchmarks.run, section 2)
+    venv = gym.make_vec(ENV_ID, num_envs=envs, num_threads=threads)
+    venv.reset(seed=0)
+    venv.action_space.seed(0)
+    acts = [venv.action_space.sample() for _ in range(16)]
+    for k in range(20):  # warm-up
+        venv.step(acts[k % 16])
+    t0 = time.perf_counter()
+    for k in range(steps):
+        venv.step(acts[k % 16])
+    rate = steps * envs / (time.perf_counter() - t0)
+    venv.close()
+    return rate
+
+
+from rover_soil_env.kernel import available_threads
+
+out["vector_1_thread"] = vector_env_rate(1)
+out["vector_every_thread"] = vector_env_rate(available_threads())
 out["single_steps_per_s"] = single_env_rate(ENV_ID)
 out["pendulum_steps_per_s"] = single_env_rate("Pendulum-v1")
 out["single_over_pendulum"] = out["single_steps_per_s"] / out["pendulum_steps_per_s"]
@@ -150,12 +171,14 @@ def before_after_table(baseline: Path, rounds: int = 5, envs: int = 4096, period
     rows += [(f"us per env-step, rovers starting the period in {s}", f"us_{s}", "{:.3f}") for s in stages]
     rows += [(f"Runge-Kutta steps computed per env-step, {s}", f"rk_computed_{s}", "{:.3f}") for s in stages]
     rows += [("Runge-Kutta steps computed per env-step, overall", "rk_computed_overall", "{:.3f}")]
+    rows += [(f"vector env (gym.make_vec, {envs} envs), 1 thread, env-steps/s", "vector_1_thread", "{:,.0f}")]
+    rows += [(f"vector env (gym.make_vec, {envs} envs), every thread, env-steps/s", "vector_every_thread", "{:,.0f}")]
     rows += [("single env (gym.make, random actions), steps/s", "single_steps_per_s", "{:,.0f}")]
     rows += [("Pendulum-v1 (gym.make) in the same probe, steps/s", "pendulum_steps_per_s", "{:,.0f}")]
     rows += [("single env / Pendulum-v1", "single_over_pendulum", "{:.2f}")]
     lines = [
         f"{envs} rovers (one thread), {periods} control periods of random actions, {rounds} rounds alternating "
-        f"baseline and this tree; CPU time of each probe process. Baseline: `{baseline}`; load average "
+        f"baseline and this tree; CPU time of each probe process (the vector env rows: wall time). Baseline: `{baseline}`; load average "
         f"{os.getloadavg()[0]:.2f} at the end.",
         "",
         "| quantity | before (median) | after (median) | after / before (median of the rounds) |",

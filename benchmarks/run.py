@@ -87,14 +87,22 @@ def vector_env_rate(make: Callable[[], gym.vector.VectorEnv], steps: int, seed: 
 
 
 def table_single(repeats: int, steps: int) -> str:
-    rates = {
-        name: _median_rate(lambda n=name: single_env_rate(n, steps), repeats)
-        for name in (ENV_ID, "Pendulum-v1", "CartPole-v1")
-    }
-    ours = rates[ENV_ID]
-    lines = ["| env | steps/s | RoverSoilDrop-v0 / this |", "|---|---|---|"]
-    for name, r in rates.items():
-        lines.append(f"| {name} | {r:,.0f} | {ours / r:.2f} |")
+    """Steps/s of each env, the repeats interleaved (env after env in every round), so that a slow
+    spell of the machine falls on all of them; the ratio column is the median of the per-round ratios."""
+    names = (ENV_ID, "Pendulum-v1", "CartPole-v1")
+    for name in names:  # warm-up (and numba's cache)
+        single_env_rate(name, steps // 10)
+    rounds = [{name: single_env_rate(name, steps) for name in names} for _ in range(repeats)]
+    lines = [
+        f"Random actions through `gym.make` (default wrappers), autoreset; {repeats} rounds, each env once per round.",
+        "",
+        "| env | steps/s (median) | RoverSoilDrop-v0 / this (median of the rounds) |",
+        "|---|---|---|",
+    ]
+    for name in names:
+        rate = statistics.median(r[name] for r in rounds)
+        ratio = statistics.median(r[ENV_ID] / r[name] for r in rounds)
+        lines.append(f"| {name} | {rate:,.0f} | {ratio:.2f} |")
     return "\n".join(lines)
 
 
