@@ -18,9 +18,9 @@ from __future__ import annotations
 
 import importlib
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeGuard
 
-__all__ = ["ALGORITHMS", "ALGOS", "Algorithm", "algo_class", "is_algo"]
+__all__ = ["ALGORITHMS", "ALGOS", "Algorithm", "algo_class", "is_algo", "is_jax_model"]
 
 
 @dataclass(frozen=True)
@@ -71,9 +71,16 @@ ALGORITHMS: dict[str, Algorithm] = {
 ALGOS: tuple[str, ...] = tuple(ALGORITHMS)
 
 
-def is_algo(name: object) -> bool:
+def is_algo(name: object) -> TypeGuard[str]:
     """Whether ``name`` is one of :data:`ALGOS` (any other value, of any type, is not)."""
     return isinstance(name, str) and name in ALGORITHMS
+
+
+def is_jax_model(model: object) -> bool:
+    """Whether ``model`` is an instance of a JAX learner's class (its package is that of an
+    :data:`ALGORITHMS` entry with ``framework == "jax"``)."""
+    package = type(model).__module__.split(".")[0]
+    return any(a.framework == "jax" and a.module == package for a in ALGORITHMS.values())
 
 
 def algo_class(algo: str) -> Any:

@@ -23,26 +23,22 @@ THIS_TREE = Path(__file__).resolve().parents[1]
 
 PROBE = r"""
 import json, time
-import numpy as np
 t0 = time.perf_counter()
 import gymnasium as gym
 import rover_soil_env
 from rover_soil_env.envs.spec import ENV_ID
-v = gym.make_vec(ENV_ID, num_envs=64, num_threads=1)
-v.reset(seed=0)
-for _ in range(50):
-    v.step(np.random.uniform(-1, 1, (64, 1)).astype(np.float32))
-t1 = time.perf_counter()
-e = gym.make(ENV_ID)
-e.reset(seed=0)
-for _ in range(50):
-    e.step(e.action_space.sample())
-t2 = time.perf_counter()
-v = gym.make_vec(ENV_ID, num_envs=512, num_threads=2)
-v.reset(seed=0)
-for _ in range(5):
-    v.step(np.random.uniform(-1, 1, (512, 1)).astype(np.float32))
-t3 = time.perf_counter()
+
+
+def first_steps(env, steps):
+    env.reset(seed=0)
+    for _ in range(steps):
+        env.step(env.action_space.sample())
+    return time.perf_counter()
+
+
+t1 = first_steps(gym.make_vec(ENV_ID, num_envs=64, num_threads=1), 50)
+t2 = first_steps(gym.make(ENV_ID), 50)
+t3 = first_steps(gym.make_vec(ENV_ID, num_envs=512, num_threads=2), 5)
 print(json.dumps({"serial": t1 - t0, "single": t2 - t1, "parallel": t3 - t2, "total": t3 - t0}))
 """
 

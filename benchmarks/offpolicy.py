@@ -61,9 +61,7 @@ def measure(algo: str, seed: int, steps: int, every: int, config: str) -> list[t
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from agents.control.rollout import batched, play
-    from agents.control.scenarios import scenario_set
-    from rover_soil_env.envs import EnvConfig
+    from benchmarks.run import held_out_rate
     from rover_soil_env.sb3 import make_native_vec_env
 
     torch.set_num_threads(1)
@@ -72,7 +70,6 @@ def measure(algo: str, seed: int, steps: int, every: int, config: str) -> list[t
     n_envs, kwargs = hyperparameters(algo, config)
     venv = VecNormalize(make_native_vec_env(n_envs, seed=seed), norm_obs=True, norm_reward=False)
     model = cls("MlpPolicy", venv, seed=seed, verbose=0, device="cpu", **kwargs)
-    cfg, held_out = EnvConfig(), scenario_set(200, 2024)
     rows: list[tuple[float, int, float]] = []
 
     class HeldOut(BaseCallback):
@@ -90,7 +87,7 @@ def measure(algo: str, seed: int, steps: int, every: int, config: str) -> list[t
             def act(obs: np.ndarray) -> np.ndarray:
                 return model.predict(venv.normalize_obs(obs), deterministic=True)[0].reshape(-1)
 
-            success = float(np.mean(play(cfg, held_out, batched(act)).outcome.success))
+            success = held_out_rate(act)
             self.paused += time.perf_counter() - pause
             rows.append((clock, self.num_timesteps, success))
             print(

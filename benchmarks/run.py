@@ -285,21 +285,28 @@ def eval_curve(run: Path) -> tuple[float, list[tuple[float, int, float]]]:
     return start, sorted(points)
 
 
-def held_out_success(run: Path) -> float:
-    """Success of the run's final policy on the held-out set of ``rover-soil evaluate --suspension damped``
-    (200 scenarios, seed 2024), deterministic, through the same loader as the evaluation."""
+#: The held-out set of ``rover-soil evaluate --suspension damped`` on its defaults: scenarios, seed.
+HELD_OUT = (200, 2024)
+
+
+def held_out_rate(act: Callable[[np.ndarray], np.ndarray]) -> float:
+    """Success of ``act`` (observations (N, n_obs) -> actions (N,)) on :data:`HELD_OUT` with the
+    default env (damping 0.3)."""
     from agents.control.rollout import batched, play
     from agents.control.scenarios import scenario_set
+
+    return float(np.mean(play(EnvConfig(), scenario_set(*HELD_OUT), batched(act)).outcome.success))
+
+
+def held_out_success(run: Path) -> float:
+    """Success of the run's final policy on :data:`HELD_OUT`, deterministic, through the same loader
+    as the evaluation."""
     from agents.training.loading import read_run_config
     from agents.training.policies import make_controller
-    from rover_soil_env.envs import EnvConfig
 
     ctl = make_controller(f"{read_run_config(run)['algo']}:{run}")
-    cfg = EnvConfig()
-    ctl.reset(cfg)
-    return float(
-        np.mean(play(cfg, scenario_set(200, 2024), batched(lambda obs: ctl.act_batch(obs).reshape(-1))).outcome.success)
-    )
+    ctl.reset(EnvConfig())
+    return held_out_rate(lambda obs: ctl.act_batch(obs).reshape(-1))
 
 
 def table_training(runs: dict[str, Path], levels: Sequence[float] = (0.90, 0.93)) -> str:

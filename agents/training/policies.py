@@ -137,7 +137,7 @@ def load_policy(name_or_dir: str | Path, algo: str | None = None, *, trust_pickl
         )
     run_config = read_run_config(run)
     algo = algo or run_config.get("algo")
-    if algo not in ALGOS:
+    if not is_algo(algo):
         raise ValueError(f"{run}: algorithm {algo!r} unknown; give one of {list(ALGOS)}")
     if run_config and run_config.get("algo") not in (None, algo):
         raise ValueError(f"{run}: trained with {run_config.get('algo')!r}, not {algo!r}")

@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 
+from agents.algorithms import is_jax_model
 from agents.files import CHECKSUMMED, atomic_save, atomic_write_text, verify_checksums, write_checksums
 from agents.training.actors import ACTOR_FILE, save_actor
 from agents.training.normalization import NORM_FILE, save_normalization
@@ -252,7 +253,7 @@ def save_state(run: Path, model: Any, config_doc: dict[str, Any], replay_buffer:
 
 def _save_actor_if_jax(folder: Path, model: Any) -> None:
     """``actor.npz`` beside the model of a JAX learner (SBX), which pickles its networks in ``model.zip``."""
-    if type(model).__module__.split(".")[0] == "sbx":
+    if is_jax_model(model):
         save_actor(folder / ACTOR_FILE, model)
 
 
