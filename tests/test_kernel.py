@@ -212,3 +212,18 @@ def test_hermite_turning_point_is_a_root_in_the_unit_interval():
         s = dopri.hermite_turning_point(b, c, e)
         assert 0.0 <= s <= 1.0
         assert b + 2.0 * c * s + 3.0 * e * s * s == pytest.approx(0.0, abs=1e-12 * (abs(b) + abs(c) + abs(e)))
+
+
+def test_rut_force_is_the_loading_curve_at_the_current_rut_depth():
+    """The F(z_max) kept between periods (issue 23) follows every change of the rut depth, from a zeroed record."""
+    from rover_soil_env.kernel.forces import rut_force, soil_force
+    from rover_soil_env.kernel.layout import F_RUT_AT, F_RUT_FORCE, F_ZMAX, N_FLOAT_STATE
+
+    prm = RoverSimulator(ROVER, SAND).params
+    float_state = np.zeros(N_FLOAT_STATE)
+    assert rut_force(float_state, prm) == 0.0  # F(0) = 0: the zeroed record is a valid cache
+    for z in (0.012, 0.034, 0.034, 0.02, 0.0):
+        float_state[F_ZMAX] = z
+        assert rut_force(float_state, prm) == soil_force(z, prm)
+        assert float_state[F_RUT_AT] == z and float_state[F_RUT_FORCE] == soil_force(z, prm)
+    assert soil_force(0.034, prm) > soil_force(0.012, prm) > 0.0  # the depths give different forces
