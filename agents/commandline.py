@@ -29,7 +29,7 @@ COMMANDS: dict[str, tuple[str, str, str, tuple[str, ...]]] = {
         "agents.evaluation.evaluate",
         "rank controllers against the passive, undamped reference",
         "rl",
-        ("stable_baselines3", "torch", "yaml", "tqdm", "matplotlib"),
+        ("stable_baselines3", "torch", "yaml", "tqdm", "matplotlib", "rliable"),
     ),
     "oracle": (
         "agents.evaluation.labels",

@@ -491,3 +491,64 @@ def _label_timeseries_panels(
     for ax in (ax_zs, ax_zus, ax_f):
         ax.grid(alpha=0.3)
     ax_zs.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0), title="controller", title_fontsize=8)
+
+
+def performance_profiles(
+    taus: np.ndarray,
+    points: Mapping[str, np.ndarray],
+    bands: Mapping[str, np.ndarray],
+    count: int,
+    out: Path,
+    score: str = "SWC",
+    title: str | None = None,
+) -> Path:
+    """Write :func:`performance_profiles_figure` to ``out`` (PNG); returns ``out``."""
+    return _save(performance_profiles_figure(taus, points, bands, count, score, title), out, dpi=120)
+
+
+def performance_profiles_figure(
+    taus: np.ndarray,
+    points: Mapping[str, np.ndarray],
+    bands: Mapping[str, np.ndarray],
+    count: int,
+    score: str = "SWC",
+    title: str | None = None,
+):
+    """Fraction of the oracle-feasible scenarios whose per-scenario ``score`` term exceeds tau.
+
+    Args:
+        taus: The thresholds, in [0, 1].
+        points: ``{label: fraction per threshold}`` (a controller's score distribution, rliable's
+            performance profile; its area is the score).
+        bands: ``{label: (lower, upper)}`` 95 % bootstrap band per threshold.
+        count: Number of feasible scenarios.
+        score: Name of the score on the axis.
+        title: Figure title.
+
+    At tau = 0 a curve is the success rate on the feasible scenarios; the oracle's is 1 up to tau = 1.
+    """
+    plt = pyplot()
+    x = np.asarray(taus, dtype=float)
+    fig, ax = plt.subplots(figsize=(7.5, 5))
+    for j, label in enumerate(points):
+        st = style(j)
+        ax.plot(
+            x,
+            100 * np.asarray(points[label]),
+            label=pretty_label(label),
+            color=st["color"],
+            ls=st["ls"],
+            marker=st["marker"],
+            markevery=10,
+        )
+        lo, hi = (100 * np.asarray(b) for b in bands[label])
+        ax.fill_between(x, lo, hi, color=st["color"], alpha=0.15)
+    ax.set_xlabel(f"tau: per-scenario {score} term [-] (oracle's cost over the controller's, 0 on failure)")
+    ax.set_ylabel(f"feasible scenarios with term > tau [%] (of {count})")
+    ax.set_xlim(0, 1)
+    ax.set_ylim(-2, 102)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=9, title="bands: 95 % bootstrap intervals", title_fontsize=8)
+    ax.set_title(title or f"Performance profiles of {score}", fontsize=11)
+    fig.tight_layout()
+    return fig

@@ -139,3 +139,45 @@ def test_shipped_labels_are_for_the_default_set_and_replay(suspension):
     if suspension == "damped":
         # independent: issue 12's requirement, at least 188 of 200 at damping 0.3 (measured here: 188; undamped 200)
         assert labels.success.sum() >= 188
+
+
+def test_shipped_labels_measure_the_closest_approach_after_the_impact():
+    """Issue 22: scenarios 40 and 85 of the default damped set were labelled at a bounce of the
+    first contact (13.3 and 12.3 mm, the centre of mass still falling); after the impact the
+    oracle's best miss is about 29 and 16 mm."""
+    labels = shipped_labels("damped")
+    assert labels is not None
+    for i in (40, 85):
+        r = labels.results[i]
+        assert not r["success"] and r["cm_shortfall"] > 0.0
+        # regression value (measured here: 32.6 and 16.8 mm)
+        assert r["clearance_shortfall"] + r["cm_shortfall"] > 0.015
+    for r in labels.results:  # every result holds the numbers the scores read
+        assert r["task_cost"] > 0.0 and r["energy"] >= 0.0 and r["time"] > 0.0
+
+
+def test_labels_with_a_bad_result_are_refused(tmp_path):
+    import json
+
+    from rover_soil_env.files import FileFormatError
+
+    labels = shipped_labels("undamped")
+    assert labels is not None
+    save_labels(labels, tmp_path, "x")
+    doc = json.loads((tmp_path / "x.json").read_text())
+    for key, value, message in (
+        ("task_cost", -1.0, r"'task_cost' must be >= 0"),
+        ("task_cost", None, r"'task_cost' must be a finite number"),
+        ("energy", "1", r"'energy' must be a finite number"),
+        ("success", 1, r"'success' must be true or false"),
+    ):
+        bad = json.loads(json.dumps(doc))
+        bad["results"][3][key] = value
+        (tmp_path / "y.json").write_text(json.dumps(bad))
+        (tmp_path / "y.npz").write_bytes((tmp_path / "x.npz").read_bytes())
+        with pytest.raises(FileFormatError, match=rf"result 3: {message}"):
+            load_labels(tmp_path, "y")
+    del doc["results"][0]["task_cost"]
+    (tmp_path / "y.json").write_text(json.dumps(doc))
+    with pytest.raises(FileFormatError, match=r"result 0: 'task_cost' must be a finite number, got None"):
+        load_labels(tmp_path, "y")

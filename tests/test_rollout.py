@@ -97,3 +97,54 @@ def test_closest_approach_is_zero_on_success_and_infinite_without_an_impact():
     )  # regression value (measured here: zero force fails 5 of 6, the wheel below)
     short = rollout(cfg, scen, np.zeros((6, 1)), max_steps=1)  # one period: still in the air or just landed
     assert np.all(np.isinf(short.clearance_shortfall))
+
+
+def test_the_approach_counts_only_once_the_impact_is_over():
+    """A wheel that leaves the soil while the body still falls (a bounce at first contact) has not
+    ended the impact: its clearance then says nothing of an escape (issue 22: labels 40 and 85)."""
+    from agents.control.rollout import EpisodeMetrics
+    from rover_soil_env.envs.spec import N_REWARD_TERMS
+
+    m = EpisodeMetrics(1)
+    live, terms, acc = np.ones(1, bool), np.zeros((1, N_REWARD_TERMS)), np.zeros(1)
+
+    def period(sinking: bool, v_cm: float, clear: float, cm: float) -> None:
+        m.update(
+            live,
+            terms,
+            acc,
+            np.array([sinking]),
+            np.array([v_cm]),
+            np.array([0.04]),
+            (np.array([clear]), np.array([cm])),
+        )
+
+    period(False, 1.0, 0.10, 0.05)  # falling in the air
+    period(True, 0.8, 0.05, 0.03)  # first contact
+    period(False, 0.5, 0.005, 0.0)  # bounced off the soil, the body still falling: not an approach
+    assert np.isnan(m.clearance_shortfall[0]) and np.isnan(m.impact[0])
+    period(True, 0.2, 0.04, 0.02)  # lands again
+    period(False, -0.1, 0.03, 0.01)  # stuck, the centre of mass rising: the impact is over
+    assert m.clearance_shortfall[0] == 0.03 and m.cm_shortfall[0] == 0.01 and m.impact[0] == 0.04
+    period(False, 0.1, 0.02, 0.0)  # later and closer: counted, whatever the velocity now
+    assert m.clearance_shortfall[0] == 0.02
+
+
+def test_task_cost_and_return_are_the_reward_terms_without_bonus_and_shaping():
+    scen = scenario_set(6, 7, ENV)
+    cfg = EnvConfig(**ENV)
+    played = play(cfg, scen, open_loop(np.full((6, 250), 0.5, dtype=np.float32)), trace=None)
+    o = played.outcome
+    env = gym.make(ENV_ID, **ENV)
+    for i in range(6):  # independent: the public env's info terms, summed by hand
+        sc = row(scen, i)
+        env.reset(seed=0, options={"soil": {"n": sc.n, "k1": sc.k1, "k2": sc.k2}, "drop_height": sc.drop_height})
+        cost = task = 0.0
+        for _ in range(250):
+            _, reward, terminated, truncated, info = env.step(np.array([0.5], dtype=np.float32))
+            cost -= info["reward_time"] + info["reward_energy"] + info["reward_accel"] + info["reward_rut"]
+            task += float(reward) - info["reward_progress"]
+            if terminated or truncated:
+                break
+        assert o.task_cost[i] == pytest.approx(cost, rel=1e-12) and o.task_return[i] == pytest.approx(task, abs=1e-12)
+        assert o.task_cost[i] > 0.0

@@ -130,30 +130,40 @@ def _short_name(controller: str) -> str:
 
 
 def headline_markdown() -> str:
-    """The README's headline: success of every controller in both suspension settings, with its
-    paired difference to the paper's passive undamped rover; read from :func:`evaluation_markdown`."""
-    settings: list[tuple[str, dict[str, tuple[str, str]]]] = []
+    """The README's headline: success and SWC of every controller in both suspension settings, with
+    the paired difference in success to the paper's passive undamped rover; read from
+    :func:`evaluation_markdown`."""
+    settings: list[tuple[str, dict[str, tuple[str, str, str]]]] = []
     for section in evaluation_markdown().split("#### ")[1:]:
         title = section.splitlines()[0]
         name = re.search(r"\((\w+)\)$", title)
         rows = [line for line in section.splitlines() if line.startswith("| ")]
         header = [c.strip() for c in rows[0].strip("|").split("|")]
-        if name is None or header[:3] != ["controller", "success", "vs reference [points, 95 % CI]"]:
-            raise ValueError(f"unexpected evaluation table under {title!r}: {header[:3]}")
+        if (
+            name is None
+            or header[:3] != ["controller", "success", "vs reference [points, 95 % CI]"]
+            or ("SWC [95 % CI]" not in header)
+        ):
+            raise ValueError(f"unexpected evaluation table under {title!r}: {header}")
+        swc = header.index("SWC [95 % CI]")
         cells = {}
         for line in rows[1:]:
             row = [c.strip() for c in line.strip("|").split("|")]
             if len(row) != len(header):  # the next table (against the oracle) starts
                 break
-            cells[_short_name(row[0])] = (row[1], row[2])
+            cells[_short_name(row[0])] = (row[1], row[2], row[swc])
         settings.append((name.group(1), cells))
     controllers: list[str] = []
     for _, cells in settings:
         controllers += [c for c in cells if c not in controllers]
-    head = "| controller | " + " | ".join(f"{s}: success | {s}: vs reference [points, 95 % CI]" for s, _ in settings)
-    lines = [head + " |", "|---|" + "---|---|" * len(settings)]
+    head = "| controller | " + " | ".join(
+        f"{s}: success | {s}: vs reference [points, 95 % CI] | {s}: SWC [95 % CI]" for s, _ in settings
+    )
+    lines = [head + " |", "|---|" + "---|---|---|" * len(settings)]
     for c in controllers:
-        lines.append(f"| {c} | " + " | ".join(" | ".join(cells.get(c, ("-", "-"))) for _, cells in settings) + " |")
+        lines.append(
+            f"| {c} | " + " | ".join(" | ".join(cells.get(c, ("-", "-", "-"))) for _, cells in settings) + " |"
+        )
     return "\n".join(lines)
 
 

@@ -22,7 +22,7 @@ import numpy as np
 from rover_soil_env.envs import RoverBatch
 from rover_soil_env.envs.config import EnvConfig, Scenarios
 from rover_soil_env.envs.core import STAGE_NAME_ARRAY
-from rover_soil_env.envs.spec import DEFAULT_MAX_EPISODE_STEPS, observation_index
+from rover_soil_env.envs.spec import DEFAULT_MAX_EPISODE_STEPS, REWARD_NAMES, observation_index
 
 BODY_ACCELERATION = observation_index("body_acceleration")
 #: The info keys of a trace, one value per control period from the reset on (plus ``action``).
@@ -84,26 +84,34 @@ def batched(act_batch: Callable[[np.ndarray], np.ndarray]) -> Actor:
 class Outcome:
     """What the episodes of a batch gave, one entry per scenario (arrays of shape (N,)).
 
+    The **impact** is over at the first period end after touchdown at which the wheel has left
+    its first sinkage stage and the centre of mass is no longer falling (its velocity is up or
+    zero): a wheel that bounces off the soil while the body still falls has not ended it.
+
     Attributes:
-        ret: Episode return (undiscounted sum of rewards) [-].
+        ret: Episode return (undiscounted sum of rewards, the shaping term included) [-].
+        task_return: The return without the shaping (progress) term: what the task pays [-].
+        task_cost: The episode's task cost in the reward's exchange rates [-]: minus the sum of
+            its time, energy, body-acceleration and rut terms (no success bonus, no burial
+            penalty, no shaping); positive whenever the time term is.
         success: Pulled out.
         buried: Wheel buried.
         steps: Control periods until the episode ended (``max_steps`` if truncated).
         time: Time of the end [s].
         energy: Actuator energy ``int |u d'| dt`` [J].
         peak_accel: Largest control-period mean body acceleration (absolute) [m/s^2].
-        impact_sinkage: Rut depth when the first sinkage stage ended [m] (the rut at the end
-            if it never ended).
+        impact_sinkage: Rut depth when the impact was over [m] (the rut at the end if it never was).
         final_rut: Rut depth at the end [m].
         clearance_shortfall: Wheel clearance missing at the closest approach [m] (0 on success):
-            ``max(0, z_us + success_clearance)`` at the state after the impact (the first
-            sinkage stage) that comes closest to success, by the sum of both shortfalls;
-            infinite if the impact never ended.
+            ``max(0, z_us + success_clearance)`` at the period end after the impact that comes
+            closest to success, by the sum of both shortfalls; infinite if the impact never ended.
         cm_shortfall: Centre-of-mass height missing there [m] (0 on success):
             ``max(0, z_cm - z_cm_standing)``.
     """
 
     ret: np.ndarray
+    task_return: np.ndarray
+    task_cost: np.ndarray
     success: np.ndarray
     buried: np.ndarray
     steps: np.ndarray
@@ -128,19 +136,28 @@ class Outcome:
         return Outcome(**{k: v[rows] for k, v in self.arrays().items()})
 
 
+#: Reward terms that make the task cost (their sum, negated) and those left out of the task return.
+COST_TERMS = np.array([REWARD_NAMES.index(k) for k in ("time", "energy", "accel", "rut")])
+SHAPING_TERMS = np.array([REWARD_NAMES.index("progress")])
+
+
 class EpisodeMetrics:
-    """Return, peak body acceleration, impact sinkage and closest approach, step by step.
+    """Returns, task cost, peak body acceleration, impact sinkage and closest approach, step by step.
 
     Attributes:
         ret: Sum of rewards so far, shape (N,).
+        task_return: Sum of rewards without the shaping term so far, shape (N,).
+        task_cost: Minus the sum of the :data:`COST_TERMS` so far, shape (N,).
         peak_accel: Largest absolute control-period mean body acceleration so far [m/s^2].
-        impact: Rut depth when the first sinkage stage ended [m]; NaN before that.
+        impact: Rut depth when the impact was over [m]; NaN before that (see :class:`Outcome`).
         clearance_shortfall, cm_shortfall: At the closest approach so far after the impact [m];
-            NaN before the impact ended (see :class:`Outcome`).
+            NaN before the impact was over.
     """
 
     def __init__(self, count: int) -> None:
         self.ret = np.zeros(count)
+        self.task_return = np.zeros(count)
+        self.task_cost = np.zeros(count)
         self.peak_accel = np.zeros(count)
         self.impact = np.full(count, np.nan)
         self._was_sinking = np.zeros(count, dtype=bool)
@@ -151,21 +168,25 @@ class EpisodeMetrics:
     def update(
         self,
         live: np.ndarray,
-        reward: np.ndarray,
+        reward_terms: np.ndarray,
         body_accel: np.ndarray,
         sinking: np.ndarray,
+        cm_velocity: np.ndarray,
         rut_depth: np.ndarray,
         shortfalls: tuple[np.ndarray, np.ndarray],
     ) -> None:
-        """Add one control period of the ``live`` episodes (arrays of shape (N,); ``shortfalls`` the
-        batch's :meth:`~rover_soil_env.envs.batch.RoverBatch.success_shortfalls`)."""
-        self.ret[live] += reward[live]
+        """Add one control period of the ``live`` episodes: arrays of shape (N,), ``reward_terms``
+        (N, N_REWARD_TERMS) in the spec's order, ``cm_velocity`` [m/s] down positive and
+        ``shortfalls`` the batch's :meth:`~rover_soil_env.envs.batch.RoverBatch.success_shortfalls`."""
+        self.ret[live] += reward_terms[live].sum(axis=1)
+        self.task_return[live] += reward_terms[live].sum(axis=1) - reward_terms[live][:, SHAPING_TERMS].sum(axis=1)
+        self.task_cost[live] -= reward_terms[live][:, COST_TERMS].sum(axis=1)
         self.peak_accel[live] = np.maximum(self.peak_accel[live], np.abs(body_accel[live]))
-        first_end = live & self._was_sinking & ~sinking & np.isnan(self.impact)
-        self.impact[first_end] = rut_depth[first_end]
+        over = live & self._was_sinking & ~sinking & (cm_velocity <= 0.0) & np.isnan(self.impact)
+        self.impact[over] = rut_depth[over]
         self._was_sinking |= sinking & live
-        # the approach is measured once the impact is over (the first sinkage stage ended):
-        # at the touchdown itself the wheel is at the surface, which says nothing of an escape
+        # the approach is measured once the impact is over: at the touchdown, or at a bounce while
+        # the body still falls, the wheel is near the surface, which says nothing of an escape
         clear, cm = shortfalls
         closer = live & ~np.isnan(self.impact) & (clear + cm < self._best)
         self._best[closer] = (clear + cm)[closer]
@@ -173,7 +194,7 @@ class EpisodeMetrics:
         self.cm_shortfall[closer] = cm[closer]
 
     def impact_sinkage(self, rut_depth: np.ndarray) -> np.ndarray:
-        """Impact sinkage [m], the current rut depth where the first sinkage has not ended."""
+        """Impact sinkage [m], the current rut depth where the impact is not over."""
         return np.where(np.isnan(self.impact), rut_depth, self.impact)
 
 
@@ -222,6 +243,8 @@ def final_outcome(
     never = np.isnan(clear)  # the impact never ended within the horizon
     return Outcome(
         ret=metrics.ret,
+        task_return=metrics.task_return,
+        task_cost=metrics.task_cost,
         success=success,
         buried=buried,
         steps=ended_at,
@@ -281,9 +304,10 @@ def play(
         sinking = batch.stage_index() == SINKAGE
         metrics.update(
             live,
-            batch.reward(),
+            batch.reward_term_values(),
             obs[:, BODY_ACCELERATION].astype(float),
             sinking,
+            batch.centre_of_mass_velocity(),
             batch.rut_depth(),
             batch.success_shortfalls(),
         )

@@ -22,9 +22,10 @@ default one, and planned anew otherwise).
 Metrics per controller:
 
 * success on all scenarios, and on the oracle-feasible ones (those where the oracle succeeds);
-* the normalised score ``(R - R_passive) / (R_oracle - R_passive)`` per scenario
-  (:mod:`agents.evaluation.scores`; R the episode return, R_passive that of zero force on the same
-  rover), aggregated as mean and interquartile mean with 95 % bootstrap intervals;
+* the scores SWC, SWE and SWT (:mod:`agents.evaluation.scores`): success weighted by the oracle's
+  task cost, energy and time, ``S C* / max(C, C*)`` per oracle-feasible scenario averaged over all
+  of them, in [0, 1], with 95 % stratified-bootstrap intervals (rliable) and paired differences to
+  the reference and to the oracle; the task return (the return without the shaping term);
 * time to pull-out, actuator energy ``int |u d'| dt`` [J], peak body acceleration (the largest
   control-period mean) [m/s^2] and final rut depth [m], as medians over the scenarios that
   every actuated controller of the table and the oracle solve (zero-force rows over those of
@@ -34,7 +35,8 @@ Metrics per controller:
 
 Written to ``--out``: ``results.md``, ``results.csv`` (one row per suspension and controller,
 also the older means over all scenarios), ``per_scenario.csv`` (one row per suspension,
-scenario and controller), ``success_vs_soil.png`` and ``timeseries.png`` per suspension.
+scenario and controller), ``success_vs_soil_<setting>.png``, ``timeseries_<setting>.png`` and
+``performance_profiles_<setting>.png`` (SWC, with oracle labels) per suspension.
 """
 
 from __future__ import annotations
@@ -50,14 +52,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 import rover_soil_env  # noqa: F401  (registers the env)
 from agents.algorithms import ALGOS, is_algo
 from agents.commandline import command_parser, run_command
 from agents.control.controllers import tuned_controller_params
 from agents.control.oracle import OracleSettings
-from agents.control.rollout import batched, open_loop, per_rover, play, rollout
+from agents.control.rollout import batched, open_loop, per_rover, play
 from agents.control.scenarios import scenario_set
 from agents.control.suspensions import SUSPENSIONS, check_suspension
 from agents.evaluation.labels import (
@@ -331,8 +331,8 @@ def start_evaluation(
     (:func:`evaluate_controller`; the same results, as each controller's episodes depend only
     on the controller and the scenarios); :meth:`PendingEvaluation.finish` collects them. With
     ``finish(score=False)`` the scores, feasible-only success and common-set medians are left to
-    :func:`scored` (its bootstrap intervals need ``scipy.stats``, whose import alone takes 1-2 s;
-    :func:`evaluate` computes them in a worker process)."""
+    :func:`scored` (its bootstrap intervals need rliable and ``scipy.stats``, whose imports take
+    seconds; :func:`evaluate` computes them in a worker process)."""
     check_suspension(suspension)
     if controllers is None:
         controllers = [c for c in DEFAULT_CONTROLLERS if not (suspension == "undamped" and c == "passive")]
@@ -345,7 +345,6 @@ def start_evaluation(
     if not 0 <= showcase < len(scen.n):
         raise ValueError(f"--showcase must index a scenario in [0, {len(scen.n) - 1}], got {showcase}")
     result = Evaluation({}, {}, {}, {}, scen, seed, showcase, suspension, env_kwargs)
-    result.passive_returns = rollout(EnvConfig(**env_kwargs), scen, np.zeros((len(scen.n), 1))).ret
     recipe = scenario_recipe(scenarios, seed, env_kwargs, soil)
     name = labels_name or suspension
 

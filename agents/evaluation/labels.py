@@ -64,8 +64,10 @@ from rover_soil_env.envs.spec import ENV_ID
 from rover_soil_env.files import FileFormatError, check_zip, load_json, short
 
 SHIPPED_LABELS = paths.ORACLE_LABELS
-#: Version 2: the recipe is recorded and matched (version 1 matched the values bit for bit).
-LABELS_FORMAT = 2
+#: Version 3: each result has its task cost and task return, and the closest approach is measured
+#: once the impact is over (the centre of mass no longer falling); version 2 recorded and matched
+#: the recipe (version 1 matched the values bit for bit).
+LABELS_FORMAT = 3
 #: Relative tolerance on scenario values (n, k1, k2, drop height) for labels to match a set:
 #: far above the 1-ulp (2.2e-16) differences between CPUs' SIMD paths, far below any change of
 #: the recipe (the sampler's draws differ in the first digits).
@@ -164,7 +166,11 @@ class Labels:
     @property
     def returns(self) -> np.ndarray:
         """The oracle's return per scenario, shape (S,)."""
-        return np.array([r["ret"] for r in self.results])
+        return self.values("ret")
+
+    def values(self, key: str) -> np.ndarray:
+        """The oracle's ``key`` (a numeric :data:`RESULT_KEYS` entry) per scenario, shape (S,)."""
+        return np.array([float(r[key]) for r in self.results])
 
     def mismatch(self, recipe: Recipe, scenarios: Scenarios, env_kwargs: dict[str, Any]) -> str | None:
         """Why these labels are not for ``recipe``, ``scenarios`` and ``env_kwargs``; None when they are.
@@ -293,6 +299,26 @@ def load_labels(folder: Path, name: str, origin: str = "shipped plans") -> Label
 
 #: Largest label file read [bytes]; the shipped ones are under 200 kB (json) and 1 MB (npz).
 LABELS_MAX_BYTES = 32 * 2**20
+#: What every labelled result holds: the flags, then the numbers the scores read (finite, >= 0).
+RESULT_FLAGS = ("success", "buried")
+RESULT_KEYS = ("ret", "task_return", "task_cost", "steps", "time", "energy")
+
+
+def _check_results(results: list[dict[str, Any]], where: str) -> None:
+    for i, r in enumerate(results):
+        for key in RESULT_FLAGS:
+            if not isinstance(r.get(key), bool):
+                raise FileFormatError(
+                    f"labels {where}: result {i}: {key!r} must be true or false, got {short(r.get(key))}"
+                )
+        for key in RESULT_KEYS:
+            value = r.get(key)
+            if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+                raise FileFormatError(
+                    f"labels {where}: result {i}: {key!r} must be a finite number, got {short(value)}"
+                )
+            if key not in ("ret", "task_return") and value < 0:
+                raise FileFormatError(f"labels {where}: result {i}: {key!r} must be >= 0, got {value!r}")
 
 
 def _read_labels(jpath: Path, npath: Path, origin: str) -> Labels:
@@ -312,6 +338,7 @@ def _read_labels(jpath: Path, npath: Path, origin: str) -> Labels:
     if not isinstance(doc.get("results"), list) or not all(isinstance(r, dict) for r in doc["results"]):
         raise FileFormatError(f"labels {str(jpath)!r}: 'results' must be a list of mappings")
     results = [{k: v for k, v in r.items() if k != "index"} for r in doc["results"]]
+    _check_results(results, repr(str(jpath)))
     skip = ("results", "env_kwargs", "format", "recipe", "successes", "count")
     meta = {k: v for k, v in doc.items() if k not in skip}
     if actions.shape[0] != len(results) or scenarios.n.shape[0] != len(results):

@@ -14,8 +14,10 @@ import rover_soil_env  # noqa: F401  (registers the env)
 from agents.control.scenarios import rows as scenario_rows
 from agents.control.suspensions import SUSPENSION_TITLES
 from agents.evaluation.labels import Labels
-from agents.evaluation.results import COMMON_METRICS, ORACLE, REFERENCE, ZERO_FORCE, Evaluation
-from agents.plots import success_vs_soil, timeseries
+from agents.evaluation.results import COMMON_METRICS, ORACLE, REFERENCE, ZERO_FORCE, Evaluation, feasible_terms
+from agents.evaluation.scores import SCORES, TAUS
+from agents.evaluation.scores import performance_profiles as profile_estimates
+from agents.plots import performance_profiles, success_vs_soil, timeseries
 
 
 def _fmt(value: float | None, fmt: str) -> str:
@@ -24,27 +26,31 @@ def _fmt(value: float | None, fmt: str) -> str:
     return f"{1e3 * value:.1f}" if fmt == "mm" else fmt.format(value)
 
 
-def _ci(s: dict[str, float], key: str, percent: bool = False) -> str:
+def _ci(s: dict[str, float], key: str, percent: bool = False, signed: bool = False) -> str:
     if math.isnan(s.get(key, math.nan)):
         return "-"
     if percent:
         return f"{100 * s[key]:+.1f} [{100 * s[key + '_lo']:+.1f}, {100 * s[key + '_hi']:+.1f}]"
-    return f"{s[key]:.2f} [{s[key + '_lo']:.2f}, {s[key + '_hi']:.2f}]"
+    f = "{:+.2f}" if signed else "{:.2f}"
+    return f"{f.format(s[key])} [{f.format(s[key + '_lo'])}, {f.format(s[key + '_hi'])}]"
 
 
 def markdown_table(result: Evaluation) -> str:
     """The main table of one suspension setting (Markdown)."""
     n_feasible = int(result.oracle.success.sum()) if result.oracle is not None else None
     n_common = int(result.common.sum())
-    n_scored = int(np.isfinite(next(iter(result.scores.values()))).sum()) if result.scores else 0
-    feas = f"success on oracle-feasible ({n_feasible})" if n_feasible is not None else "success on oracle-feasible"
+    feas = f" ({n_feasible} feasible)" if n_feasible is not None else ""
     head = [
         "controller",
         "success",
         "vs reference [points, 95 % CI]",
-        feas,
-        f"score mean [95 % CI] ({n_scored} scored)",
-        "score IQM [95 % CI]",
+        f"success on oracle-feasible{feas}",
+        "SWC [95 % CI]",
+        "SWC - reference's",
+        "SWC - oracle's",
+        "SWE [95 % CI]",
+        "SWT [95 % CI]",
+        "task return",
         f"t pull-out [s] ({n_common} common)",
         "energy [J]",
         "peak accel [m/s^2]",
@@ -57,9 +63,13 @@ def markdown_table(result: Evaluation) -> str:
             result.descriptions.get(name, name),
             f"{s['success_rate']:.1%}",
             _ci(s, "success_vs_ref", percent=True) if name != REFERENCE else "(reference)",
-            _fmt(s["success_feasible"], "{:.1%}"),
-            _ci(s, "score_mean"),
-            _ci(s, "score_iqm"),
+            _fmt(s.get("success_feasible", math.nan), "{:.1%}"),
+            _ci(s, "swc"),
+            _ci(s, "swc_vs_ref", signed=True) if name != REFERENCE else "(reference)",
+            _ci(s, "swc_vs_oracle", signed=True) if name != ORACLE else "(oracle)",
+            _ci(s, "swe"),
+            _ci(s, "swt"),
+            _fmt(s["task_return_mean"], "{:.2f}"),
             _fmt(s["time_common_s"], "{:.2f}") + star,
             _fmt(s["energy_common_J"], "{:.1f}"),
             _fmt(s["peak_accel_common_mps2"], "{:.1f}"),
@@ -94,9 +104,11 @@ def report_markdown(results: Sequence[Evaluation]) -> str:
         parts.append(f"{n} scenarios, seed {ev.seed}.\n")
         parts.append(markdown_table(ev))
         notes = [
-            "Score: (R - R_passive) / (R_oracle - R_passive) per scenario, R_passive = zero force on this rover; "
-            "mean and interquartile mean over the scored scenarios (those where the oracle gains at least "
-            "0.5 over zero force; agents/evaluation/scores.py) with 95 % percentile bootstrap intervals.",
+            "SWC, SWE, SWT: success weighted by the oracle's task cost, energy (at least 1 J) and time, "
+            "S C*/max(C, C*) per oracle-feasible scenario (0 on a failure), averaged over all of them "
+            "(agents/evaluation/scores.py); 95 % stratified-bootstrap intervals (rliable); the differences to "
+            f"{REFERENCE} and to the oracle are paired over the scenarios. Task return: the return without the "
+            "shaping term, mean over all scenarios.",
             f"vs reference: success minus that of {REFERENCE} (no actuator, damping 0), paired over the scenarios, "
             "in percentage points with a 95 % bootstrap interval: an interval above 0 beats the paper's rover.",
             f"Time, energy, peak acceleration and final rut: medians over the {int(ev.common.sum())} scenarios that "
@@ -119,16 +131,16 @@ def report_markdown(results: Sequence[Evaluation]) -> str:
 SUMMARY_COLUMNS = (
     "success_rate",
     "success_feasible",
+    "success_feasible_lo",
+    "success_feasible_hi",
     "success_vs_ref",
     "success_vs_ref_lo",
     "success_vs_ref_hi",
-    "score_mean",
-    "score_mean_lo",
-    "score_mean_hi",
-    "score_iqm",
-    "score_iqm_lo",
-    "score_iqm_hi",
-    "scored",
+    "success_feasible_vs_oracle",
+    "success_feasible_vs_oracle_lo",
+    "success_feasible_vs_oracle_hi",
+    *[f"{name}{suffix}" for name in SCORES for suffix in ("", "_lo", "_hi")],
+    *[f"{name}_vs_{other}{suffix}" for other in ("ref", "oracle") for name in SCORES for suffix in ("", "_lo", "_hi")],
     "common_count",
     *[k for k, _ in COMMON_METRICS],
     "both_with_oracle",
@@ -142,6 +154,7 @@ SUMMARY_COLUMNS = (
     "final_rut_m",
     "buried",
     "return_mean",
+    "task_return_mean",
 )
 
 
@@ -159,8 +172,12 @@ PER_SCENARIO_COLUMNS = (
     "oracle_clearance_shortfall_mm",
     "oracle_cm_shortfall_mm",
     "return",
-    "passive_return",
-    "score",
+    "task_return",
+    "task_cost",
+    *SCORES,
+    "oracle_task_cost",
+    "oracle_energy_J",
+    "oracle_time_s",
     "time_s",
     "energy_J",
     "peak_accel_mps2",
@@ -175,12 +192,25 @@ def _shortfall_mm(labels: Labels | None, i: int, key: str) -> float | str:
     return "" if labels is None else 1e3 * float(labels.results[i][key])
 
 
+def _oracle_value(labels: Labels | None, i: int, key: str) -> float | str:
+    return "" if labels is None else float(labels.results[i][key])
+
+
+def _full_terms(ev: Evaluation, label: str) -> dict[str, np.ndarray]:
+    """The score terms of ``label`` on every scenario of ``ev`` (NaN off the feasible ones)."""
+    out = {name: np.full(len(ev.scenarios.n), np.nan) for name in SCORES}
+    if ev.oracle is not None and label in ev.terms:
+        for name in SCORES:
+            out[name][ev.oracle.success] = ev.terms[label][name]
+    return out
+
+
 def per_scenario_rows(ev: Evaluation) -> list[dict[str, Any]]:
     """One row per scenario and controller (the columns of :data:`PER_SCENARIO_COLUMNS`)."""
     rows = []
     feasible = ev.oracle.success if ev.oracle is not None else None
     for label, res in ev.per_scenario.items():
-        scores = ev.scores.get(label)
+        terms = _full_terms(ev, label)
         for i, (sc, r) in enumerate(zip(scenario_rows(ev.scenarios), res)):
             rows.append(
                 {
@@ -197,8 +227,13 @@ def per_scenario_rows(ev: Evaluation) -> list[dict[str, Any]]:
                     "oracle_clearance_shortfall_mm": _shortfall_mm(ev.oracle, i, "clearance_shortfall"),
                     "oracle_cm_shortfall_mm": _shortfall_mm(ev.oracle, i, "cm_shortfall"),
                     "return": r.ret,
-                    "passive_return": float(ev.passive_returns[i]),
-                    "score": "" if scores is None or not np.isfinite(scores[i]) else float(scores[i]),
+                    "task_return": r.task_return,
+                    "task_cost": r.task_cost,
+                    # the score terms of the oracle-feasible scenarios (empty elsewhere)
+                    **{name: "" if not np.isfinite(t[i]) else float(t[i]) for name, t in terms.items()},
+                    "oracle_task_cost": _oracle_value(ev.oracle, i, "task_cost"),
+                    "oracle_energy_J": _oracle_value(ev.oracle, i, "energy"),
+                    "oracle_time_s": _oracle_value(ev.oracle, i, "time"),
                     "time_s": r.time,
                     "energy_J": r.energy,
                     "peak_accel_mps2": r.peak_accel,
@@ -229,9 +264,11 @@ def write_tables(out: Path, results: Sequence[Evaluation]) -> None:
 
 def figure_jobs(out: Path, ev: Evaluation) -> list[tuple[Callable[..., Path], dict[str, Any]]]:
     """The figures of one setting as ``(function of agents.plots, keyword arguments)``: plain data,
-    so a worker process can draw them (``success_vs_soil_<setting>.png``, ``timeseries_<setting>.png``)."""
+    so a worker process can draw them (``success_vs_soil_<setting>.png``, ``timeseries_<setting>.png``
+    and, with oracle labels, ``performance_profiles_<setting>.png``)."""
 
     scen, showcase = scenario_rows(ev.scenarios), ev.showcase
+    terms = ev.terms or feasible_terms(ev)  # the figures may be drawn before the scoring
     title = f"RoverSoilDrop-v0 evaluation ({ev.suspension}), {len(scen)} scenarios, seed {ev.seed}"
     pullout = {name: res[showcase].time if res[showcase].success else None for name, res in ev.per_scenario.items()}
     return [
@@ -244,6 +281,21 @@ def figure_jobs(out: Path, ev: Evaluation) -> list[tuple[Callable[..., Path], di
                 "title": f"Success rate against soil and drop height: {title}",
             },
         ),
+        *(
+            [
+                (
+                    draw_profiles,
+                    {
+                        "terms": {name: t["swc"].tolist() for name, t in terms.items()},
+                        "out": out / f"performance_profiles_{ev.suspension}.png",
+                        "score": "SWC",
+                        "title": f"Performance profiles of SWC on the oracle-feasible scenarios\n{title}",
+                    },
+                )
+            ]
+            if terms
+            else []
+        ),
         (
             timeseries,
             {
@@ -255,6 +307,14 @@ def figure_jobs(out: Path, ev: Evaluation) -> list[tuple[Callable[..., Path], di
             },
         ),
     ]
+
+
+def draw_profiles(terms: dict[str, list[float]], out: Path, score: str, title: str) -> Path:
+    """The performance profiles of ``terms`` (per controller, its term per feasible scenario) with
+    their bootstrap bands (:func:`agents.evaluation.scores.performance_profiles`), drawn to ``out``."""
+    points, bands = profile_estimates({k: np.asarray(v, dtype=float) for k, v in terms.items()})
+    count = len(next(iter(terms.values()))) if terms else 0
+    return performance_profiles(TAUS, points, bands, count, out, score, title)
 
 
 def draw_figures(out: Path, results: Sequence[Evaluation]) -> None:

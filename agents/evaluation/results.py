@@ -14,7 +14,7 @@ from agents.evaluation.labels import (
     Labels,
     ReplayCheck,
 )
-from agents.evaluation.scores import bootstrap_interval, normalized_scores, sample_mean, score_summary
+from agents.evaluation.scores import SCORES, bootstrap_interval, sample_mean, score_terms, summarise_columns
 from rover_soil_env.envs.config import Scenarios
 
 DEFAULT_CONTROLLERS = ("passive-undamped", "passive", "pump", "capacity-pump", "ppo", "sac", "oracle")
@@ -43,6 +43,8 @@ class EpisodeResult:
     final_rut: float
     buried: bool
     ret: float = 0.0
+    task_return: float = 0.0
+    task_cost: float = 0.0
     trace: dict[str, list] | None = field(default=None, repr=False)
 
 
@@ -60,6 +62,8 @@ def episode_results(played: Played, traced: int | None = None) -> list[EpisodeRe
             final_rut=float(o.final_rut[i]),
             buried=bool(o.buried[i]),
             ret=float(o.ret[i]),
+            task_return=float(o.task_return[i]),
+            task_cost=float(o.task_cost[i]),
             trace=played.trace if i == traced else None,
         )
         for i in range(len(o.ret))
@@ -79,6 +83,7 @@ def summarise(results: list[EpisodeResult]) -> dict[str, float]:
         "final_rut_m": float(np.mean([r.final_rut for r in results])),
         "buried": float(np.sum([r.buried for r in results])),
         "return_mean": float(np.mean([r.ret for r in results])),
+        "task_return_mean": float(np.mean([r.task_return for r in results])),
     }
 
 
@@ -106,10 +111,10 @@ class Evaluation:
         showcase: Index of the scenario kept as time series.
         suspension: The setting (:data:`agents.control.suspensions.SUSPENSIONS`).
         env_kwargs: Env arguments of the setting (controllers may override some).
-        passive_returns: Return of zero force per scenario on this setting's rover.
         oracle: The oracle's labels used for the scores (None when not available).
         oracle_replay: How its plans replayed on this machine (None when the oracle was not run).
-        scores: ``{label: normalised score per scenario}`` (NaN: no headroom; empty without oracle).
+        terms: ``{label: {score: per-scenario term}}`` of :data:`agents.evaluation.scores.SCORES`
+            over the oracle-feasible scenarios, in their order (empty without oracle labels).
         common: Scenarios every actuated controller and the oracle solve, shape (S,).
     """
 
@@ -122,16 +127,15 @@ class Evaluation:
     showcase: int
     suspension: str = "damped"
     env_kwargs: dict[str, Any] = field(default_factory=dict)
-    passive_returns: np.ndarray = field(default_factory=lambda: np.zeros(0))
     oracle: Labels | None = None
     oracle_replay: ReplayCheck | None = None
-    scores: dict[str, np.ndarray] = field(default_factory=dict)
+    terms: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
     common: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
 
 
 def scored(result: Evaluation) -> Evaluation:
-    """``result`` with the feasible-only success, normalised scores and common-set medians of
-    every row added (in place; returned, so that a worker process can send it back)."""
+    """``result`` with the scores, the feasible-only success, paired differences and common-set
+    medians of every row added (in place; returned, so that a worker process can send it back)."""
     success = {k: np.array([r.success for r in v]) for k, v in result.per_scenario.items()}
     feasible = result.oracle.success if result.oracle is not None else None
     actuated = [k for k in success if k not in ZERO_FORCE]
@@ -142,24 +146,19 @@ def scored(result: Evaluation) -> Evaluation:
         common &= feasible
     result.common = common
     ref_success = success.get(REFERENCE)
+    if feasible is not None:
+        _score(result, success, feasible)
     for label, res in result.per_scenario.items():
         s = result.summary[label]
         if ref_success is not None:  # paired over scenarios: does this controller beat the reference?
             diff = success[label].astype(float) - ref_success.astype(float)
             s["success_vs_ref"] = float(diff.mean())
             s["success_vs_ref_lo"], s["success_vs_ref_hi"] = bootstrap_interval(diff, sample_mean)
-        s["success_feasible"] = (
-            float(success[label][feasible].mean()) if feasible is not None and feasible.any() else math.nan
-        )
         rows = common & success[label]
         s["common_count"] = float(rows.sum())
         for key, attr in COMMON_METRICS:
             values = np.array([getattr(r, attr) for r in res])[rows]
             s[key] = float(np.median(values)) if values.size else math.nan
-        if result.oracle is not None:
-            sc = normalized_scores(np.array([r.ret for r in res]), result.passive_returns, result.oracle.returns)
-            result.scores[label] = sc
-            s.update(score_summary(sc))
         if result.oracle is not None and ORACLE in result.per_scenario:
             both = success[label] & success[ORACLE]
             mine = np.array([r.energy for r in res])[both]
@@ -171,3 +170,41 @@ def scored(result: Evaluation) -> Evaluation:
             s["energy_vs_oracle"] = float(np.median(mine)) / med_ref if both.any() and med_ref > 0 else math.nan
             s["time_vs_oracle_s"] = float(np.median(t_mine) - np.median(t_ref)) if both.any() else math.nan
     return result
+
+
+def feasible_terms(result: Evaluation) -> dict[str, dict[str, np.ndarray]]:
+    """Per controller, the per-scenario terms of every :data:`~agents.evaluation.scores.SCORES`
+    entry over the oracle-feasible scenarios (empty without oracle labels; numpy only)."""
+    if result.oracle is None:
+        return {}
+    feasible = result.oracle.success
+    keys = {key for key, _ in SCORES.values()}
+    star = {key: result.oracle.values(key)[feasible] for key in keys}
+    out = {}
+    for label, res in result.per_scenario.items():
+        values = {key: np.array([getattr(r, key) for r in res])[feasible] for key in keys}
+        out[label] = score_terms(np.array([r.success for r in res])[feasible], values, star)
+    return out
+
+
+def _score(result: Evaluation, success: dict[str, np.ndarray], feasible: np.ndarray) -> None:
+    """SWC, SWE, SWT and the success on the feasible scenarios, with 95 % intervals and paired
+    differences to the reference and to the oracle (its labels' terms, 1 by definition, when it
+    was not played), into ``result.terms`` and the summaries."""
+    result.terms = feasible_terms(result)
+    columns = {
+        label: {"success_feasible": success[label][feasible].astype(float), **terms}
+        for label, terms in result.terms.items()
+    }
+    ones = np.ones(int(feasible.sum()))
+    oracle = columns.get(ORACLE, {"success_feasible": ones, **{name: ones for name in SCORES}})
+    for label, mine in columns.items():
+        paired = dict(mine)
+        for other, suffix in ((columns.get(REFERENCE), "vs_ref"), (oracle, "vs_oracle")):
+            if other is not None:
+                paired |= {
+                    f"{k}_{suffix}": mine[k] - other[k]
+                    for k in mine
+                    if k != "success_feasible" or suffix == "vs_oracle"
+                }
+        result.summary[label].update(summarise_columns(paired))

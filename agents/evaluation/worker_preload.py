@@ -2,7 +2,7 @@
 
 Importing this module imports what the workers need: torch (on one thread: small MLPs on 200
 observations) and Stable-Baselines3's policies for the trained controllers, ``scipy.stats``
-for the bootstrap intervals of the scores, and matplotlib's pyplot, with one small figure drawn
+and rliable's bootstrap (arch) for the intervals of the scores, and matplotlib's pyplot, with one small figure drawn
 so that the fonts and the mathtext parser are loaded. The forkserver imports it once
 (``multiprocessing.set_forkserver_preload``) and every worker it forks starts with all of it in
 memory: each worker would otherwise pay about 5 s of CPU for it, on a 2-core machine a third of
@@ -22,6 +22,8 @@ import atexit
 import os
 import sys
 
+import rliable.library  # noqa: F401
+import rliable.metrics  # noqa: F401
 import scipy.stats  # noqa: F401
 import torch
 

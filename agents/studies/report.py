@@ -39,6 +39,7 @@ from rover_soil_env.extras import BAD_INPUT
 
 from agents.training.schema import ConfigError
 from agents.evaluation.evaluate import run_evaluation
+from agents.evaluation.scores import interval_estimates, mean_and_iqm
 from agents.control.suspensions import suspension_for
 from agents.files import atomic_write_text
 from rover_soil_env.extras import pyplot
@@ -57,7 +58,6 @@ __all__ = [
     "write_report",
 ]
 
-CONFIDENCE = 0.95
 #: Bootstrap resamples of the per-configuration estimates: arch's bootstrap calls the statistic
 #: once per resample in Python (mean and IQM: about 0.4 ms), so 10,000 take about 4 s per
 #: configuration; the Monte-Carlo error of a 2.5 % / 97.5 % percentile is then a few tenths of
@@ -97,52 +97,6 @@ class Configuration:
     wall_time_s: list[float] = field(default_factory=list)
     cpu_time_s: list[float] = field(default_factory=list)
     curves: tuple[np.ndarray, np.ndarray] | None = None
-
-
-def interval_estimates(
-    scores: Mapping[str, np.ndarray | list[np.ndarray]],
-    func: Callable[..., Any],
-    reps: int = DEFAULT_REPS,
-    seed: int = 0,
-) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
-    """Point estimates and 95 % stratified-bootstrap percentile intervals of ``func`` per key.
-
-    ``scores[key]`` is a ``(runs, tasks)`` matrix (or a list of them, resampled independently,
-    for a statistic of two samples); intervals are ``(2, k)`` arrays (lower, upper) for a
-    statistic of ``k`` values. The resamples are seeded by ``seed``: rliable 1.2's
-    ``StratifiedBootstrap`` draws its indices from numpy's global generator (not from the
-    ``random_state`` it is given), so that is seeded here and restored afterwards.
-    """
-
-    from rliable import library as rly
-
-    saved = np.random.get_state()  # noqa: NPY002 (rliable draws from the legacy global generator)
-    np.random.seed(seed)  # noqa: NPY002
-    try:
-        with warnings.catch_warnings():
-            # arch >= 7 deprecates random_state in favour of a Generator; rliable 1.2 passes a RandomState
-            warnings.filterwarnings("ignore", message="random_state is deprecated", category=FutureWarning)
-            points, intervals = rly.get_interval_estimates(
-                dict(scores),
-                func,
-                method="percentile",
-                reps=reps,
-                confidence_interval_size=CONFIDENCE,
-                random_state=np.random.RandomState(seed),
-            )
-    finally:
-        np.random.set_state(saved)  # noqa: NPY002
-    return (
-        {k: np.atleast_1d(np.asarray(v, dtype=float)) for k, v in points.items()},
-        {k: np.asarray(v, dtype=float).reshape(2, -1) for k, v in intervals.items()},
-    )
-
-
-def mean_and_iqm(scores: np.ndarray) -> np.ndarray:
-    """``[mean, IQM]`` of a ``(runs, tasks)`` score matrix (rliable's aggregates)."""
-    from rliable import metrics
-
-    return np.array([metrics.aggregate_mean(scores), metrics.aggregate_iqm(scores)])
 
 
 def _label(algo: str, swept: Mapping[str, Any]) -> str:

@@ -21,6 +21,8 @@ from ..kernel.layout import (
     J_RKS,
     J_STAGE,
     J_ZONE,
+    M_S,
+    M_US,
     N_FIXED,
     N_FLOAT_STATE,
     N_INT_STATE,
@@ -337,10 +339,19 @@ class RoverBatch:
         """Total reward of the last step per rover, shape (N,)."""
         return self.reward_terms.sum(axis=1)
 
+    def reward_term_values(self) -> np.ndarray:
+        """Reward terms of the last step per rover, shape (N, N_REWARD_TERMS), in the spec's order."""
+        return self.reward_terms.copy()
+
     @property
     def rtol(self) -> float:
         """Relative tolerance of the kernel's Runge-Kutta steps in this batch."""
         return float(self.params[0, RTOL])
+
+    def centre_of_mass_velocity(self) -> np.ndarray:
+        """Velocity of the rover's centre of mass per rover [m/s] (down is +), shape (N,)."""
+        m_s, m_us = self.params[:, M_S], self.params[:, M_US]
+        return (m_s * self.y[:, V_S] + m_us * self.y[:, V_US]) / (m_s + m_us)
 
     def success_shortfalls(self) -> tuple[np.ndarray, np.ndarray]:
         """Wheel clearance and centre-of-mass height missing for success per rover [m], shapes (N,)
