@@ -143,7 +143,7 @@ def table_accuracy(scenarios: int, seed: int = 0) -> str:
     """The env's step settings (RoverBatch kernel tolerances) against solve_ivp."""
     cfg = EnvConfig()
     rng = np.random.default_rng([seed, 0xACC])
-    n, k1, k2, h = sample_scenarios(rng, scenarios, cfg)
+    n, k1, k2, h = sample_scenarios(rng, scenarios, cfg)[:4]
     rover = cfg.rover
     batch = RoverBatch(cfg, 1)
     rtol = batch.rtol

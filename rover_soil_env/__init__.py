@@ -27,16 +27,22 @@ except PackageNotFoundError:  # pragma: no cover - running from a source tree th
 
 
 def register_envs() -> None:
-    """Register ``RoverSoilDrop-v0`` with Gymnasium (no-op when already registered)."""
+    """Register ``RoverSoilDrop-v0`` and ``RoverSoilDropHard-v0`` with Gymnasium (no-op when already registered)."""
     from gymnasium.envs.registration import register, registry
 
-    from .envs.spec import DEFAULT_MAX_EPISODE_STEPS
+    from .envs.spec import DEFAULT_MAX_EPISODE_STEPS, HARD_ENV_ID
 
     if ENV_ID not in registry:
         register(
             id=ENV_ID,
             entry_point="rover_soil_env.envs:RoverSoilDropEnv",
             vector_entry_point="rover_soil_env.envs:RoverSoilDropVectorEnv",
+            max_episode_steps=DEFAULT_MAX_EPISODE_STEPS,
+        )
+    if HARD_ENV_ID not in registry:
+        register(
+            id=HARD_ENV_ID,
+            entry_point="rover_soil_env.envs:RoverSoilDropHardEnv",
             max_episode_steps=DEFAULT_MAX_EPISODE_STEPS,
         )
 

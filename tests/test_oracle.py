@@ -10,7 +10,7 @@ from conftest import SMALL, _replay_in_plain_env
 
 from agents.control.oracle import OracleSettings, plan_scenarios, record_closed_loop, seed_controllers
 from agents.control.rollout import rollout
-from agents.control.scenarios import scenario_set, take
+from agents.control.scenarios import repeat, scenario_set, take
 from agents.control.suspensions import SUSPENSIONS
 from rover_soil_env.envs.config import EnvConfig, Scenarios
 
@@ -32,7 +32,7 @@ def test_oracle_solves_a_known_feasible_scenario_that_passive_and_every_controll
     labels = ["pump", "capacity-pump"]
     factories = [f for label, f in seed_controllers() if label in labels]
     recorded = record_closed_loop(cfg, scen, factories)[:, 0, :]
-    assert not rollout(cfg, Scenarios(*(np.repeat(x, 2) for x in scen)), recorded).success.any()
+    assert not rollout(cfg, repeat(scen, np.array([2])), recorded).success.any()
     (plan,) = plan_scenarios(scen, SUSPENSIONS["damped"], OracleSettings(population=128, rounds=8), workers=1)
     assert plan.outcome["success"], plan.outcome
     # its plan replays to the same episode in the plain env

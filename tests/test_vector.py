@@ -100,7 +100,7 @@ def test_random_actions_on_4096_default_scenarios_never_fail():
 
     cfg = EnvConfig()
     rng = np.random.default_rng(0)
-    n, k1, k2, h = sample_scenarios(rng, 4096, cfg)
+    n, k1, k2, h = sample_scenarios(rng, 4096, cfg)[:4]
     actions = rng.uniform(-1, 1, (150, 4096))
     batch = RoverBatch(cfg, 4096)
     batch.reset(np.arange(4096), n, k1, k2, h)

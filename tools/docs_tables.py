@@ -124,6 +124,15 @@ def evaluation_markdown() -> str:
     return report_markdown([run_evaluation(progress=False, suspension=name) for name in SUSPENSIONS]).strip()
 
 
+@functools.cache
+def hard_evaluation_markdown() -> str:
+    """``results.md`` of ``rover-soil evaluate --env RoverSoilDropHard-v0`` (200 scenarios, seed 2024)."""
+    from agents.evaluation.evaluate import run_evaluation
+    from agents.evaluation.report import report_markdown
+
+    return report_markdown([run_evaluation(progress=False, suspension="hard")]).strip()
+
+
 def _short_name(controller: str) -> str:
     """``pump(push=1, ...)`` -> ``pump``: a classical controller without its tuned parameters."""
     return re.sub(r"\([^()]*=[^()]*\)$", "", controller).strip()
@@ -178,6 +187,7 @@ TABLES: dict[str, Callable[[], str]] = {
     "passive": passive_table,
     "ranges": ranges_markdown,
     "evaluation": evaluation_markdown,
+    "evaluation-hard": hard_evaluation_markdown,
     "headline": headline_markdown,
     "ood": lambda: _ood(),
 }

@@ -404,9 +404,11 @@ def _final_plans(
     return plans
 
 
-def _plan_chunk(args: tuple[dict[str, Any], tuple[np.ndarray, ...], list[int], OracleSettings]) -> list[OraclePlan]:
+def _plan_chunk(
+    args: tuple[dict[str, Any], tuple[np.ndarray | None, ...], list[int], OracleSettings],
+) -> list[OraclePlan]:
     env_kwargs, arrays, indices, settings = args
-    return plan_batch(EnvConfig(**env_kwargs), Scenarios(*arrays), indices, settings)
+    return plan_batch(EnvConfig(**env_kwargs), Scenarios(*arrays), indices, settings)  # type: ignore[arg-type]
 
 
 def plan_scenarios(
@@ -433,7 +435,7 @@ def plan_scenarios(
     jobs = []
     for start in range(0, count, chunk):
         idx = list(range(start, min(count, start + chunk)))
-        arrays = tuple(np.asarray(x, dtype=float)[idx] for x in scenarios)
+        arrays = tuple(None if x is None else np.asarray(x, dtype=float)[idx] for x in scenarios)
         jobs.append((env_kwargs, arrays, idx, settings))
     if workers == 1:
         results = [_plan_chunk(j) for j in jobs]

@@ -22,9 +22,13 @@ import numpy as np
 from rover_soil_env.envs import RoverBatch
 from rover_soil_env.envs.config import EnvConfig, Scenarios
 from rover_soil_env.envs.core import STAGE_NAME_ARRAY
+from rover_soil_env.envs.hard import SensorNoise, variants_from_rows
 from rover_soil_env.envs.spec import DEFAULT_MAX_EPISODE_STEPS, REWARD_NAMES, observation_index
 
 BODY_ACCELERATION = observation_index("body_acceleration")
+LAST_ACTION = observation_index("last_action")
+#: The second word of the noise stream's seed (the evaluation's noise on the hard tier).
+NOISE_STREAM = 0x4015E
 #: The info keys of a trace, one value per control period from the reset on (plus ``action``).
 #: The stage code of the sinkage stage (``RoverBatch.stage_index``).
 SINKAGE = list(STAGE_NAME_ARRAY).index("sinkage")
@@ -258,6 +262,22 @@ def final_outcome(
     )
 
 
+def sensed(cfg: EnvConfig, noise: SensorNoise | None, noise_seed: int) -> Callable[[np.ndarray], np.ndarray]:
+    """What the actor of :func:`play` sees of the batch's observations: float32, with ``noise``
+    (drawn from ``default_rng([noise_seed, NOISE_STREAM])``) on all but the last action."""
+    rng = np.random.default_rng([int(noise_seed), NOISE_STREAM])
+    lo, hi = cfg.obs_bounds()
+
+    def seen(clean: np.ndarray) -> np.ndarray:
+        if noise is None:
+            return clean.astype(np.float32)
+        noisy = noise.apply(clean, rng, lo, hi)
+        noisy[:, LAST_ACTION] = clean[:, LAST_ACTION]
+        return noisy.astype(np.float32)
+
+    return seen
+
+
 def play(
     cfg: EnvConfig,
     scenarios: Scenarios,
@@ -268,6 +288,9 @@ def play(
     trace: int | None = None,
     record: bool = False,
     steps: Callable[[Iterable[int]], Iterable[int]] | None = None,
+    noise: SensorNoise | None = None,
+    noise_seed: int = 0,
+    damping_ratio: float | None = None,
 ) -> Played:
     """One episode per scenario, all in one batch, played by ``actor``.
 
@@ -280,11 +303,18 @@ def play(
         trace: Index of a scenario whose time series to keep.
         record: Keep the actions the actor gave.
         steps: Wraps the step range (a progress bar).
+        noise: Sensor noise on what the actor sees (the hard tier's; the metrics read the true
+            values), drawn from ``default_rng([noise_seed, 0x4015E])``; None: none.
+        damping_ratio: Overrides the damping ratio of every scenario's variant (the passive
+            undamped reference on the hard tier: 0); ignored without variants.
     """
 
     count = len(scenarios.n)
     batch = RoverBatch(cfg, count, num_threads=num_threads)
-    batch.reset(np.arange(count), scenarios.n, scenarios.k1, scenarios.k2, scenarios.drop_height)
+    variants = None if scenarios.variant is None else variants_from_rows(scenarios.variant, cfg.rover, damping_ratio)
+    batch.reset(np.arange(count), scenarios.n, scenarios.k1, scenarios.k2, scenarios.drop_height, variants)
+    seen = sensed(cfg, noise, noise_seed)
+
     done = np.zeros(count, dtype=bool)
     success = np.zeros(count, dtype=bool)
     buried = np.zeros(count, dtype=bool)
@@ -296,7 +326,7 @@ def play(
     obs = batch.obs.astype(np.float32)
     for t in periods:
         live = ~done
-        a = checked_actions(actor(t, obs, live), count, live)
+        a = checked_actions(actor(t, seen(batch.obs) if noise is not None else obs, live), count, live)
         if played is not None:
             played[live, t] = a[live]
         batch.step(np.clip(a, -1.0, 1.0).astype(np.float64), live)

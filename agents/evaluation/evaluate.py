@@ -4,6 +4,7 @@ Usage::
 
     rover-soil evaluate [--controllers passive-undamped passive pump capacity-pump ppo sac oracle
                          ALGO:RUN_DIR] [--suspension damped undamped]
+                        [--env RoverSoilDrop-v0|RoverSoilDropHard-v0]
                         [--scenarios 200] [--seed 2024] [--out DIR]
 
 Every controller runs the same scenario set: soils and drop heights drawn once from the
@@ -13,7 +14,11 @@ Trained policies act deterministically with their VecNormalize statistics frozen
 and ``sac`` alone mean the policies shipped in the package for the suspension evaluated.
 
 Two suspension settings (``--suspension``, default both): ``damped``, damping ratio 0.3 with
-the 200 N actuator, and ``undamped``, damping ratio 0 with the actuator; each table also has
+the 200 N actuator, and ``undamped``, damping ratio 0 with the actuator. ``--env
+RoverSoilDropHard-v0`` evaluates the hard tier's one setting, ``hard``: each scenario also draws
+its rover and actuator (:mod:`rover_soil_env.envs.hard`), the controllers see noisy sensors
+(seeded by the evaluation seed), ``passive-undamped`` is each scenario's rover with damping 0,
+and ``ppo`` and ``sac`` are the damped policies (trained on RoverSoilDrop-v0). Each table also has
 the paper's reference, the passive undamped rover (no actuator), and the ``oracle``
 (:mod:`agents.control.oracle`: an upper bound that knows the soil and plans the episode; its shipped
 per-scenario results, :mod:`agents.evaluation.labels`, are replayed when the scenario set is the
@@ -59,7 +64,7 @@ from agents.control.controllers import tuned_controller_params
 from agents.control.oracle import OracleSettings
 from agents.control.rollout import batched, open_loop, per_rover, play
 from agents.control.scenarios import scenario_set
-from agents.control.suspensions import SUSPENSIONS, check_suspension
+from agents.control.suspensions import SETTINGS, SUSPENSIONS, check_suspension, tier_of
 from agents.evaluation.labels import (
     SHIPPED_LABELS,
     Labels,
@@ -91,10 +96,16 @@ from agents.training.project import load_project_config
 from agents.training.schema import ConfigError
 from agents.training.status import looks_like_run
 from rover_soil_env.envs.config import EnvConfig, Scenarios
+from rover_soil_env.envs.hard import SensorNoise
+from rover_soil_env.envs.spec import ENV_ID, HARD_ENV_ID
 from rover_soil_env.extras import BAD_INPUT
 
 #: Shipped policy folder of each algorithm per suspension.
-SHIPPED_POLICIES = {"damped": {"ppo": "ppo", "sac": "sac"}, "undamped": {"ppo": "ppo-undamped", "sac": "sac-undamped"}}
+SHIPPED_POLICIES = {
+    "damped": {"ppo": "ppo", "sac": "sac"},
+    "undamped": {"ppo": "ppo-undamped", "sac": "sac-undamped"},
+    "hard": {"ppo": "ppo", "sac": "sac"},  # trained on RoverSoilDrop-v0 (damped): a baseline
+}
 
 
 def progress_bar(label: str | None) -> Callable[[Iterable[int]], Iterable[int]] | None:
@@ -239,6 +250,7 @@ def _evaluate_here(
     env_kwargs: dict[str, Any],
     showcase: int,
     progress: str | None,
+    noise_seed: int = 0,
 ) -> tuple[list[EpisodeResult], str]:
     """One controller on every scenario (:func:`agents.control.rollout.play`) and its description."""
     if is_policy(spec):
@@ -255,7 +267,18 @@ def _evaluate_here(
         for c in copies:
             c.reset(cfg)
         actor = per_rover(copies)
-    played = play(cfg, scen, actor, num_threads=None, trace=showcase, steps=progress_bar(progress))
+    hard = scen.variant is not None  # the hard tier: noisy sensors, the controller's damping on every variant
+    played = play(
+        cfg,
+        scen,
+        actor,
+        num_threads=None,
+        trace=showcase,
+        steps=progress_bar(progress),
+        noise=SensorNoise() if hard else None,
+        noise_seed=noise_seed,
+        damping_ratio=ctl.env_overrides.get("damping_ratio") if hard else None,
+    )
     results = episode_results(played, showcase)
     return results, ctl.describe() if ":" not in spec else controller_label(spec)
 
@@ -267,9 +290,10 @@ def evaluate_controller(
     scen: Scenarios,
     env_kwargs: dict[str, Any],
     showcase: int,
+    noise_seed: int = 0,
 ) -> list[EpisodeResult]:
     """:func:`_evaluate_here` without a progress bar, for a worker process."""
-    return _evaluate_here(spec, params, trust_pickle, scen, env_kwargs, showcase, None)[0]
+    return _evaluate_here(spec, params, trust_pickle, scen, env_kwargs, showcase, None, noise_seed)[0]
 
 
 @dataclass
@@ -338,14 +362,15 @@ def start_evaluation(
         controllers = [c for c in DEFAULT_CONTROLLERS if not (suspension == "undamped" and c == "passive")]
     project = load_project_config(project_config)
     ev_cfg = project.get("evaluation", {})
-    env_kwargs = {**ev_cfg.get("env_kwargs", {}), **SUSPENSIONS[suspension], **(env_kwargs or {})}
+    env_kwargs = {**ev_cfg.get("env_kwargs", {}), **SETTINGS[suspension], **(env_kwargs or {})}
+    tier = tier_of(suspension)
     params = tuned_controller_params()
     params.update(project.get("controllers", {}))
-    scen = scenario_set(scenarios, seed, env_kwargs, soil)
+    scen = scenario_set(scenarios, seed, env_kwargs, soil, tier)
     if not 0 <= showcase < len(scen.n):
         raise ValueError(f"--showcase must index a scenario in [0, {len(scen.n) - 1}], got {showcase}")
     result = Evaluation({}, {}, {}, {}, scen, seed, showcase, suspension, env_kwargs)
-    recipe = scenario_recipe(scenarios, seed, env_kwargs, soil)
+    recipe = scenario_recipe(scenarios, seed, env_kwargs, soil, tier)
     name = labels_name or suspension
 
     def oracle(replan: bool = False) -> Labels | None:
@@ -371,7 +396,7 @@ def start_evaluation(
             pending.add(label, results)
             continue
         if executor is not None and is_policy(spec):
-            job = (spec, params, trust_pickle, scen, env_kwargs, showcase)
+            job = (spec, params, trust_pickle, scen, env_kwargs, showcase, seed)
             try:
                 pending.add(label, executor.submit(evaluate_controller, *job), job)
                 result.descriptions[label] = label
@@ -379,7 +404,7 @@ def start_evaluation(
             except BrokenProcessPool:  # a worker died: evaluated here
                 pass
         results, result.descriptions[label] = _evaluate_here(
-            spec, params, trust_pickle, scen, env_kwargs, showcase, label if progress else None
+            spec, params, trust_pickle, scen, env_kwargs, showcase, label if progress else None, seed
         )
         pending.add(label, results)
     return pending
@@ -499,9 +524,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--suspension",
         nargs="+",
-        choices=list(SUSPENSIONS),
-        default=list(SUSPENSIONS),
-        help="damped: damping 0.3 with the actuator; undamped: damping 0 with the actuator",
+        choices=list(SETTINGS),
+        help="damped: damping 0.3 with the actuator; undamped: damping 0 with the actuator (default: both); "
+        f"hard: the {HARD_ENV_ID} set",
+    )
+    p.add_argument(
+        "--env",
+        choices=[ENV_ID, HARD_ENV_ID],
+        default=ENV_ID,
+        help=f"the tier: {ENV_ID} (its two suspensions) or {HARD_ENV_ID} (setting hard)",
     )
     p.add_argument("--scenarios", type=int, help="number of scenarios (default: project config, else 200)")
     p.add_argument("--seed", type=int, help="evaluation seed (default: project config, else 2024)")
@@ -525,6 +556,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         if value is not None and value < (1 if name == "scenarios" else 0):
             parser.error(f"--{name} must be >= {1 if name == 'scenarios' else 0}, got {value}")
     out = Path(args.out) if args.out else default_out()
+    if args.env == HARD_ENV_ID:
+        if args.suspension not in (None, ["hard"]):
+            parser.error(f"--env {HARD_ENV_ID} has the one setting hard, got --suspension {' '.join(args.suspension)}")
+        settings = ["hard"]
+    else:
+        settings = list(dict.fromkeys(args.suspension or list(SUSPENSIONS)))
     try:
         ev_cfg = load_project_config(args.project_config).get("evaluation", {})
         evaluate(
@@ -538,7 +575,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             force=args.force,
             trust_pickle=args.trust_pickle,
             soil=args.soil,
-            suspensions=list(dict.fromkeys(args.suspension)),
+            suspensions=settings,
             figure_workers=min(2, available_workers()),
         )
     except (ConfigError, ValueError) as exc:

@@ -32,6 +32,7 @@ the shipped labels with::
 
     rover-soil oracle --suspension damped --out agents/data/oracle
     rover-soil oracle --suspension undamped --out agents/data/oracle
+    rover-soil oracle --suspension hard --out agents/data/oracle
 """
 
 from __future__ import annotations
@@ -55,11 +56,12 @@ from agents import paths
 from agents.commandline import command_parser, run_command
 from agents.control.oracle import OraclePlan, OracleSettings, plan_scenarios
 from agents.control.scenarios import scenario_set
-from agents.control.suspensions import SUSPENSION_TITLES, SUSPENSIONS, check_suspension
+from agents.control.suspensions import SETTINGS, SUSPENSION_TITLES, check_suspension, tier_of
 from agents.files import atomic_save, atomic_write_text
 from agents.processes import available_workers
 from rover_soil_env import __version__
-from rover_soil_env.envs.config import EnvConfig, Scenarios, resolve_soil
+from rover_soil_env.envs.config import SCENARIO_FIELDS, EnvConfig, Scenarios, resolve_soil
+from rover_soil_env.envs.hard import VARIANT_FIELDS
 from rover_soil_env.envs.spec import ENV_ID
 from rover_soil_env.files import FileFormatError, check_zip, load_json, short
 
@@ -126,13 +128,15 @@ class Recipe:
         return all(math.isclose(self.soil[k], other.soil[k], rel_tol=SCENARIO_RTOL) for k in ("n", "k1", "k2"))
 
 
-def scenario_recipe(count: int, seed: int, env_kwargs: dict[str, Any] | None = None, soil: Any = None) -> Recipe:
+def scenario_recipe(
+    count: int, seed: int, env_kwargs: dict[str, Any] | None = None, soil: Any = None, tier: str = ENV_ID
+) -> Recipe:
     """The :class:`Recipe` of :func:`agents.control.scenarios.scenario_set` with the same arguments."""
     fixed = None
     if soil is not None:
         s = resolve_soil(soil, EnvConfig(**(env_kwargs or {})).rover.width)
         fixed = {"n": float(s.n), "k1": float(s.k1), "k2": float(s.k2)}
-    return Recipe(ENV_ID, int(seed), int(count), fixed)
+    return Recipe(tier, int(seed), int(count), fixed)
 
 
 @dataclass
@@ -182,13 +186,18 @@ class Labels:
             return f"recipe {self.recipe} is not {recipe}"
         if EnvConfig(**env_kwargs) != EnvConfig(**self.env_kwargs):
             return f"env arguments {self.env_kwargs} are not {env_kwargs}"
+        if (scenarios.variant is None) != (self.scenarios.variant is None):
+            return "one set has rover variants (the hard tier), the other not"
         for name, a, b in zip(Scenarios._fields, scenarios, self.scenarios):
+            if a is None:
+                continue
             a, b = np.asarray(a, float), np.asarray(b, float)
             if a.shape != b.shape:
                 return f"{name}: {b.shape[0]} labelled scenarios, {a.shape[0]} asked"
             if not np.allclose(a, b, rtol=SCENARIO_RTOL, atol=0.0):
-                worst = int(np.argmax(np.abs(a - b) / np.maximum(np.abs(b), np.finfo(float).tiny)))
-                return f"{name} of scenario {worst}: {a[worst]!r} against the labelled {b[worst]!r}"
+                rel = np.abs(a - b) / np.maximum(np.abs(b), np.finfo(float).tiny)
+                worst = np.unravel_index(int(np.argmax(np.where(np.isnan(rel), 0.0, rel))), rel.shape)
+                return f"{name} of scenario {int(worst[0])}: {a[worst]!r} against the labelled {b[worst]!r}"
         return None
 
     def matches(self, recipe: Recipe, scenarios: Scenarios, env_kwargs: dict[str, Any]) -> bool:
@@ -277,7 +286,7 @@ def save_labels(labels: Labels, out: Path, name: str) -> tuple[Path, Path]:
         "results": [{"index": i, **r} for i, r in enumerate(labels.results)],
     }
     jpath, npath = out / f"{name}.json", out / f"{name}.npz"
-    arrays: dict[str, Any] = {f: np.asarray(x) for f, x in zip(Scenarios._fields, labels.scenarios)}
+    arrays: dict[str, Any] = {f: np.asarray(x) for f, x in zip(Scenarios._fields, labels.scenarios) if x is not None}
     arrays["actions"] = labels.actions.astype(np.float32)
     atomic_save(npath, lambda tmp: np.savez_compressed(tmp, **arrays))
     atomic_write_text(jpath, json.dumps(doc, indent=1, allow_nan=True) + "\n")  # last: it makes the set visible
@@ -328,12 +337,20 @@ def _read_labels(jpath: Path, npath: Path, origin: str) -> Labels:
         raise FileFormatError(f"labels {str(jpath)!r}: format {short(got)}, this version reads {LABELS_FORMAT}")
     recipe = Recipe.from_json(doc.get("recipe"), str(jpath))
     entries = check_zip(npath, "labels", max_bytes=LABELS_MAX_BYTES, max_entry_bytes=LABELS_MAX_BYTES)
-    needed = [f"{f}.npy" for f in (*Scenarios._fields, "actions")]
+    needed = [f"{f}.npy" for f in (*SCENARIO_FIELDS, "actions")]
     missing = [e[:-4] for e in needed if e not in entries]
     if missing:
         raise FileFormatError(f"labels {str(npath)!r}: missing array(s) {missing}")
     with np.load(npath, allow_pickle=False) as data:
-        scenarios = Scenarios(*(data[f].astype(float) for f in Scenarios._fields))
+        scenarios = Scenarios(*(data[f].astype(float) for f in SCENARIO_FIELDS))
+        if "variant.npy" in entries:
+            variant = data["variant"].astype(float)
+            if variant.shape != (scenarios.n.shape[0], len(VARIANT_FIELDS)) or not np.all(np.isfinite(variant[:, :-1])):
+                raise FileFormatError(
+                    f"labels {str(npath)!r}: 'variant' must be finite of shape ({scenarios.n.shape[0]}, "
+                    f"{len(VARIANT_FIELDS)}), got {variant.shape}"
+                )
+            scenarios = scenarios._replace(variant=variant)
         actions = data["actions"].astype(np.float32)
     if not isinstance(doc.get("results"), list) or not all(isinstance(r, dict) for r in doc["results"]):
         raise FileFormatError(f"labels {str(jpath)!r}: 'results' must be a list of mappings")
@@ -413,7 +430,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = command_parser(
         "oracle", "Plan the oracle (an upper bound that knows the soil) on an evaluation set and write its labels."
     )
-    p.add_argument("--suspension", default="damped", choices=list(SUSPENSIONS), help="damped: damping 0.3; undamped: 0")
+    p.add_argument(
+        "--suspension",
+        default="damped",
+        choices=list(SETTINGS),
+        help="damped: damping 0.3; undamped: 0; hard: the RoverSoilDropHard-v0 set",
+    )
     p.add_argument("--scenarios", type=int, default=200, help="size of the evaluation set")
     p.add_argument("--seed", type=int, default=2024, help="evaluation seed (the set of rover-soil evaluate)")
     p.add_argument("--workers", type=int, help="processes (default: every core)")
@@ -446,9 +468,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
     except ValueError as exc:
         parser.error(str(exc))
-    env_kwargs = SUSPENSIONS[args.suspension]
-    scen = scenario_set(args.scenarios, args.seed, env_kwargs)
-    recipe = scenario_recipe(args.scenarios, args.seed, env_kwargs)
+    env_kwargs = SETTINGS[args.suspension]
+    tier = tier_of(args.suspension)
+    scen = scenario_set(args.scenarios, args.seed, env_kwargs, tier=tier)
+    recipe = scenario_recipe(args.scenarios, args.seed, env_kwargs, tier=tier)
     command = "rover-soil oracle " + " ".join(sys.argv[1:] if argv is None else argv)
     meta = {"suspension": args.suspension, "scenario_count": args.scenarios, "scenario_seed": args.seed}
     meta["command"] = command.strip()

@@ -12,7 +12,7 @@ import numpy as np
 
 import rover_soil_env  # noqa: F401  (registers the env)
 from agents.control.scenarios import rows as scenario_rows
-from agents.control.suspensions import SUSPENSION_TITLES
+from agents.control.suspensions import SUSPENSION_TITLES, tier_of
 from agents.evaluation.labels import Labels
 from agents.evaluation.results import COMMON_METRICS, ORACLE, REFERENCE, ZERO_FORCE, Evaluation, feasible_terms
 from agents.evaluation.scores import SCORES, TAUS
@@ -269,7 +269,7 @@ def figure_jobs(out: Path, ev: Evaluation) -> list[tuple[Callable[..., Path], di
 
     scen, showcase = scenario_rows(ev.scenarios), ev.showcase
     terms = ev.terms or feasible_terms(ev)  # the figures may be drawn before the scoring
-    title = f"RoverSoilDrop-v0 evaluation ({ev.suspension}), {len(scen)} scenarios, seed {ev.seed}"
+    title = f"{tier_of(ev.suspension)} evaluation ({ev.suspension}), {len(scen)} scenarios, seed {ev.seed}"
     pullout = {name: res[showcase].time if res[showcase].success else None for name, res in ev.per_scenario.items()}
     return [
         (

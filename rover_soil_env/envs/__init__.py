@@ -3,7 +3,8 @@
 Modules: :mod:`.spec` (observation and reward tables), :mod:`.config` (:class:`EnvConfig`,
 the scenario sampler), :mod:`.core` (the compiled step and its layouts), :mod:`.batch`
 (:class:`RoverBatch`, the batched episode core),
-:mod:`.rover_soil_drop` (the single env), :mod:`.vector` (the native vector env) and
+:mod:`.rover_soil_drop` (the single env), :mod:`.vector` (the native vector env),
+:mod:`.hard` and :mod:`.rover_soil_drop_hard` (the hard tier, ``RoverSoilDropHard-v0``) and
 :mod:`.rendering`. The names below load lazily, so that :mod:`.spec` and :mod:`.config` can be
 used without importing Gymnasium.
 """
@@ -22,6 +23,11 @@ _LAZY = {
     "Scenarios": ".config",
     "sample_scenarios": ".config",
     "ENV_ID": ".spec",
+    "HARD_ENV_ID": ".spec",
+    "RoverSoilDropHardEnv": ".rover_soil_drop_hard",
+    "HardRanges": ".hard",
+    "RoverVariant": ".hard",
+    "SensorNoise": ".hard",
 }
 
 __all__ = sorted(_LAZY)

@@ -4,12 +4,13 @@ compiled step of :mod:`.core`; the episode core under both envs."""
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
 from .. import kernel as kn
-from ..dynamics import SimulationError, failure_message
+from ..dynamics import RoverParameters, SimulationError, failure_message
 from ..kernel.layout import (
     F_ABSWORK,
     F_T,
@@ -41,12 +42,15 @@ from .core import (
     ENV_ATOL_VELOCITY,
     ENV_RTOL,
     EPISODE_DROP_HEIGHT,
+    EPISODE_DSTATIC,
     EPISODE_FIELDS,
+    EPISODE_FMAX,
     EPISODE_LAST_ACTION,
     EPISODE_SOIL_FORCE,
     EPISODE_SOIL_LOG10_K1,
     EPISODE_SOIL_LOG10_K2,
     EPISODE_SOIL_N,
+    EPISODE_ZC_STAR,
     INFO_FIELDS,
     OUT_BURIED,
     OUT_CLIPPED,
@@ -60,13 +64,16 @@ from .core import (
     check_num_threads,
     env_params,
     observe_rows,
+    rover_constants,
     shortfall_rows,
     step_batch,
     step_batch_parallel,
     step_first,
 )
+from .hard import Actuator, RoverVariant
 from .spec import (
     N_REWARD_TERMS,
+    OBS_LAST_ACTION,
     REWARD_NAMES,
 )
 
@@ -115,30 +122,71 @@ class RoverBatch:
         self.outputs = np.zeros((num, len(OUTPUT_FIELDS)), dtype=np.int64)
         self.soil = np.zeros((num, 3))
         self.drop_height = np.zeros(num)
-        fixed = cfg.rover.kernel_params(rtol=ENV_RTOL, atol_position=ENV_ATOL_POSITION, atol_velocity=ENV_ATOL_VELOCITY)
-        self.params[:, :N_FIXED] = fixed
+        self.params[:, :N_FIXED] = self._kernel_params(cfg.rover)
         # the single env's path (step_first): its action, its gathered info and its row mask
         self._first_action = np.zeros(1)
         self._first_info = np.zeros(len(INFO_FIELDS))
         self._first_row = np.zeros(num, dtype=np.bool_)
         self._first_row[:1] = True
         self._reward_keys = tuple(f"reward_{key}" for key in REWARD_NAMES)
+        #: The actuators of a batch reset with variants (None: ideal, as in RoverSoilDrop-v0).
+        self.actuator: Actuator | None = None
 
-    def reset(self, idx: np.ndarray, n: np.ndarray, k1: np.ndarray, k2: np.ndarray, h: np.ndarray) -> None:
-        """Start rovers ``idx`` from rest at drop heights ``h`` [m] over soils (n, k1 [Pa], k2 [N/m^3])."""
+    def reset(
+        self,
+        idx: np.ndarray,
+        n: np.ndarray,
+        k1: np.ndarray,
+        k2: np.ndarray,
+        h: np.ndarray,
+        variants: Sequence[RoverVariant] | None = None,
+    ) -> None:
+        """Start rovers ``idx`` from rest at drop heights ``h`` [m] over soils (n, k1 [Pa], k2 [N/m^3]).
+
+        ``variants`` (one per entry of ``idx``, the hard tier's domain randomisation) gives each its
+        own rover, with the wheel (radius and width) of the configuration's, and its own actuator
+        (lag, delay, energy budget: :class:`~rover_soil_env.envs.hard.Actuator`, applied by
+        :meth:`step`); None: the configuration's rover and an ideal actuator (``RoverSoilDrop-v0``).
+        """
         cfg, r = self.cfg, self.cfg.rover
+        idx = np.asarray(idx, dtype=np.int64).reshape(-1)
+        rovers = None if variants is None else [v.rover for v in variants]
+        each = [r] * idx.size if rovers is None else rovers
+        if len(each) != idx.size:
+            raise ValueError(f"rovers must give one rover per reset index, got {len(each)} for {idx.size}")
+        for j, rover in enumerate(each):
+            if rover.radius != r.radius or rover.width != r.width:
+                raise ValueError(
+                    f"rovers[{j}]: the wheel (radius {rover.radius!r} m, width {rover.width!r} m) must be the "
+                    f"configuration's (radius {r.radius!r} m, width {r.width!r} m)"
+                )
+        if rovers is None:
+            self.params[idx, :N_FIXED] = self._kernel_params(r)
+        else:
+            self.params[idx, :N_FIXED] = np.array([self._kernel_params(rover) for rover in each]).reshape(-1, N_FIXED)
+        constants = np.array([rover_constants(rover) for rover in ([r] if rovers is None else each)])
+        d = constants[:, 1]  # the static compression of each (or of the one) rover
+        stroke_min = np.array([rover.stroke_min for rover in ([r] if rovers is None else each)])
+        stroke_max = np.array([rover.stroke_max for rover in ([r] if rovers is None else each)])
         p, coef = law_coefficients(cfg.law, n, k1 + k2 * r.width, r.radius, r.width)
         self.params[idx, P_EXP] = p
         self.params[idx, N_FIXED:] = coef
-        d = r.static_compression
         self.y[idx] = np.stack([-h + d, -h, np.zeros_like(h), np.zeros_like(h)], axis=1)
         self.float_state[idx] = 0.0
         self.int_state[idx] = 0
         self.int_state[idx, J_STAGE] = np.where(h > 0.0, kn.AIR, kn.SINKAGE)
-        self.int_state[idx, J_ZONE] = 1 if d > r.stroke_max else (-1 if d < r.stroke_min else 0)
+        self.int_state[idx, J_ZONE] = np.where(d > stroke_max, 1, np.where(d < stroke_min, -1, 0))
         # on the surface at rest: v = 0 starts on its boundary
         self.int_state[idx, J_BND] = np.where(h > 0.0, 0, kn.BND_STAGE)
         self.episode[idx] = 0.0
+        self.episode[idx, EPISODE_FMAX] = constants[:, 0]
+        self.episode[idx, EPISODE_DSTATIC] = d
+        self.episode[idx, EPISODE_ZC_STAR] = constants[:, 2]
+        if variants is not None and self.actuator is None:
+            self.actuator = Actuator(self.num, cfg.control_period)
+        if self.actuator is not None:
+            ideal = RoverVariant(r, cfg.damping_ratio)
+            self.actuator.reset(idx, list(variants) if variants is not None else [ideal] * idx.size)
         self.episode[idx, EPISODE_SOIL_N] = n
         self.episode[idx, EPISODE_SOIL_LOG10_K1] = np.log10(np.maximum(k1, 1.0))
         self.episode[idx, EPISODE_SOIL_LOG10_K2] = np.log10(np.maximum(k2, 1.0))
@@ -163,8 +211,20 @@ class RoverBatch:
         rows[idx] = True
         self._check_finite(rows)
 
+    @staticmethod
+    def _kernel_params(rover: RoverParameters) -> np.ndarray:
+        return rover.kernel_params(rtol=ENV_RTOL, atol_position=ENV_ATOL_POSITION, atol_velocity=ENV_ATOL_VELOCITY)
+
     def step(self, actions: np.ndarray, active: np.ndarray) -> None:
-        """Advance the active rovers by one control period with normalised actions in [-1, 1], shape (N,)."""
+        """Advance the active rovers by one control period with normalised actions in [-1, 1], shape (N,).
+
+        With variants (:meth:`reset`), the actions are the commands: the actuators delay, lag and
+        cut them (:meth:`~rover_soil_env.envs.hard.Actuator.applied`), and the observed last
+        action stays the command.
+        """
+        commanded = actions
+        if self.actuator is not None:
+            actions = self.actuator.applied(commanded, active, self.float_state[:, F_ABSWORK])
         args = (
             self.y,
             self.float_state,
@@ -194,6 +254,10 @@ class RoverBatch:
                 numba.set_num_threads(previous)
         else:
             step_batch(*args)
+        if self.actuator is not None:
+            rows = np.asarray(active, dtype=bool)
+            self.episode[rows, EPISODE_LAST_ACTION] = commanded[rows]
+            self.obs[rows, OBS_LAST_ACTION] = commanded[rows]
         self._check_finite(active)
         status = self.outputs[:, OUT_STATUS]
         bad = (status != kn.OK) & (status != kn.BURIED) & active
@@ -203,7 +267,10 @@ class RoverBatch:
     def step_first(self, action: float) -> bool:
         """:meth:`step` of rover 0 alone with a normalised action in [-1, 1] (the single env's
         path: one compiled call that also gathers :meth:`info_first`'s values and checks them);
-        returns whether its episode terminated. The same results, bit for bit, as :meth:`step`."""
+        returns whether its episode terminated. The same results, bit for bit, as :meth:`step`
+        (for an ideal actuator: a batch reset with variants is stepped by :meth:`step`)."""
+        if self.actuator is not None:
+            raise RuntimeError("step_first is the ideal actuator's path; step a batch with variants with step()")
         self._first_action[0] = action
         finite = step_first(
             self.y,
@@ -339,6 +406,10 @@ class RoverBatch:
         """Total reward of the last step per rover, shape (N,)."""
         return self.reward_terms.sum(axis=1)
 
+    def actuator_work(self) -> np.ndarray:
+        """Actuator energy ``int |u d'| dt`` of every rover since its reset [J], shape (N,)."""
+        return self.float_state[:, F_ABSWORK].copy()
+
     def reward_term_values(self) -> np.ndarray:
         """Reward terms of the last step per rover, shape (N, N_REWARD_TERMS), in the spec's order."""
         return self.reward_terms.copy()
@@ -357,7 +428,7 @@ class RoverBatch:
         """Wheel clearance and centre-of-mass height missing for success per rover [m], shapes (N,)
         (the two terms of the progress potential, :func:`success_shortfalls`; 0 and 0 at the goal)."""
         out = np.zeros((self.num, 2))
-        shortfall_rows(self.y, self.params, self.ep, out)
+        shortfall_rows(self.y, self.params, self.episode, self.ep, out)
         return out[:, 0], out[:, 1]
 
     def info_arrays(self) -> dict[str, np.ndarray]:

@@ -216,12 +216,19 @@ def check_options(options: dict[str, Any] | None, cfg: EnvConfig) -> tuple[SoilP
 
 
 class Scenarios(NamedTuple):
-    """Drawn scenarios, arrays of shape (k,)."""
+    """Drawn scenarios, arrays of shape (k,); ``variant``: the hard tier's rover and actuator per
+    scenario, shape (k, len(VARIANT_FIELDS)) (:func:`rover_soil_env.envs.hard.variant_rows`), or
+    None (the configuration's rover and an ideal actuator)."""
 
     n: np.ndarray  #: sinkage exponent [-]
     k1: np.ndarray  #: cohesive modulus [Pa]
     k2: np.ndarray  #: frictional modulus [N/m^3]
     drop_height: np.ndarray  #: drop height [m]
+    variant: np.ndarray | None = None
+
+
+#: The fields of a scenario of ``RoverSoilDrop-v0`` (without a variant).
+SCENARIO_FIELDS: tuple[str, ...] = ("n", "k1", "k2", "drop_height")
 
 
 def sample_scenarios(
@@ -256,10 +263,12 @@ def check_scenarios(value: Any, count: int, cfg: EnvConfig) -> Scenarios:
     """Validated per-env scenarios (``n``, ``k1`` [Pa], ``k2`` [N/m^3], ``drop_height`` [m]), each shape (count,)."""
     if isinstance(value, Scenarios):
         value = value._asdict()
-    if not isinstance(value, dict) or set(value) != set(Scenarios._fields):
-        raise ValueError(f"options['scenarios'] must hold exactly the arrays {list(Scenarios._fields)}")
+    if isinstance(value, dict) and value.get("variant", 0) is None:
+        value = {k: v for k, v in value.items() if k != "variant"}
+    if not isinstance(value, dict) or set(value) != set(SCENARIO_FIELDS):
+        raise ValueError(f"options['scenarios'] must hold exactly the arrays {list(SCENARIO_FIELDS)}")
     arrays = {}
-    for key in Scenarios._fields:
+    for key in SCENARIO_FIELDS:
         arr = np.asarray(value[key])
         if arr.dtype.kind not in "iuf" or arr.shape != (count,):
             raise ValueError(f"options['scenarios'][{key!r}] must be {count} real numbers, got {arr.dtype} {arr.shape}")

@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import kernel as kn
+from ..dynamics import RoverParameters
 from ..kernel.layout import (
     F_ABSWORK,
     F_T,
@@ -90,7 +91,6 @@ PARALLEL_SCHEDULE = 1
 # --- env parameter vector ep (shared by the batch) -------------------------------------------
 EP_FIELDS: tuple[str, ...] = (
     "control_period",  # [s]
-    "force_limit",  # [N]
     "success_clearance",  # [m]
     "reward_success",
     "reward_time",
@@ -102,11 +102,8 @@ EP_FIELDS: tuple[str, ...] = (
     "progress_scale",  # [m]
     "shaping_gamma",  # discount of the potential-based progress term [-]
     "privileged",  # 1.0 if the soil is observed
-    "static_compression",  # [m]
-    "cm_standing",  # [m], centre-of-mass height standing on the surface (down +)
 )
 EP_DT = EP_FIELDS.index("control_period")
-EP_FMAX = EP_FIELDS.index("force_limit")
 EP_CLEAR = EP_FIELDS.index("success_clearance")
 EP_W_SUCCESS = EP_FIELDS.index("reward_success")
 EP_W_TIME = EP_FIELDS.index("reward_time")
@@ -118,8 +115,6 @@ EP_W_BURIED = EP_FIELDS.index("reward_buried")
 EP_PROG_SCALE = EP_FIELDS.index("progress_scale")
 EP_GAMMA = EP_FIELDS.index("shaping_gamma")
 EP_PRIV = EP_FIELDS.index("privileged")
-EP_DSTATIC = EP_FIELDS.index("static_compression")
-EP_ZC_STAR = EP_FIELDS.index("cm_standing")
 
 # --- per-rover episode values ------------------------------------------------------------------
 EPISODE_FIELDS: tuple[str, ...] = (
@@ -131,6 +126,11 @@ EPISODE_FIELDS: tuple[str, ...] = (
     "soil_log10_k1",  # [log10 Pa]
     "soil_log10_k2",  # [log10 N/m^3]
     "drop_height",  # [m]
+    # the rover's own constants (one rover for the whole batch in RoverSoilDrop-v0, one per
+    # episode in the hard tier's domain randomisation)
+    "force_limit",  # [N]
+    "static_compression",  # [m]
+    "cm_standing",  # [m], centre-of-mass height standing on the surface (down +)
 )
 EPISODE_POTENTIAL = EPISODE_FIELDS.index("potential")
 EPISODE_LAST_ACTION = EPISODE_FIELDS.index("last_action")
@@ -140,6 +140,9 @@ EPISODE_SOIL_N = EPISODE_FIELDS.index("soil_n")
 EPISODE_SOIL_LOG10_K1 = EPISODE_FIELDS.index("soil_log10_k1")
 EPISODE_SOIL_LOG10_K2 = EPISODE_FIELDS.index("soil_log10_k2")
 EPISODE_DROP_HEIGHT = EPISODE_FIELDS.index("drop_height")
+EPISODE_FMAX = EPISODE_FIELDS.index("force_limit")
+EPISODE_DSTATIC = EPISODE_FIELDS.index("static_compression")
+EPISODE_ZC_STAR = EPISODE_FIELDS.index("cm_standing")
 
 # --- per-rover step outputs (integers) ------------------------------------------------------------
 OUTPUT_FIELDS: tuple[str, ...] = ("success", "buried", "obs_clipped", "status")
@@ -156,10 +159,8 @@ STAGE_NAME_ARRAY.flags.writeable = False
 
 def env_params(cfg: EnvConfig) -> np.ndarray:
     """The env parameter vector ``ep`` of ``cfg``, shape (len(EP_FIELDS),)."""
-    r = cfg.rover
     ep = np.zeros(len(EP_FIELDS))
     ep[EP_DT] = cfg.control_period
-    ep[EP_FMAX] = cfg.force_limit
     ep[EP_CLEAR] = cfg.success_clearance
     ep[EP_W_SUCCESS] = cfg.reward_success
     ep[EP_W_TIME] = cfg.reward_time
@@ -171,9 +172,13 @@ def env_params(cfg: EnvConfig) -> np.ndarray:
     ep[EP_PROG_SCALE] = cfg.progress_scale
     ep[EP_GAMMA] = cfg.shaping_gamma
     ep[EP_PRIV] = 1.0 if cfg.privileged else 0.0
-    ep[EP_DSTATIC] = r.static_compression
-    ep[EP_ZC_STAR] = r.m_s * r.static_compression / r.total_mass
     return ep
+
+
+def rover_constants(rover: RoverParameters) -> tuple[float, float, float]:
+    """The per-rover episode values of ``rover``: force limit [N], static compression [m] and
+    centre-of-mass height standing on the surface [m] (``EPISODE_FMAX``, ``_DSTATIC``, ``_ZC_STAR``)."""
+    return rover.force_limit, rover.static_compression, rover.m_s * rover.static_compression / rover.total_mass
 
 
 # --------------------------------------------------------------------------------------
@@ -182,33 +187,33 @@ def env_params(cfg: EnvConfig) -> np.ndarray:
 
 
 @kn.jit_inline
-def success_shortfalls(y, ep, prm):
+def success_shortfalls(y, episode, ep, prm):
     """How far the rover is from success [m]: ``(max(0, z_us + clearance), max(0, z_cm - z_cm_standing))``,
     the wheel clearance and the centre-of-mass height still missing (both 0 at the goal; down is +)."""
     mt = prm[M_S] + prm[M_US]
     zc = (prm[M_S] * y[Z_S] + prm[M_US] * y[Z_US]) / mt
-    return max(0.0, y[Z_US] + ep[EP_CLEAR]), max(0.0, zc - ep[EP_ZC_STAR])
+    return max(0.0, y[Z_US] + ep[EP_CLEAR]), max(0.0, zc - episode[EPISODE_ZC_STAR])
 
 
 @kn.jit_inline
-def potential(y, ep, prm):
+def potential(y, episode, ep, prm):
     """Progress potential ``Phi = -(max(0, z_us + clearance) + max(0, z_cm - z_cm_standing)) / scale``:
     the two :func:`success_shortfalls`, summed and scaled."""
-    clearance, cm = success_shortfalls(y, ep, prm)
+    clearance, cm = success_shortfalls(y, episode, ep, prm)
     return -(clearance + cm) / ep[EP_PROG_SCALE]
 
 
 @kn.jit
-def shortfall_rows(Y, PRM, ep, OUT):
+def shortfall_rows(Y, PRM, EPISODE, ep, OUT):
     """:func:`success_shortfalls` of every rover into ``OUT`` (N, 2) [m]."""
     for i in range(Y.shape[0]):
-        OUT[i, 0], OUT[i, 1] = success_shortfalls(Y[i], ep, PRM[i])
+        OUT[i, 0], OUT[i, 1] = success_shortfalls(Y[i], EPISODE[i], ep, PRM[i])
 
 
 @kn.jit_inline
 def observe(y, int_state, episode, ep, lo, hi, obs):
     """Fill ``obs`` (the spec's order) and clip it to [lo, hi]; returns True when a value was clipped."""
-    obs[OBS_STROKE] = y[Z_S] - y[Z_US] - ep[EP_DSTATIC]
+    obs[OBS_STROKE] = y[Z_S] - y[Z_US] - episode[EPISODE_DSTATIC]
     obs[OBS_STROKE_RATE] = y[V_S] - y[V_US]
     obs[OBS_BODY_VELOCITY] = y[V_S]
     obs[OBS_BODY_ACCELERATION] = episode[EPISODE_BODY_ACCELERATION]
@@ -248,7 +253,7 @@ def transition(y, float_state, int_state, u, dt, prm, K, V):
 
 
 @kn.jit_inline
-def terminal(y, int_state, status, ep, prm):
+def terminal(y, int_state, status, episode, ep, prm):
     """``(success, buried)`` after a period: buried when the wheel reached its radius; success when
     the wheel has landed, is in the air again, clears the surface by ``success_clearance`` and the
     centre of mass is back at its standing height."""
@@ -260,7 +265,7 @@ def terminal(y, int_state, status, ep, prm):
         and (int_state[J_FLAGS] & FLAG_LANDED) != 0
         and int_state[J_STAGE] == kn.AIR
         and y[Z_US] <= -ep[EP_CLEAR]
-        and zc <= ep[EP_ZC_STAR]
+        and zc <= episode[EPISODE_ZC_STAR]
     )
     return success, buried
 
@@ -273,7 +278,7 @@ def reward(y, float_state, episode, ep, prm, success, buried, acc, work_before, 
     dt = ep[EP_DT]
     # Phi = 0 at termination makes the shaping exactly potential-based (Ng et al. 1999):
     # the discounted return changes by -Phi(s_0) only, so the optimal policy does not change.
-    phi = 0.0 if success or buried else potential(y, ep, prm)
+    phi = 0.0 if success or buried else potential(y, episode, ep, prm)
     g = prm[GRAV]
     rew[REW_SUCCESS] = ep[EP_W_SUCCESS] if success else 0.0
     rew[REW_TIME] = -ep[EP_W_TIME] * dt
@@ -295,7 +300,7 @@ def step_rover(i, Y, FLOAT_STATE, INT_STATE, PRM, EPISODE, ep, actions, lo, hi, 
     dt = ep[EP_DT]
     prm, y, float_state, int_state, episode = PRM[i], Y[i], FLOAT_STATE[i], INT_STATE[i], EPISODE[i]
     a = actions[i]
-    u = a * ep[EP_FMAX]
+    u = a * episode[EPISODE_FMAX]
     v_s0 = y[V_S]
     work_before = float_state[F_ABSWORK]
     rut_before = max(0.0, float_state[F_ZMAX])
@@ -305,7 +310,7 @@ def step_rover(i, Y, FLOAT_STATE, INT_STATE, PRM, EPISODE, ep, actions, lo, hi, 
     episode[EPISODE_BODY_ACCELERATION] = acc
     episode[EPISODE_LAST_ACTION] = a
     episode[EPISODE_SOIL_FORCE] = soil_force_now(y, int_state, u, prm)
-    success, buried = terminal(y, int_state, status, ep, prm)
+    success, buried = terminal(y, int_state, status, episode, ep, prm)
     reward(y, float_state, episode, ep, prm, success, buried, acc, work_before, rut_before, REWC[i])
     OUT[i, OUT_SUCCESS] = 1 if success else 0
     OUT[i, OUT_BURIED] = 1 if buried else 0
@@ -432,7 +437,7 @@ def observe_rows(Y, INT_STATE, PRM, EPISODE, ep, idx, lo, hi, OBS, OUT):
     """Potential and observation of rovers ``idx`` after a reset."""
     for k in range(idx.shape[0]):
         i = idx[k]
-        EPISODE[i, EPISODE_POTENTIAL] = potential(Y[i], ep, PRM[i])
+        EPISODE[i, EPISODE_POTENTIAL] = potential(Y[i], EPISODE[i], ep, PRM[i])
         OUT[i, OUT_CLIPPED] = 1 if observe(Y[i], INT_STATE[i], EPISODE[i], ep, lo, hi, OBS[i]) else 0
 
 

@@ -139,7 +139,7 @@ class RoverSoilDropEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         soil, drop_height = check_options(options, self.config)
-        n, k1, k2, h = sample_scenarios(self.np_random, 1, self.config, soil, drop_height)
+        n, k1, k2, h = sample_scenarios(self.np_random, 1, self.config, soil, drop_height)[:4]
         self._batch.reset(np.zeros(1, dtype=np.int64), n, k1, k2, h)
         self._has_reset = True
         self._terminated = False

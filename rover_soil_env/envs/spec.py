@@ -64,6 +64,8 @@ __all__ = [
 
 #: The environment id registered with Gymnasium.
 ENV_ID = "RoverSoilDrop-v0"
+#: The hard tier's id (:mod:`rover_soil_env.envs.hard`).
+HARD_ENV_ID = "RoverSoilDropHard-v0"
 #: Version of the observation specification (bumped on any change to :data:`OBSERVATIONS`).
 SPEC_VERSION = 1
 #: Truncation of the registered env: 250 control periods, 5 s at the default 0.02 s.

@@ -100,10 +100,10 @@ class RoverSoilDropVectorEnv(VectorEnv):
             if len(options) != 1:
                 raise ValueError("options['scenarios'] cannot be combined with other reset options")
             self._options: tuple[SoilParameters | None, float | None] = (None, None)
-            n, k1, k2, h = check_scenarios(options["scenarios"], self.num_envs, self.config)
+            n, k1, k2, h = check_scenarios(options["scenarios"], self.num_envs, self.config)[:4]
         else:
             self._options = check_options(options, self.config)
-            n, k1, k2, h = sample_scenarios(self.np_random, self.num_envs, self.config, *self._options)
+            n, k1, k2, h = sample_scenarios(self.np_random, self.num_envs, self.config, *self._options)[:4]
         self._batch.reset(self._all, n, k1, k2, h)
         self._steps[:] = 0
         self._prev_done[:] = False
@@ -170,7 +170,7 @@ class RoverSoilDropVectorEnv(VectorEnv):
 
     def _reset_envs(self, idx: np.ndarray) -> None:
         if idx.size:
-            n, k1, k2, h = sample_scenarios(self.np_random, idx.size, self.config, *self._options)
+            n, k1, k2, h = sample_scenarios(self.np_random, idx.size, self.config, *self._options)[:4]
             self._batch.reset(idx, n, k1, k2, h)
             self._steps[idx] = 0
 
