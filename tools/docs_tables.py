@@ -133,6 +133,14 @@ def hard_evaluation_markdown() -> str:
     return report_markdown([run_evaluation(progress=False, suspension="hard")]).strip()
 
 
+def generalisation_markdown() -> str:
+    """The generalisation split of the shipped 500-level PPO and the shipped PPO (:mod:`agents.evaluation.generalisation`)."""
+    from agents.evaluation.generalisation import gap_table, split_evaluations
+    from agents.training.policies import POLICY_DIR
+
+    return gap_table(split_evaluations([f"ppo:{POLICY_DIR / 'ppo-levels500'}", "ppo"], levels=500))[0]
+
+
 def _short_name(controller: str) -> str:
     """``pump(push=1, ...)`` -> ``pump``: a classical controller without its tuned parameters."""
     return re.sub(r"\([^()]*=[^()]*\)$", "", controller).strip()
@@ -188,6 +196,7 @@ TABLES: dict[str, Callable[[], str]] = {
     "ranges": ranges_markdown,
     "evaluation": evaluation_markdown,
     "evaluation-hard": hard_evaluation_markdown,
+    "generalisation": generalisation_markdown,
     "headline": headline_markdown,
     "ood": lambda: _ood(),
 }

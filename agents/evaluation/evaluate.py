@@ -122,12 +122,16 @@ def progress_bar(label: str | None) -> Callable[[Iterable[int]], Iterable[int]] 
 
 
 def controller_label(spec: str) -> str:
-    """Table label of a resolved spec: the classical name, ``ppo (shipped)`` or ``ppo (RUN_DIR name)``."""
+    """Table label of a resolved spec: the classical name, ``ppo (shipped)`` (the policy shipped for a
+    setting), ``ppo (shipped ppo-levels500)`` (another shipped one) or ``ppo (RUN_DIR name)``."""
     if ":" not in spec:
         return spec
     algo, run_dir = spec.split(":", 1)
-    shipped = Path(run_dir).resolve().parent == POLICY_DIR.resolve()
-    return f"{algo} ({'shipped' if shipped else Path(run_dir).name})"
+    path = Path(run_dir).resolve()
+    if path.parent == POLICY_DIR.resolve():
+        default = any(path.name == names.get(algo) for names in SHIPPED_POLICIES.values())
+        return f"{algo} (shipped)" if default else f"{algo} (shipped {path.name})"
+    return f"{algo} ({path.name})"
 
 
 def resolve_specs(specs: Sequence[str], suspension: str = "damped") -> list[str]:
@@ -208,6 +212,8 @@ def run_evaluation(
     labels_name: str | None = None,
     labels_dir: Path = SHIPPED_LABELS,
     save_labels: bool = False,
+    *,
+    given: tuple[Scenarios, Recipe] | None = None,
 ) -> Evaluation:
     """Run every controller on the same scenario set of one suspension setting.
 
@@ -218,7 +224,9 @@ def run_evaluation(
     The oracle's labels are ``labels_dir/<labels_name>`` (default: the shipped labels of the
     suspension) when they are for this set; otherwise they are planned (and, with
     ``save_labels``, written there). Nothing else is written. :func:`start_evaluation` is the
-    same in two steps, which lets the trained policies run in worker processes.
+    same in two steps, which lets the trained policies run in worker processes. ``given`` is a
+    scenario set with its recipe that replaces the drawn one (``scenarios``, ``seed`` and ``soil``
+    are then ignored): the generalisation split's training levels and rover variants.
     """
     return start_evaluation(
         controllers,
@@ -234,6 +242,7 @@ def run_evaluation(
         labels_name,
         labels_dir,
         save_labels,
+        given=given,
     ).finish()
 
 
@@ -349,6 +358,8 @@ def start_evaluation(
     labels_dir: Path = SHIPPED_LABELS,
     save_labels: bool = False,
     executor: Executor | None = None,
+    *,
+    given: tuple[Scenarios, Recipe] | None = None,
 ) -> PendingEvaluation:
     """Start :func:`run_evaluation` (its arguments): everything is run here except, with an
     ``executor`` (a process pool), the trained policies, which are submitted to it
@@ -366,11 +377,11 @@ def start_evaluation(
     tier = tier_of(suspension)
     params = tuned_controller_params()
     params.update(project.get("controllers", {}))
-    scen = scenario_set(scenarios, seed, env_kwargs, soil, tier)
+    scen = scenario_set(scenarios, seed, env_kwargs, soil, tier) if given is None else given[0]
     if not 0 <= showcase < len(scen.n):
         raise ValueError(f"--showcase must index a scenario in [0, {len(scen.n) - 1}], got {showcase}")
     result = Evaluation({}, {}, {}, {}, scen, seed, showcase, suspension, env_kwargs)
-    recipe = scenario_recipe(scenarios, seed, env_kwargs, soil, tier)
+    recipe = scenario_recipe(scenarios, seed, env_kwargs, soil, tier) if given is None else given[1]
     name = labels_name or suspension
 
     def oracle(replan: bool = False) -> Labels | None:

@@ -99,6 +99,7 @@ class RoverBatch:
         reward_terms: (N, N_REWARD_TERMS) reward terms of the last step, in the spec's order.
         outputs: (N, len(OUTPUT_FIELDS)) int64 step outputs.
         soil: (N, 3) ``n, k1 [Pa], k2 [N/m^3]`` of the current episodes.
+        level: (N,) training level of the current episodes (``EnvConfig.levels``), -1 for none.
         drop_height: (N,) [m].
 
     Read them through the accessors (``time()``, ``stage_index()``, ``info_one()``, ...) outside
@@ -129,6 +130,8 @@ class RoverBatch:
         self._first_row = np.zeros(num, dtype=np.bool_)
         self._first_row[:1] = True
         self._reward_keys = tuple(f"reward_{key}" for key in REWARD_NAMES)
+        #: The training level of each rover's episode (``cfg.levels``; -1: a scenario drawn afresh or given).
+        self.level = np.full(num, -1, dtype=np.int64)
         #: The actuators of a batch reset with variants (None: ideal, as in RoverSoilDrop-v0).
         self.actuator: Actuator | None = None
 
@@ -179,6 +182,7 @@ class RoverBatch:
         # on the surface at rest: v = 0 starts on its boundary
         self.int_state[idx, J_BND] = np.where(h > 0.0, 0, kn.BND_STAGE)
         self.episode[idx] = 0.0
+        self.level[idx] = -1
         self.episode[idx, EPISODE_FMAX] = constants[:, 0]
         self.episode[idx, EPISODE_DSTATIC] = d
         self.episode[idx, EPISODE_ZC_STAR] = constants[:, 2]
@@ -322,6 +326,8 @@ class RoverBatch:
         }
         for key, value in zip(self._reward_keys, self.reward_terms[0].tolist()):
             info[key] = value
+        if self.cfg.levels is not None:
+            info["level"] = int(self.level[0])
         return info
 
     def _fail(self, i: int) -> None:
@@ -456,6 +462,8 @@ class RoverBatch:
         }
         for j, key in enumerate(REWARD_NAMES):
             out[f"reward_{key}"] = self.reward_terms[:, j].copy()
+        if self.cfg.levels is not None:
+            out["level"] = self.level.copy()
         return out
 
     def info_one(self, i: int = 0) -> dict[str, Any]:
@@ -483,4 +491,6 @@ class RoverBatch:
         }
         for j, key in enumerate(REWARD_NAMES):
             out[f"reward_{key}"] = float(self.reward_terms[i, j])
+        if self.cfg.levels is not None:
+            out["level"] = int(self.level[i])
         return out

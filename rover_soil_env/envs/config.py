@@ -22,6 +22,7 @@ from .spec import (
     CONTROL_PERIOD_RANGE,
     DROP_HEIGHT_MAX,
     FORCE_LIMIT_MAX,
+    LEVELS_MAX,
     PARAMETER_DEFAULTS,
     PROGRESS_SCALE_RANGE,
     REWARD_TERMS,
@@ -47,6 +48,8 @@ __all__ = [
     "Scenarios",
     "check_options",
     "check_config_kwargs",
+    "draw_scenarios",
+    "level_scenarios",
     "resolve_soil",
     "sample_scenarios",
 ]
@@ -115,6 +118,7 @@ class EnvConfig:
     shaping_gamma: float = PARAMETER_DEFAULTS["shaping_gamma"]
     observation_mode: str = PARAMETER_DEFAULTS["observation_mode"]
     law: str = PARAMETER_DEFAULTS["law"]
+    levels: int | None = PARAMETER_DEFAULTS["levels"]
 
     def __post_init__(self) -> None:
         rover = self.rover
@@ -156,6 +160,14 @@ class EnvConfig:
         object.__setattr__(self, "shaping_gamma", _number("shaping_gamma", self.shaping_gamma))
         _choice("observation_mode", self.observation_mode)
         _choice("law", self.law)
+        if self.levels is not None and (
+            isinstance(self.levels, bool)
+            or not isinstance(self.levels, int | np.integer)
+            or not 1 <= self.levels <= LEVELS_MAX
+        ):
+            raise ValueError(f"levels must be None or an integer in [1, {LEVELS_MAX}], got {self.levels!r}")
+        if self.levels is not None:
+            object.__setattr__(self, "levels", int(self.levels))
 
     @property
     def privileged(self) -> bool:
@@ -257,6 +269,36 @@ def sample_scenarios(
     else:
         h = np.full(k, drop_height)
     return Scenarios(n, k1, k2, h)
+
+
+#: The second word of the level stream's seed: level ``l`` is ``default_rng([l, LEVEL_STREAM])``'s
+#: first scenario (neither the evaluation's ``0x5EED`` nor a training env's single-integer seeds).
+LEVEL_STREAM = 0x1E7E1
+
+
+def level_scenarios(levels: np.ndarray, cfg: EnvConfig) -> Scenarios:
+    """The scenarios of training levels ``levels`` (integers in [0, ``cfg.levels``)), shape (k,) each:
+    level ``l`` is the first draw of ``default_rng([l, LEVEL_STREAM])`` from ``cfg``'s ranges."""
+    rows = [sample_scenarios(np.random.default_rng([int(lv), LEVEL_STREAM]), 1, cfg)[:4] for lv in np.ravel(levels)]
+    if not rows:
+        return Scenarios(*(np.zeros(0) for _ in range(4)))
+    return Scenarios(*(np.concatenate(col) for col in zip(*rows)))
+
+
+def draw_scenarios(
+    rng: np.random.Generator,
+    k: int,
+    cfg: EnvConfig,
+    soil: SoilParameters | None = None,
+    drop_height: float | None = None,
+) -> tuple[Scenarios, np.ndarray | None]:
+    """What ``k`` resets play: :func:`sample_scenarios`, or with ``cfg.levels`` (and neither ``soil``
+    nor ``drop_height`` given) the scenarios of ``k`` levels drawn uniformly with ``rng``; returns
+    the scenarios and the levels (None without levels)."""
+    if cfg.levels is None or soil is not None or drop_height is not None:
+        return sample_scenarios(rng, k, cfg, soil, drop_height), None
+    levels = rng.integers(cfg.levels, size=k)
+    return level_scenarios(levels, cfg), levels
 
 
 def check_scenarios(value: Any, count: int, cfg: EnvConfig) -> Scenarios:

@@ -73,7 +73,7 @@ from typing import Any
 
 import numpy as np
 
-from ..checks import check_finite
+from ..checks import check_finite, check_real
 from ..dynamics import GRAVITY, RoverParameters
 from .config import EnvConfig, check_config_kwargs
 from .spec import (
@@ -120,7 +120,12 @@ def _pair(name: str, value: Any, low: float, high: float, unit: str) -> tuple[fl
         lo, hi = value
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be a (low, high) pair, got {value!r}") from None
-    lo, hi = check_finite(f"{name}[0]", lo), check_finite(f"{name}[1]", hi)
+    if math.isinf(high):  # an unbounded quantity (the energy budget) may be infinite: no budget
+        lo, hi = check_real(f"{name}[0]", lo), check_real(f"{name}[1]", hi)
+        if math.isnan(lo) or math.isnan(hi):
+            raise ValueError(f"{name} must not be NaN, got {value!r}")
+    else:
+        lo, hi = check_finite(f"{name}[0]", lo), check_finite(f"{name}[1]", hi)
     if not low <= lo <= hi <= high:
         raise ValueError(f"{name} must satisfy {low:g} <= low <= high <= {high:g} {unit}, got {value!r}")
     return lo, hi
@@ -255,7 +260,8 @@ def sample_variants(rng: np.random.Generator, k: int, ranges: HardRanges, base: 
     is fixed (all masses, then frequencies, ..., per quantity for the ``k`` episodes)."""
 
     def uniform(pair: tuple[float, float]) -> np.ndarray:
-        return rng.uniform(pair[0], pair[1], size=k)
+        # a fixed value (low == high) draws nothing: it may be infinite (no energy budget)
+        return np.full(k, pair[0]) if pair[0] == pair[1] else rng.uniform(pair[0], pair[1], size=k)
 
     m_s, m_us, freq = (
         uniform(ranges.body_mass_range),
@@ -265,7 +271,8 @@ def sample_variants(rng: np.random.Generator, k: int, ranges: HardRanges, base: 
     zeta, fmax = uniform(ranges.damping_ratio_range), uniform(ranges.force_limit_range)
     d_min, d_max = uniform(ranges.stroke_min_range), uniform(ranges.stroke_max_range)
     g, lag = uniform(ranges.gravity_range), uniform(ranges.actuator_lag_range)
-    delay = rng.integers(ranges.delay_range[0], ranges.delay_range[1] + 1, size=k)
+    lo, hi = ranges.delay_range
+    delay = np.full(k, lo) if lo == hi else rng.integers(lo, hi + 1, size=k)
     budget = uniform(ranges.energy_budget_range)
     rows = np.column_stack(
         [m_s, m_us, m_s * (2.0 * math.pi * freq) ** 2, zeta, fmax, d_min, d_max, g, lag, delay.astype(float), budget]

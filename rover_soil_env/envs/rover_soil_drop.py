@@ -10,7 +10,7 @@ from gymnasium import spaces
 from ..checks import ParameterTypeError
 from ..soil import SoilParameters
 from .batch import RoverBatch
-from .config import EnvConfig, check_config_kwargs, check_options, sample_scenarios
+from .config import EnvConfig, check_config_kwargs, check_options, draw_scenarios
 from .spec import ENV_ID, RENDER_MODES, arguments_markdown, observation_markdown, reward_markdown
 
 
@@ -139,8 +139,10 @@ class RoverSoilDropEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         soil, drop_height = check_options(options, self.config)
-        n, k1, k2, h = sample_scenarios(self.np_random, 1, self.config, soil, drop_height)[:4]
-        self._batch.reset(np.zeros(1, dtype=np.int64), n, k1, k2, h)
+        scen, levels = draw_scenarios(self.np_random, 1, self.config, soil, drop_height)
+        self._batch.reset(np.zeros(1, dtype=np.int64), *scen[:4])
+        if levels is not None:
+            self._batch.level[0] = levels[0]
         self._has_reset = True
         self._terminated = False
         self._warned_after_end = False

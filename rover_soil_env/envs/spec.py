@@ -64,6 +64,8 @@ __all__ = [
 
 #: The environment id registered with Gymnasium.
 ENV_ID = "RoverSoilDrop-v0"
+#: Most training levels (``levels``): a million scenarios is as good as a fresh draw.
+LEVELS_MAX = 10**6
 #: The hard tier's id (:mod:`rover_soil_env.envs.hard`).
 HARD_ENV_ID = "RoverSoilDropHard-v0"
 #: Version of the observation specification (bumped on any change to :data:`OBSERVATIONS`).
@@ -345,6 +347,16 @@ PARAMETERS: tuple[EnvParameter, ...] = (
     ),
     EnvParameter("law", "str", "series", "-", "soil loading law of `rover_soil_env.dynamics`", choices=law_names()),
     EnvParameter(
+        "levels",
+        "levels",
+        None,
+        "-",
+        "training levels, as Procgen's num_levels: each reset without soil or drop options plays one of the "
+        "scenarios 0 to levels - 1 of the level stream (`info['level']`); None: a new scenario every reset",
+        1,
+        LEVELS_MAX,
+    ),
+    EnvParameter(
         "render_mode",
         "render_mode",
         None,
@@ -376,6 +388,7 @@ _KIND_TYPES = {
     "gravity": "str or float",
     "rover": "RoverParameters or dict",
     "render_mode": "str or None",
+    "levels": "int or None",
 }
 
 
@@ -409,6 +422,8 @@ def _allowed_text(p: EnvParameter) -> str:
         return f"None, {names}"
     if p.kind == "range":
         return f"low <= high, both in {p.interval_text()}"
+    if p.kind == "levels":
+        return f"None or an integer in {p.interval_text()}"
     if p.choices:
         return names
     return p.interval_text()

@@ -10,7 +10,7 @@ from gymnasium.vector.utils import batch_space
 
 from ..soil import SoilParameters
 from .batch import RoverBatch
-from .config import EnvConfig, check_config_kwargs, check_options, check_scenarios, sample_scenarios
+from .config import EnvConfig, check_config_kwargs, check_options, check_scenarios, draw_scenarios
 from .rover_soil_drop import RoverSoilDropEnv, env_spaces, real_array
 from .spec import DEFAULT_MAX_EPISODE_STEPS
 
@@ -101,10 +101,14 @@ class RoverSoilDropVectorEnv(VectorEnv):
                 raise ValueError("options['scenarios'] cannot be combined with other reset options")
             self._options: tuple[SoilParameters | None, float | None] = (None, None)
             n, k1, k2, h = check_scenarios(options["scenarios"], self.num_envs, self.config)[:4]
+            levels = None
         else:
             self._options = check_options(options, self.config)
-            n, k1, k2, h = sample_scenarios(self.np_random, self.num_envs, self.config, *self._options)[:4]
+            scen, levels = draw_scenarios(self.np_random, self.num_envs, self.config, *self._options)
+            n, k1, k2, h = scen[:4]
         self._batch.reset(self._all, n, k1, k2, h)
+        if levels is not None:
+            self._batch.level[self._all] = levels
         self._steps[:] = 0
         self._prev_done[:] = False
         self._has_reset = True
@@ -170,8 +174,10 @@ class RoverSoilDropVectorEnv(VectorEnv):
 
     def _reset_envs(self, idx: np.ndarray) -> None:
         if idx.size:
-            n, k1, k2, h = sample_scenarios(self.np_random, idx.size, self.config, *self._options)[:4]
-            self._batch.reset(idx, n, k1, k2, h)
+            scen, levels = draw_scenarios(self.np_random, idx.size, self.config, *self._options)
+            self._batch.reset(idx, *scen[:4])
+            if levels is not None:
+                self._batch.level[idx] = levels
             self._steps[idx] = 0
 
     def _info(self, clipped: np.ndarray, mask: np.ndarray | None = None) -> dict[str, Any]:
