@@ -112,3 +112,14 @@ def test_evaluation_on_one_soil_and_the_ood_table():
     assert set(result.scenarios.n) == {1.371} and len(set(result.scenarios.drop_height)) == 3
     table = ood_table(scenarios=2, controllers=["passive"])
     assert len(table.splitlines()) == 2 + len(CASES) and "preset cmu_sandbox_sand" in table
+
+
+def test_the_energy_aware_policy_reaches_half_the_oracles_energy_score(tmp_path):
+    """Issue 22's target: a shipped learner with SWE >= 0.5 on the default damped set that loses at
+    most 1 point of success against the shipped PPO's 94.0 % (measured here: 93.0 %, SWE 0.564)."""
+    from agents.evaluation.evaluate import run_evaluation
+
+    ev = run_evaluation(["ppo", "ppo-energy", "oracle"], progress=False, suspension="damped")
+    mine, ppo = ev.summary["ppo (shipped ppo-energy)"], ev.summary["ppo (shipped)"]
+    assert mine["swe"] >= 0.5 and mine["success_rate"] >= ppo["success_rate"] - 0.01 - 1e-12
+    assert mine["swe"] > ppo["swe"] + 0.2  # independent: the shipped PPO's 0.26 (docs/evaluation.md)

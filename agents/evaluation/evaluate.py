@@ -102,10 +102,13 @@ from rover_soil_env.extras import BAD_INPUT
 
 #: Shipped policy folder of each algorithm per suspension.
 SHIPPED_POLICIES = {
-    "damped": {"ppo": "ppo", "sac": "sac"},
+    "damped": {"ppo": "ppo", "ppo-energy": "ppo-energy", "sac": "sac"},
     "undamped": {"ppo": "ppo-undamped", "sac": "sac-undamped"},
-    "hard": {"ppo": "ppo", "sac": "sac"},  # trained on RoverSoilDrop-v0 (damped): a baseline
+    # trained on RoverSoilDrop-v0 (damped): baselines
+    "hard": {"ppo": "ppo", "ppo-energy": "ppo-energy", "sac": "sac"},
 }
+#: The names that stand for a shipped policy.
+SHIPPED_NAMES = frozenset(name for names in SHIPPED_POLICIES.values() for name in names)
 
 
 def progress_bar(label: str | None) -> Callable[[Iterable[int]], Iterable[int]] | None:
@@ -135,17 +138,33 @@ def controller_label(spec: str) -> str:
 
 
 def resolve_specs(specs: Sequence[str], suspension: str = "damped") -> list[str]:
-    """``ppo``/``sac`` become the shipped policy of ``suspension``; other specs stay as they are."""
+    """A shipped policy's name (``ppo``, ``sac``, ``ppo-energy``) becomes the policy shipped for
+    ``suspension``, ``ALGO:PATH``; other specs stay as they are."""
     out = []
+    shipped = SHIPPED_POLICIES[suspension]
     for spec in specs:
-        if spec in ("ppo", "sac"):
-            path = POLICY_DIR / SHIPPED_POLICIES[suspension][spec]
+        if spec in SHIPPED_NAMES:
+            algo = spec.split("-", 1)[0]
+            if spec not in shipped:
+                raise ConfigError(f"no shipped {spec} policy for the {suspension} setting; pass {algo}:RUN_DIR")
+            path = POLICY_DIR / shipped[spec]
             if not (path / "model.zip").is_file():
-                raise ConfigError(f"no shipped {spec.upper()} policy in {path}; train one or pass {spec}:RUN_DIR")
-            out.append(f"{spec}:{path}")
+                raise ConfigError(f"no shipped {spec} policy in {path}; train one or pass {algo}:RUN_DIR")
+            out.append(f"{algo}:{path}")
         else:
             out.append(spec)
     return out
+
+
+def default_controllers(suspension: str) -> list[str]:
+    """:data:`DEFAULT_CONTROLLERS` of a setting: without ``passive`` where it is the reference
+    (undamped) and without a shipped policy the setting has none of."""
+    shipped = SHIPPED_POLICIES[suspension]
+    return [
+        c
+        for c in DEFAULT_CONTROLLERS
+        if not (suspension == "undamped" and c == "passive") and (c not in SHIPPED_NAMES or c in shipped)
+    ]
 
 
 def find_oracle(
@@ -370,7 +389,7 @@ def start_evaluation(
     seconds; :func:`evaluate` computes them in a worker process)."""
     check_suspension(suspension)
     if controllers is None:
-        controllers = [c for c in DEFAULT_CONTROLLERS if not (suspension == "undamped" and c == "passive")]
+        controllers = default_controllers(suspension)
     project = load_project_config(project_config)
     ev_cfg = project.get("evaluation", {})
     env_kwargs = {**ev_cfg.get("env_kwargs", {}), **SETTINGS[suspension], **(env_kwargs or {})}
@@ -527,7 +546,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--controllers",
         nargs="+",
         metavar="NAME",
-        help="classical: passive, passive-undamped, pump, capacity-pump; trained: ppo, sac (shipped), "
+        help="classical: passive, passive-undamped, pump, capacity-pump; trained: ppo, ppo-energy, sac (shipped), "
         f"ALGO:RUN_DIR with ALGO one of {', '.join(ALGOS)}; oracle (default: all of "
         + ", ".join(DEFAULT_CONTROLLERS)
         + "; passive is the reference in the undamped setting)",

@@ -17,7 +17,7 @@ from agents.evaluation.labels import (
 from agents.evaluation.scores import SCORES, bootstrap_interval, sample_mean, score_terms, summarise_columns
 from rover_soil_env.envs.config import Scenarios
 
-DEFAULT_CONTROLLERS = ("passive-undamped", "passive", "pump", "capacity-pump", "ppo", "sac", "oracle")
+DEFAULT_CONTROLLERS = ("passive-undamped", "passive", "pump", "capacity-pump", "ppo", "ppo-energy", "sac", "oracle")
 
 
 REFERENCE = "passive-undamped"
