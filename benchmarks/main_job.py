@@ -3,7 +3,7 @@
     python -m benchmarks.main_job [--repeats 3] [--cold-repeats 1]
 
 Runs the command in a fresh process in a fresh directory (imports, the numba cache, the
-policies and the evaluation of 7 controllers, the oracle replayed, on 200 scenarios and both
+policies and the evaluation of the default controllers, the oracle replayed, on 200 scenarios and both
 suspensions), twice over:
 
 - **cold**: an empty numba cache (``NUMBA_CACHE_DIR`` a new folder), so the kernel is compiled
@@ -91,7 +91,7 @@ def main_job_table(repeats: int = 3, cold_repeats: int = 1) -> str:
     verdict = "met" if w <= TARGET_WARM_S else "missed"
     return "\n".join(
         [
-            "`rover-soil evaluate` on defaults (both suspensions, 7 controllers with the oracle x 200 scenarios), "
+            "`rover-soil evaluate` on defaults (both suspensions, the default controllers with the oracle x 200 scenarios), "
             f"fresh process in a fresh directory; cold: empty numba cache (median of {cold_repeats}), "
             f"warm: the cache the cold run filled (median of {repeats}).",
             "",

@@ -130,7 +130,7 @@ class RoverBatch:
         self._first_row = np.zeros(num, dtype=np.bool_)
         self._first_row[:1] = True
         self._reward_keys = tuple(f"reward_{key}" for key in REWARD_NAMES)
-        #: The training level of each rover's episode (``cfg.levels``; -1: a scenario drawn afresh or given).
+        # the training level of each rover's episode (cfg.levels; -1: a scenario drawn afresh or given)
         self.level = np.full(num, -1, dtype=np.int64)
         #: The actuators of a batch reset with variants (None: ideal, as in RoverSoilDrop-v0).
         self.actuator: Actuator | None = None
