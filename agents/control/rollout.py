@@ -26,7 +26,6 @@ from rover_soil_env.envs.hard import SensorNoise, variants_from_rows
 from rover_soil_env.envs.spec import DEFAULT_MAX_EPISODE_STEPS, REWARD_NAMES, observation_index
 
 BODY_ACCELERATION = observation_index("body_acceleration")
-LAST_ACTION = observation_index("last_action")
 #: The second word of the noise stream's seed (the evaluation's noise on the hard tier).
 NOISE_STREAM = 0x4015E
 #: The info keys of a trace, one value per control period from the reset on (plus ``action``).
@@ -182,9 +181,11 @@ class EpisodeMetrics:
         """Add one control period of the ``live`` episodes: arrays of shape (N,), ``reward_terms``
         (N, N_REWARD_TERMS) in the spec's order, ``cm_velocity`` [m/s] down positive and
         ``shortfalls`` the batch's :meth:`~rover_soil_env.envs.batch.RoverBatch.success_shortfalls`."""
-        self.ret[live] += reward_terms[live].sum(axis=1)
-        self.task_return[live] += reward_terms[live].sum(axis=1) - reward_terms[live][:, SHAPING_TERMS].sum(axis=1)
-        self.task_cost[live] -= reward_terms[live][:, COST_TERMS].sum(axis=1)
+        terms = reward_terms[live]
+        total = terms.sum(axis=1)
+        self.ret[live] += total
+        self.task_return[live] += total - terms[:, SHAPING_TERMS].sum(axis=1)
+        self.task_cost[live] -= terms[:, COST_TERMS].sum(axis=1)
         self.peak_accel[live] = np.maximum(self.peak_accel[live], np.abs(body_accel[live]))
         over = live & self._was_sinking & ~sinking & (cm_velocity <= 0.0) & np.isnan(self.impact)
         self.impact[over] = rut_depth[over]
@@ -264,16 +265,14 @@ def final_outcome(
 
 def sensed(cfg: EnvConfig, noise: SensorNoise | None, noise_seed: int) -> Callable[[np.ndarray], np.ndarray]:
     """What the actor of :func:`play` sees of the batch's observations: float32, with ``noise``
-    (drawn from ``default_rng([noise_seed, NOISE_STREAM])``) on all but the last action."""
+    (drawn from ``default_rng([noise_seed, NOISE_STREAM])``, :meth:`SensorNoise.apply`)."""
     rng = np.random.default_rng([int(noise_seed), NOISE_STREAM])
     lo, hi = cfg.obs_bounds()
 
     def seen(clean: np.ndarray) -> np.ndarray:
         if noise is None:
             return clean.astype(np.float32)
-        noisy = noise.apply(clean, rng, lo, hi)
-        noisy[:, LAST_ACTION] = clean[:, LAST_ACTION]
-        return noisy.astype(np.float32)
+        return noise.apply(clean, rng, lo, hi).astype(np.float32)
 
     return seen
 

@@ -188,12 +188,8 @@ PER_SCENARIO_COLUMNS = (
 )
 
 
-def _shortfall_mm(labels: Labels | None, i: int, key: str) -> float | str:
-    return "" if labels is None else 1e3 * float(labels.results[i][key])
-
-
-def _oracle_value(labels: Labels | None, i: int, key: str) -> float | str:
-    return "" if labels is None else float(labels.results[i][key])
+def _oracle_value(labels: Labels | None, i: int, key: str, scale: float = 1.0) -> float | str:
+    return "" if labels is None else scale * float(labels.results[i][key])
 
 
 def _full_terms(ev: Evaluation, label: str) -> dict[str, np.ndarray]:
@@ -224,8 +220,8 @@ def per_scenario_rows(ev: Evaluation) -> list[dict[str, Any]]:
                     "success": int(r.success),
                     "oracle_feasible": "" if feasible is None else int(feasible[i]),
                     # the oracle's closest approach (0 where it succeeds) [mm]
-                    "oracle_clearance_shortfall_mm": _shortfall_mm(ev.oracle, i, "clearance_shortfall"),
-                    "oracle_cm_shortfall_mm": _shortfall_mm(ev.oracle, i, "cm_shortfall"),
+                    "oracle_clearance_shortfall_mm": _oracle_value(ev.oracle, i, "clearance_shortfall", 1e3),
+                    "oracle_cm_shortfall_mm": _oracle_value(ev.oracle, i, "cm_shortfall", 1e3),
                     "return": r.ret,
                     "task_return": r.task_return,
                     "task_cost": r.task_cost,

@@ -123,7 +123,10 @@ class RoverBatch:
         self.outputs = np.zeros((num, len(OUTPUT_FIELDS)), dtype=np.int64)
         self.soil = np.zeros((num, 3))
         self.drop_height = np.zeros(num)
-        self.params[:, :N_FIXED] = self._kernel_params(cfg.rover)
+        # the configuration's rover: its kernel parameters and per-rover constants, kept for every reset
+        self._fixed = self._kernel_params(cfg.rover)
+        self._constants = np.array(rover_constants(cfg.rover))
+        self.params[:, :N_FIXED] = self._fixed
         # the single env's path (step_first): its action, its gathered info and its row mask
         self._first_action = np.zeros(1)
         self._first_info = np.zeros(len(INFO_FIELDS))
@@ -143,6 +146,7 @@ class RoverBatch:
         k2: np.ndarray,
         h: np.ndarray,
         variants: Sequence[RoverVariant] | None = None,
+        levels: np.ndarray | None = None,
     ) -> None:
         """Start rovers ``idx`` from rest at drop heights ``h`` [m] over soils (n, k1 [Pa], k2 [N/m^3]).
 
@@ -150,27 +154,15 @@ class RoverBatch:
         own rover, with the wheel (radius and width) of the configuration's, and its own actuator
         (lag, delay, energy budget: :class:`~rover_soil_env.envs.hard.Actuator`, applied by
         :meth:`step`); None: the configuration's rover and an ideal actuator (``RoverSoilDrop-v0``).
+        ``levels``: the training level of each episode (``EnvConfig.levels``), None: none (-1).
         """
         cfg, r = self.cfg, self.cfg.rover
         idx = np.asarray(idx, dtype=np.int64).reshape(-1)
-        rovers = None if variants is None else [v.rover for v in variants]
-        each = [r] * idx.size if rovers is None else rovers
-        if len(each) != idx.size:
-            raise ValueError(f"rovers must give one rover per reset index, got {len(each)} for {idx.size}")
-        for j, rover in enumerate(each):
-            if rover.radius != r.radius or rover.width != r.width:
-                raise ValueError(
-                    f"rovers[{j}]: the wheel (radius {rover.radius!r} m, width {rover.width!r} m) must be the "
-                    f"configuration's (radius {r.radius!r} m, width {r.width!r} m)"
-                )
-        if rovers is None:
-            self.params[idx, :N_FIXED] = self._kernel_params(r)
-        else:
-            self.params[idx, :N_FIXED] = np.array([self._kernel_params(rover) for rover in each]).reshape(-1, N_FIXED)
-        constants = np.array([rover_constants(rover) for rover in ([r] if rovers is None else each)])
-        d = constants[:, 1]  # the static compression of each (or of the one) rover
-        stroke_min = np.array([rover.stroke_min for rover in ([r] if rovers is None else each)])
-        stroke_max = np.array([rover.stroke_max for rover in ([r] if rovers is None else each)])
+        if variants is not None:
+            variants = list(variants)
+        fixed, constants, stroke_min, stroke_max = self._rover_rows(variants, idx.size)
+        d = constants[..., 1]  # static compression [m]
+        self.params[idx, :N_FIXED] = fixed
         p, coef = law_coefficients(cfg.law, n, k1 + k2 * r.width, r.radius, r.width)
         self.params[idx, P_EXP] = p
         self.params[idx, N_FIXED:] = coef
@@ -182,15 +174,16 @@ class RoverBatch:
         # on the surface at rest: v = 0 starts on its boundary
         self.int_state[idx, J_BND] = np.where(h > 0.0, 0, kn.BND_STAGE)
         self.episode[idx] = 0.0
-        self.level[idx] = -1
-        self.episode[idx, EPISODE_FMAX] = constants[:, 0]
+        self.level[idx] = -1 if levels is None else levels
+        self.episode[idx, EPISODE_FMAX] = constants[..., 0]
         self.episode[idx, EPISODE_DSTATIC] = d
-        self.episode[idx, EPISODE_ZC_STAR] = constants[:, 2]
+        self.episode[idx, EPISODE_ZC_STAR] = constants[..., 2]
         if variants is not None and self.actuator is None:
             self.actuator = Actuator(self.num, cfg.control_period)
         if self.actuator is not None:
-            ideal = RoverVariant(r, cfg.damping_ratio)
-            self.actuator.reset(idx, list(variants) if variants is not None else [ideal] * idx.size)
+            self.actuator.reset(
+                idx, variants if variants is not None else [RoverVariant(r, cfg.damping_ratio)] * idx.size
+            )
         self.episode[idx, EPISODE_SOIL_N] = n
         self.episode[idx, EPISODE_SOIL_LOG10_K1] = np.log10(np.maximum(k1, 1.0))
         self.episode[idx, EPISODE_SOIL_LOG10_K2] = np.log10(np.maximum(k2, 1.0))
@@ -214,6 +207,29 @@ class RoverBatch:
         rows = np.zeros(self.num, dtype=np.bool_)
         rows[idx] = True
         self._check_finite(rows)
+
+    def _rover_rows(
+        self, variants: list[RoverVariant] | None, count: int
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Kernel parameters, per-rover constants and stroke limits of ``variants`` (one row each;
+        None: the configuration's rover, one row that broadcasts), checked against the wheel."""
+        r = self.cfg.rover
+        if variants is None:
+            return self._fixed, self._constants, np.array(r.stroke_min), np.array(r.stroke_max)
+        if len(variants) != count:
+            raise ValueError(f"variants must give one per reset index, got {len(variants)} for {count}")
+        for j, v in enumerate(variants):
+            if v.rover.radius != r.radius or v.rover.width != r.width:
+                raise ValueError(
+                    f"variants[{j}]: the wheel (radius {v.rover.radius!r} m, width {v.rover.width!r} m) must "
+                    f"be the configuration's (radius {r.radius!r} m, width {r.width!r} m)"
+                )
+        return (
+            np.array([self._kernel_params(v.rover) for v in variants]).reshape(-1, N_FIXED),
+            np.array([rover_constants(v.rover) for v in variants]),
+            np.array([v.rover.stroke_min for v in variants]),
+            np.array([v.rover.stroke_max for v in variants]),
+        )
 
     @staticmethod
     def _kernel_params(rover: RoverParameters) -> np.ndarray:

@@ -378,7 +378,8 @@ class SensorNoise:
 
     def apply(self, obs: np.ndarray, rng: np.random.Generator, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         """``obs`` (N, n_obs) with noise drawn from ``rng`` and clipped to the bounds ``[lo, hi]``;
-        a new array (the draw order is fixed: the Gaussian draws, then the contact flips)."""
+        a new array (the draw order is fixed: the Gaussian draws, then the contact flips). The
+        last action and the privileged soil values are left as they are."""
         out = np.array(obs, dtype=float, copy=True)
         n = out.shape[0]
         width = self._sd.size

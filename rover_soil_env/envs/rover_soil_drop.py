@@ -140,9 +140,7 @@ class RoverSoilDropEnv(gym.Env):
         super().reset(seed=seed)
         soil, drop_height = check_options(options, self.config)
         scen, levels = draw_scenarios(self.np_random, 1, self.config, soil, drop_height)
-        self._batch.reset(np.zeros(1, dtype=np.int64), *scen[:4])
-        if levels is not None:
-            self._batch.level[0] = levels[0]
+        self._batch.reset(np.zeros(1, dtype=np.int64), *scen[:4], levels=levels)
         self._has_reset = True
         self._terminated = False
         self._warned_after_end = False

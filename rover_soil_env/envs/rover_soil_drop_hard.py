@@ -9,10 +9,10 @@ import gymnasium as gym
 import numpy as np
 
 from .batch import RoverBatch
-from .config import resolve_soil, sample_scenarios
+from .config import check_options, sample_scenarios
 from .hard import HardRanges, RoverVariant, SensorNoise, hard_config, sample_variants
 from .rover_soil_drop import env_spaces, scalar_action
-from .spec import HARD_ENV_ID, OBS_LAST_ACTION
+from .spec import HARD_ENV_ID
 
 
 class RoverSoilDropHardEnv(gym.Env):
@@ -86,12 +86,7 @@ class RoverSoilDropHardEnv(gym.Env):
         unknown = sorted(set(options) - {"soil", "drop_height", "variant"})
         if unknown:
             raise ValueError(f"unknown reset option(s) {unknown}; allowed: ['drop_height', 'soil', 'variant']")
-        soil = resolve_soil(options["soil"], self.config.rover.width) if "soil" in options else None
-        h = options.get("drop_height")
-        if h is not None:
-            from .config import check_options
-
-            _, h = check_options({"drop_height": h}, self.config)
+        soil, h = check_options({k: v for k, v in options.items() if k != "variant"}, self.config)
         scen = sample_scenarios(self.np_random, 1, self.config, soil, h)
         variant = options.get("variant")
         if variant is None:
@@ -125,9 +120,7 @@ class RoverSoilDropHardEnv(gym.Env):
         return self._observe(), float(self._batch.reward_terms[0].sum()), self._terminated, False, info
 
     def _observe(self) -> np.ndarray:
-        obs = self.noise.apply(self._batch.obs[:1], self.np_random, self._lo, self._hi)[0]
-        obs[OBS_LAST_ACTION] = self._batch.obs[0, OBS_LAST_ACTION]
-        return obs.astype(np.float32)
+        return self.noise.apply(self._batch.obs[:1], self.np_random, self._lo, self._hi)[0].astype(np.float32)
 
     def _info(self) -> dict[str, Any]:
         assert self.variant is not None and self._batch.actuator is not None
