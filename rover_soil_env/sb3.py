@@ -21,27 +21,39 @@ import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices
 
-from .envs.spec import DEFAULT_MAX_EPISODE_STEPS
+from .envs.hard_vector import HardSameStepBatch
+from .envs.spec import DEFAULT_MAX_EPISODE_STEPS, ENV_ID
+from .envs.tiers import check_tier
 from .envs.vector import RoverSoilDropVectorEnv
 
 
 class RoverSoilVecEnv(VecEnv):
-    """SB3 ``VecEnv`` of ``n_envs`` rovers stepped together (see the module docstring)."""
+    """SB3 ``VecEnv`` of ``n_envs`` rovers stepped together (see the module docstring).
+
+    ``env_id``: the tier, ``RoverSoilDrop-v0`` (default) or ``RoverSoilDropHard-v0``
+    (:class:`~rover_soil_env.envs.hard_vector.HardSameStepBatch`: noisy observations, a rover
+    and an actuator drawn per episode); ``env_kwargs`` are that env's arguments.
+    """
 
     def __init__(
         self,
         n_envs: int = 1,
         max_episode_steps: int = DEFAULT_MAX_EPISODE_STEPS,
         num_threads: int | None = None,
+        env_id: str = ENV_ID,
         **env_kwargs: Any,
     ) -> None:
-        self.venv = RoverSoilDropVectorEnv(
-            num_envs=n_envs,
-            max_episode_steps=max_episode_steps,
-            autoreset_mode="SameStep",
-            num_threads=num_threads,
-            **env_kwargs,
-        )
+        self.venv: RoverSoilDropVectorEnv | HardSameStepBatch
+        if check_tier(env_id) == ENV_ID:
+            self.venv = RoverSoilDropVectorEnv(
+                num_envs=n_envs,
+                max_episode_steps=max_episode_steps,
+                autoreset_mode="SameStep",
+                num_threads=num_threads,
+                **env_kwargs,
+            )
+        else:
+            self.venv = HardSameStepBatch(n_envs, max_episode_steps, num_threads, **env_kwargs)
         super().__init__(n_envs, self.venv.single_observation_space, self.venv.single_action_space)
         self._actions: np.ndarray | None = None
         self._seed: int | None = None
@@ -96,12 +108,17 @@ class RoverSoilVecEnv(VecEnv):
 
 
 def make_native_vec_env(
-    n_envs: int = 1, seed: int | None = None, monitor: bool = True, num_threads: int | None = None, **env_kwargs: Any
+    n_envs: int = 1,
+    seed: int | None = None,
+    monitor: bool = True,
+    num_threads: int | None = None,
+    env_id: str = ENV_ID,
+    **env_kwargs: Any,
 ) -> VecEnv:
-    """A seeded :class:`RoverSoilVecEnv`, wrapped in ``VecMonitor`` for episode statistics.
+    """A seeded :class:`RoverSoilVecEnv` of tier ``env_id``, wrapped in ``VecMonitor`` for episode statistics.
 
     ``num_threads``: threads of the compiled batch step (default: every available core).
     """
-    venv: VecEnv = RoverSoilVecEnv(n_envs, num_threads=num_threads, **env_kwargs)
+    venv: VecEnv = RoverSoilVecEnv(n_envs, num_threads=num_threads, env_id=env_id, **env_kwargs)
     venv.seed(seed)
     return VecMonitor(venv) if monitor else venv

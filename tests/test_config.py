@@ -27,7 +27,7 @@ def test_shipped_configs_load(root, name, algo):
     ("text", "match"),
     [
         ("foo: [1, 2", "not valid YAML"),
-        ("CartPole-v1:\n  n_timesteps: 10\n  policy: MlpPolicy\n", "top-level key 'RoverSoilDrop-v0'"),
+        ("CartPole-v1:\n  n_timesteps: 10\n  policy: MlpPolicy\n", "top-level key, an env id of \\['RoverSoilDrop-v0'"),
         ("RoverSoilDrop-v0:\n  n_timesteps: 10\n  policy: MlpPolicy\n  seed: 3\n", "key 'seed'"),
         ("RoverSoilDrop-v0:\n  n_timesteps: 10\n  policy: MlpPolicy\n  warp: 9\n", "key 'warp'"),
         ("RoverSoilDrop-v0:\n  policy: MlpPolicy\n", "missing required key 'n_timesteps'"),

@@ -177,8 +177,10 @@ def test_project_local_observation_wrapper_trains_and_its_policy_is_refused_by_e
         load_policy(run)
 
 
-def test_frame_stack_on_native_resumes_and_is_refused_by_evaluation(tmp_path, config):
-    """frame_stack is VecFrameStack over VecNormalize (the zoo's order) on the native adapter."""
+def test_frame_stack_on_native_resumes_and_is_evaluated_as_trained(tmp_path, config):
+    """frame_stack is VecFrameStack over VecNormalize (the zoo's order) on the native adapter; the
+    evaluation's policy stacks the observations itself and acts as SB3's model does on the
+    training stack (issue 22: a learner with memory)."""
     cfg = config("  frame_stack: 2\n")
     run, cap, doc = _train(tmp_path, cfg)
     assert cap.chain == [VecFrameStack, VecNormalize, VecMonitor, RoverSoilVecEnv]
@@ -188,9 +190,27 @@ def test_frame_stack_on_native_resumes_and_is_refused_by_evaluation(tmp_path, co
     _, cap2, doc2 = _train(tmp_path, None, resume=run, name="run", timesteps=doc["total_timesteps"] + 64)
     # independent: the resume asked for 64 steps more
     assert cap2.chain == cap.chain and doc2["total_timesteps"] > doc["total_timesteps"]
-    for load in (lambda: load_policy(run), lambda: make_controller(f"ppo:{run}")):
-        with pytest.raises(ValueError, match="trained with frame_stack: 2.*evaluating it is refused"):
-            load()
+    from agents.training.loading import load_model
+    from rover_soil_env.envs.config import EnvConfig
+
+    policy = load_policy(run)
+    assert policy.frame_stack == 2 and policy.model.observation_space.shape == (2 * N_OBS,)
+    model = load_model("ppo", run, EnvConfig(), observation_space=policy.model.observation_space)
+    # the training chain with the run's frozen statistics: what SB3's model saw
+    venv = build_vec_env(load_train_config(cfg, "ppo"), 6, 123, "native", evaluation=True)
+    stats = np.load(run / "vecnormalize.npz")
+    norm = venv.venv
+    norm.obs_rms.mean, norm.obs_rms.var = stats["obs_mean"], stats["obs_var"]
+    stacked = venv.reset()
+    controller = make_controller(f"ppo:{run}")
+    controller.reset(EnvConfig())
+    for step in range(12):
+        raw = norm.get_original_obs()
+        expected, _ = model.predict(stacked, deterministic=True)
+        assert np.allclose(controller.act_batch(raw), expected, atol=1e-6), step
+        stacked, _, dones, _ = venv.step(expected)
+        assert not dones.any()  # the drop takes longer than 12 periods: no episode restarts the stacks
+    venv.close()
 
 
 # the config's own VecMonitor over DummyVecEnv's Monitors: SB3 warns, rightly, that it overwrites their statistics
@@ -286,21 +306,22 @@ def test_yaml_tags_cannot_name_objects(config):
         load_train_config(path, "ppo")
 
 
-def test_sweep_refuses_a_base_config_whose_wrappers_evaluation_cannot_apply(root, tmp_path, config):
+def test_sweep_refuses_a_base_config_whose_wrappers_evaluation_cannot_apply(root, tmp_path, config, monkeypatch):
     from agents.studies.config import load_sweep_config
 
-    config("  frame_stack: 2\n")
+    monkeypatch.setenv("ROVER_SOIL_TRUST_WRAPPER_MODULES", "1")
+    config("  env_wrapper:\n    - test_wrappers.ConstantFeature:\n        value: 2.5\n", normalize=False)
     sweep = tmp_path / "sweep.yml"
     text = (root / "tests" / "data" / "sweep_tiny.yml").read_text().replace("config: ppo", "config: cfg.yml")
     sweep.write_text(text)
-    with pytest.raises(ConfigError, match="algorithms.ppo.config.*frame_stack: 2.*cannot apply"):
+    with pytest.raises(ConfigError, match="algorithms.ppo.config.*ConstantFeature.*cannot apply"):
         load_sweep_config(sweep)
 
 
 @pytest.mark.slow
 def test_rl_zoo_trains_the_same_wrapper_config(tmp_path, config):
     """The wrapper keys as written for `rover-soil train` are valid for rl_zoo3.train, and the zoo's
-    run folder of a frame-stacked policy is refused by the evaluation as ours is."""
+    run folder of a frame-stacked policy loads with its stack as ours does."""
     pytest.importorskip("rl_zoo3")
     cfg = config(
         "  env_wrapper:\n    - gymnasium.wrappers.TimeLimit:\n        max_episode_steps: 100\n"
@@ -314,8 +335,12 @@ def test_rl_zoo_trains_the_same_wrapper_config(tmp_path, config):
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "Stacking 2 frames" in proc.stdout
     (model,) = (tmp_path / "zoo" / "ppo").glob("RoverSoilDrop-v0_*/RoverSoilDrop-v0.zip")
-    with pytest.raises(ValueError, match="frame_stack: 2"):  # the zoo's run folder records the wrappers too
+    with pytest.raises(ValueError, match="vecnormalize.pkl: a pickle"):
         load_policy(model.parent, "ppo")
+    with pytest.warns(UserWarning, match="trust_pickle"):
+        policy = load_policy(model.parent, "ppo", trust_pickle=True)
+    assert policy.frame_stack == 2  # the zoo's run folder records the stack, and the evaluation rebuilds it
+    assert policy.predict(np.zeros((3, N_OBS), dtype=np.float32)).shape == (3, 1)
 
 
 def test_every_known_wrapper_resolves_to_a_subclass_of_its_base():

@@ -38,3 +38,9 @@ def suspension_for(env_kwargs: dict[str, Any] | None) -> str:
     """The suspension setting whose damping ``env_kwargs`` has (``undamped`` for a damping ratio of 0)."""
     zeta = (env_kwargs or {}).get("damping_ratio", SUSPENSIONS["damped"]["damping_ratio"])
     return "undamped" if float(zeta) == 0.0 else "damped"
+
+
+def setting_for(env_id: str, env_kwargs: dict[str, Any] | None) -> str:
+    """The setting that evaluates a run of tier ``env_id`` with ``env_kwargs``: ``hard`` for the
+    hard tier, else :func:`suspension_for`."""
+    return "hard" if env_id == HARD_ENV_ID else suspension_for(env_kwargs)

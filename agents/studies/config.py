@@ -36,10 +36,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from rover_soil_env.envs.spec import ENV_ID
+from rover_soil_env.envs.spec import ENV_ID, HARD_ENV_ID
 
 from agents.training.schema import ConfigError
-from agents.training.config import check_env_kwargs, load_yaml, resolve_config_path, train_config_from_data
+from agents.training.config import (
+    FRAME_STACK,
+    check_env_kwargs,
+    config_env_id,
+    load_yaml,
+    resolve_config_path,
+    train_config_from_data,
+)
 from agents.training.wrappers import unevaluable_wrappers
 from agents.training.schema import HYPERPARAMETERS, Rule, check_value
 from agents.control.controllers import CLASSICAL
@@ -62,7 +69,7 @@ DISTRIBUTIONS = ("grid", "choice", "uniform", "loguniform", "randint")
 #: (grid axes crossed, distributions sampled ``num_samples`` times); ``optuna`` runs OptunaSearch.
 SEARCH_ALGORITHMS = ("grid", "random", "optuna")
 #: Zoo keys a sweep may override besides the algorithm's constructor arguments.
-ZOO_OVERRIDES = {"n_envs": Rule("int", 1, 4096)}
+ZOO_OVERRIDES = {"n_envs": Rule("int", 1, 4096), "frame_stack": FRAME_STACK}
 METRIC = "eval_success_rate"
 
 _TOP = {
@@ -95,7 +102,7 @@ class AlgorithmSpec:
 
     Attributes:
         config_path: The RL-Zoo config the trials start from.
-        base: Its parsed content (the hyperparameters under ``RoverSoilDrop-v0``).
+        base: Its parsed content (the hyperparameters under its env id).
         timesteps: Training timesteps of each trial.
         eval_freq: Timesteps between evaluations reported to Tune (and checkpoints).
         hyperparameters: Fixed overrides of the config.
@@ -108,6 +115,8 @@ class AlgorithmSpec:
     eval_freq: int
     hyperparameters: dict[str, Any] = field(default_factory=dict)
     space: dict[str, dict[str, Any]] = field(default_factory=dict)
+    #: The tier the config trains on (its top-level key).
+    env_id: str = ENV_ID
 
 
 @dataclass
@@ -131,6 +140,11 @@ class SweepConfig:
     eval_seed: int = 2024
     baselines: list[str] = field(default_factory=lambda: ["pump"])
     storage_path: str | None = None
+
+    @property
+    def env_id(self) -> str:
+        """The study's tier: its algorithms' (one for all, checked when loading)."""
+        return next(iter(self.algorithms.values())).env_id
 
     def to_json(self) -> dict[str, Any]:
         """Everything needed to resume the study without the original files (base configs included)."""
@@ -230,7 +244,7 @@ def merged_zoo_config(algo: AlgorithmSpec, hyperparameters: dict[str, Any], env_
         hp["env_kwargs"] = merged_env
     else:
         hp.pop("env_kwargs", None)
-    return {ENV_ID: hp}
+    return {algo.env_id: hp}
 
 
 def _load_algorithm(path: Path, name: str, doc: Any, env_kwargs: dict[str, Any]) -> AlgorithmSpec:
@@ -250,7 +264,8 @@ def _load_algorithm(path: Path, name: str, doc: Any, env_kwargs: dict[str, Any])
         raise _err(path, f"{where}.config", str(exc)) from None
     base_doc = load_yaml(config_path)
     train_config_from_data(base_doc, config_path, name)  # the base config itself must be valid
-    blockers = unevaluable_wrappers(base_doc[ENV_ID], config_path)
+    env_id = config_env_id(base_doc, config_path)
+    blockers = unevaluable_wrappers(base_doc[env_id], config_path)
     if blockers:
         raise _err(
             path,
@@ -266,7 +281,7 @@ def _load_algorithm(path: Path, name: str, doc: Any, env_kwargs: dict[str, Any])
     fixed = _mapping(path, f"{where}.hyperparameters", doc.get("hyperparameters"))
     for key, value in fixed.items():
         check(f"{where}.hyperparameters.{key}", key, value)
-    spec = AlgorithmSpec(str(config_path), dict(base_doc[ENV_ID]), timesteps, eval_freq, dict(fixed))
+    spec = AlgorithmSpec(str(config_path), dict(base_doc[env_id]), timesteps, eval_freq, dict(fixed), env_id=env_id)
     try:
         train_config_from_data(merged_zoo_config(spec, fixed, env_kwargs), path, name)
     except ConfigError as exc:
@@ -309,13 +324,13 @@ def load_sweep_config(path: str | Path) -> SweepConfig:
         raise _err(path, "name", f"must be 1-64 letters, digits, '.', '_' or '-', got {name!r}")
     seeds = _load_seeds(path, doc.get("seeds", 1))
     env_kwargs = _mapping(path, "env_kwargs", doc.get("env_kwargs"))
-    check_env_kwargs(path, "env_kwargs", env_kwargs)
 
     algos_doc = _mapping(path, "algorithms", doc["algorithms"], set(ALGORITHMS))
     if not algos_doc:
         raise _err(path, "algorithms", f"must name at least one of {list(ALGORITHMS)}")
     algorithms = {a: _load_algorithm(path, a, algos_doc[a], env_kwargs) for a in algos_doc}
-    env_space = _load_search_space(path, doc.get("search_space"), env_kwargs, algorithms)
+    env_id = _study_tier(path, algorithms, env_kwargs)
+    env_space = _load_search_space(path, doc.get("search_space"), env_kwargs, algorithms, env_id)
     for algo, spec in algorithms.items():
         _check_grid_points(path, algo, spec, env_kwargs, env_space)
     search_algorithm, num_samples, concurrent = _load_search(path, doc.get("search"), algorithms, env_space, seeds)
@@ -336,6 +351,21 @@ def load_sweep_config(path: str | Path) -> SweepConfig:
     return cfg
 
 
+def _study_tier(path: Path, algorithms: dict[str, AlgorithmSpec], env_kwargs: dict[str, Any]) -> str:
+    """The one tier of every algorithm's config (a study compares learners on one tier), with the
+    fixed ``env_kwargs`` checked for it. A hard-tier study takes no ``ranges`` or ``noise``: its
+    held-out evaluation is on the tier's shipped set, with its own ranges."""
+    tiers = {a: spec.env_id for a, spec in algorithms.items()}
+    if len(set(tiers.values())) > 1:
+        raise _err(path, "algorithms", f"the configs train on different tiers ({tiers}); a study uses one")
+    env_id = next(iter(tiers.values()))
+    check_env_kwargs(path, "env_kwargs", env_kwargs, env_id)
+    fixed = sorted({"ranges", "noise"} & set(env_kwargs))
+    if env_id == HARD_ENV_ID and fixed:
+        raise _err(path, "env_kwargs", f"sets {fixed}: a {HARD_ENV_ID} study trains and evaluates on the tier's own")
+    return env_id
+
+
 def _load_seeds(path: Path, seeds_doc: Any) -> list[int]:
     """The ``seeds``: a count ``N`` (seeds ``0 .. N - 1``) or a list of distinct seeds."""
     if isinstance(seeds_doc, list):
@@ -349,7 +379,7 @@ def _load_seeds(path: Path, seeds_doc: Any) -> list[int]:
 
 
 def _load_search_space(
-    path: Path, doc: Any, env_kwargs: dict[str, Any], algorithms: dict[str, AlgorithmSpec]
+    path: Path, doc: Any, env_kwargs: dict[str, Any], algorithms: dict[str, AlgorithmSpec], env_id: str = ENV_ID
 ) -> dict[str, dict[str, Any]]:
     """The ``search_space``: returns the env axes and fills in each algorithm's ``space``.
 
@@ -361,8 +391,11 @@ def _load_search_space(
     for key, spec in _mapping(path, "search_space.env_kwargs", space.get("env_kwargs")).items():
         where = f"search_space.env_kwargs.{key}"
 
+        if env_id == HARD_ENV_ID and key in ("ranges", "noise"):
+            raise _err(path, where, f"a {HARD_ENV_ID} study trains and evaluates on the tier's own {key}")
+
         def check_env(k: str, v: Any, key: str = key) -> None:
-            check_env_kwargs(path, k, {**env_kwargs, key: v})
+            check_env_kwargs(path, k, {**env_kwargs, key: v}, env_id)
 
         env_space[key] = _check_distribution(path, where, spec, check_env)
     hp_space = _mapping(path, "search_space.hyperparameters", space.get("hyperparameters"), set(algorithms))

@@ -35,12 +35,13 @@ from typing import Any
 
 import numpy as np
 
+from rover_soil_env.envs.spec import ENV_ID
 from rover_soil_env.extras import BAD_INPUT
 
 from agents.training.schema import ConfigError
 from agents.evaluation.evaluate import run_evaluation
 from agents.evaluation.scores import interval_estimates, mean_and_iqm
-from agents.control.suspensions import suspension_for
+from agents.control.suspensions import setting_for
 from agents.files import atomic_write_text
 from rover_soil_env.extras import pyplot
 from agents.plots import pretty_label, style
@@ -67,6 +68,9 @@ DEFAULT_REPS = 10_000
 #: per evaluation or a Mann-Whitney U per resample: costlier; 2,000 as in rliable's examples).
 CURVE_REPS = 2_000
 TAUS = np.linspace(0.0, 1.0, 101)
+#: Configurations at one env setting up to which every pair is compared (learners of a study,
+#: ``ppo frame_stack=4`` against ``ppo frame_stack=1`` included).
+ALL_PAIRS_UP_TO = 8
 
 
 @dataclass
@@ -85,6 +89,8 @@ class Configuration:
         cpu_time_s: CPU time per trial [s] (all attempts).
         curves: ``(timesteps, successes per seed and evaluation)``; truncated to the evaluations
             every seed has.
+        scores: Held-out SWC and SWE per seed (:mod:`agents.evaluation.scores`), by name; only
+            the scores every trial of the configuration reported.
     """
 
     label: str
@@ -97,6 +103,11 @@ class Configuration:
     wall_time_s: list[float] = field(default_factory=list)
     cpu_time_s: list[float] = field(default_factory=list)
     curves: tuple[np.ndarray, np.ndarray] | None = None
+    scores: dict[str, list[float]] = field(default_factory=dict)
+
+
+#: The held-out scores a study reports besides success (the trials' ``heldout_<name>``).
+SCORES = ("swc", "swe")
 
 
 def _label(algo: str, swept: Mapping[str, Any]) -> str:
@@ -134,6 +145,8 @@ def configurations(study: Path, records: Sequence[dict[str, Any]]) -> list[Confi
         cfg.trials.append(rec["trial"])
         cfg.seeds.append(int(rec["seed"]))
         cfg.heldout.append(float(rec["final"]["heldout_success_rate"]))
+        for name in SCORES:
+            cfg.scores.setdefault(name, []).append(rec["final"].get(f"heldout_{name}", math.nan))
         cfg.wall_time_s.append(sum(a.get("wall_time_s") or 0.0 for a in rec.get("attempts", [])))
         cfg.cpu_time_s.append(sum(a.get("cpu_time_s") or 0.0 for a in rec.get("attempts", [])))
     for cfg in groups.values():
@@ -141,6 +154,7 @@ def configurations(study: Path, records: Sequence[dict[str, Any]]) -> list[Confi
         for name in ("trials", "seeds", "heldout", "wall_time_s", "cpu_time_s"):
             values = getattr(cfg, name)
             setattr(cfg, name, [values[i] for i in order])
+        cfg.scores = {k: [float(v[i]) for i in order] for k, v in cfg.scores.items() if not np.isnan(v).any()}
         curves = [_curve(study / "trials" / t) for t in cfg.trials]
         if curves and all(c is not None for c in curves):
             usable = [c for c in curves if c is not None]
@@ -174,6 +188,17 @@ def aggregate(configs: Sequence[Configuration], reps: int = DEFAULT_REPS, seed: 
                 "cpu_time_s_mean": float(np.mean(c.cpu_time_s)),
             }
         )
+    for name in SCORES:
+        held = {c.label: np.asarray(c.scores[name]).reshape(-1, 1) for c in configs if name in c.scores}
+        if not held:
+            continue
+        points, cis = interval_estimates(held, lambda x: np.array([np.mean(x)]), reps, seed)
+        for row in rows:
+            label = row["configuration"]
+            found = label in held
+            row[f"{name}_mean"] = float(points[label][0]) if found else math.nan
+            row[f"{name}_ci_low"] = float(cis[label][0, 0]) if found else math.nan
+            row[f"{name}_ci_high"] = float(cis[label][1, 0]) if found else math.nan
     return rows
 
 
@@ -183,16 +208,21 @@ def improvement(
     seed: int = 0,
     reps: int = CURVE_REPS,
 ) -> list[dict[str, Any]]:
-    """P(X > Y) with 95 % CIs for each pair of configurations of different algorithms at the same
-    env setting, and for each configuration against each baseline at its env setting."""
+    """P(X > Y) with 95 % CIs for each pair of configurations at the same env setting (of different
+    algorithms only, when there are more than :data:`ALL_PAIRS_UP_TO` there: a hyperparameter
+    search), and for each configuration against each baseline at its env setting."""
     from rliable import metrics
 
     pairs: dict[str, list[np.ndarray]] = {}
     meta: dict[str, tuple[str, str]] = {}
+    per_env: dict[str, int] = {}
+    for c in configs:
+        per_env[json.dumps(c.env_kwargs, sort_keys=True)] = per_env.get(json.dumps(c.env_kwargs, sort_keys=True), 0) + 1
     for i, x in enumerate(configs):
         key_env = json.dumps(x.env_kwargs, sort_keys=True)
+        every = per_env[key_env] <= ALL_PAIRS_UP_TO
         for y in configs[i + 1 :]:
-            if y.algo != x.algo and json.dumps(y.env_kwargs, sort_keys=True) == key_env:
+            if (every or y.algo != x.algo) and json.dumps(y.env_kwargs, sort_keys=True) == key_env:
                 name = f"{x.label} > {y.label}"
                 pairs[name] = [np.asarray(x.heldout).reshape(-1, 1), np.asarray(y.heldout).reshape(-1, 1)]
                 meta[name] = (x.label, y.label)
@@ -225,10 +255,11 @@ def evaluate_baselines(study: Path, configs: Sequence[Configuration]) -> dict[st
     cache = json.loads(cache_path.read_text()) if cache_path.is_file() else {}
     stamp = f"{spec['scenarios']}:{spec['eval_seed']}"
     out: dict[str, dict[str, float]] = {}
+    env_id = next(iter(spec["algorithms"].values())).get("env_id", ENV_ID)
     for env_json in sorted({json.dumps(c.env_kwargs, sort_keys=True) for c in configs}):
         out[env_json] = {}
         for name in names:
-            key = f"{stamp}:{name}:{env_json}"
+            key = f"{stamp}:{name}:{env_json}" + ("" if env_id == ENV_ID else f":{env_id}")
             if key not in cache:
                 kwargs = json.loads(env_json)
                 result = run_evaluation(
@@ -237,7 +268,7 @@ def evaluate_baselines(study: Path, configs: Sequence[Configuration]) -> dict[st
                     spec["eval_seed"],
                     progress=False,
                     env_kwargs=kwargs,
-                    suspension=suspension_for(kwargs),
+                    suspension=setting_for(env_id, kwargs),
                 )
                 cache[key] = float(next(iter(result.summary.values()))["success_rate"])
             out[env_json][name] = cache[key]
@@ -386,6 +417,21 @@ def _report_tables(
             f"{_pct(r['mean_ci_high'])}] | {_pct(r['iqm'])} [{_pct(r['iqm_ci_low'])}, {_pct(r['iqm_ci_high'])}] | "
             f"{_pct(r['min'])} - {_pct(r['max'])} | {r['wall_time_s_mean']:.0f} | {r['cpu_time_s_mean']:.0f} |"
         )
+    scored = [r for r in rows if not math.isnan(r.get("swc_mean", math.nan))]
+    if scored:
+        lines += [
+            "",
+            "Held-out SWC and SWE (success weighted by the oracle's task cost and energy, "
+            "agents.evaluation.scores; 1 is the oracle): mean over seeds [95 % CI]:",
+            "",
+            "| configuration | SWC [95 % CI] | SWE [95 % CI] |",
+            "|---|---|---|",
+        ]
+        lines += [
+            f"| {r['configuration']} | {r['swc_mean']:.2f} [{r['swc_ci_low']:.2f}, {r['swc_ci_high']:.2f}] | "
+            f"{r['swe_mean']:.2f} [{r['swe_ci_low']:.2f}, {r['swe_ci_high']:.2f}] |"
+            for r in scored
+        ]
     if base:
         lines += ["", "Classical baselines on the same scenarios (deterministic, no seed):", ""]
         lines += ["| env kwargs | baseline | success [%] |", "|---|---|---|"]

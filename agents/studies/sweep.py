@@ -63,7 +63,7 @@ from agents.training.loading import read_run_config
 from agents.studies.config import METRIC, SweepConfig, grid_points, load_sweep_config, merged_zoo_config
 from agents.training.config import train_config_from_data
 from agents.evaluation.evaluate import evaluate
-from agents.control.suspensions import suspension_for
+from agents.control.suspensions import setting_for
 from agents.commandline import command_parser
 from agents.commandline import run_command
 from agents.studies import ray_reaper
@@ -270,7 +270,7 @@ def _train_and_evaluate(settings: TrialSettings, cfg: SweepConfig, study: Path, 
         if state != "completed":  # a signal reached the worker: the state is saved, the trial is not done
             raise RuntimeError(f"{run}: training ended in state {state!r}, not 'completed'")
     if not heldout.is_file():
-        setting = suspension_for(settings.env_kwargs)
+        setting = setting_for(cfg.env_id, settings.env_kwargs)
         summary = evaluate(
             [f"{settings.algo}:{run}"],
             cfg.scenarios,
@@ -295,10 +295,19 @@ def _train_and_evaluate(settings: TrialSettings, cfg: SweepConfig, study: Path, 
         "trial": name,
         "timesteps": _steps_of(run),
         **_last_evaluation(run),
-        "heldout_success_rate": float(_read_json(heldout)["summary"]["success_rate"]),
+        **_heldout_scores(_read_json(heldout)["summary"]),
         "done": True,
     }
     return final
+
+
+#: Held-out metrics of a trial's final report (``heldout_<name>``): success and the oracle-cost scores.
+HELDOUT_METRICS = ("success_rate", "swc", "swe", "swt")
+
+
+def _heldout_scores(summary: dict[str, Any]) -> dict[str, float]:
+    """``heldout_<metric>`` of the held-out summary, for each of :data:`HELDOUT_METRICS` it has."""
+    return {f"heldout_{k}": float(summary[k]) for k in HELDOUT_METRICS if summary.get(k) is not None}
 
 
 def _final_checkpoint(run: Path) -> Path:

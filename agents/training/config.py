@@ -1,7 +1,8 @@
 """Training configs: RL Baselines3 Zoo hyperparameter YAMLs (the project config is :mod:`agents.training.project`).
 
 Zoo format (``configs/ppo.yml``, ``configs/sac.yml``): one top-level key, the env id
-``RoverSoilDrop-v0``, holding zoo keys (``n_envs``, ``n_timesteps``, ``policy``,
+(the tier: ``RoverSoilDrop-v0``, or ``RoverSoilDropHard-v0`` as in ``configs/ppo_hard.yml``),
+holding zoo keys (``n_envs``, ``n_timesteps``, ``policy``,
 ``normalize``, ``policy_kwargs``, ``env_kwargs``, ``env_wrapper``, ``vec_env_wrapper``,
 ``frame_stack``) and constructor arguments of the Stable-Baselines3 algorithm. The same file
 works with ``python -m rl_zoo3.train``.
@@ -40,9 +41,10 @@ from agents.training.schema import (
     check_value,
 )
 from agents.training.wrappers import WrapperSpec, apply_wrappers, resolve_wrappers
-from rover_soil_env.envs.config import EnvConfig, check_config_kwargs
+from rover_soil_env.envs.config import EnvConfig
 from rover_soil_env.envs.rover_soil_drop import env_spaces
 from rover_soil_env.envs.spec import ENV_ID
+from rover_soil_env.envs.tiers import TIERS, tier_config
 from rover_soil_env.files import MAX_DEPTH, FileFormatError, parse_yaml, read_text, short
 
 ZOO_KEYS = {
@@ -116,6 +118,12 @@ class TrainConfig:
     env_wrapper: list[WrapperSpec] = field(default_factory=list)
     vec_env_wrapper: list[WrapperSpec] = field(default_factory=list)
     frame_stack: int | None = None
+    #: The tier the config trains on: its top-level key (:data:`rover_soil_env.envs.tiers.TIERS`).
+    env_id: str = ENV_ID
+
+    def env_config(self) -> EnvConfig:
+        """The :class:`~rover_soil_env.envs.config.EnvConfig` of the tier's env with ``env_kwargs``."""
+        return tier_config(self.env_id, self.env_kwargs)
 
     def env_wrapper_fn(self) -> Callable[[Any], Any] | None:
         """The ``wrapper_class`` of ``make_vec_env`` that applies ``env_wrapper`` (None without one)."""
@@ -254,7 +262,7 @@ def train_config_from_data(data: Any, path: Path, algo: str) -> TrainConfig:
     Raises:
         ConfigError: naming the file and the offending key.
     """
-    hp = _hyperparameters(data, path)
+    env_id, hp = _hyperparameters(data, path)
     _check_hyperparameter_keys(hp, path, algo)
     n_envs = _positive_int(hp, path, "n_envs", 1)
     check_n_envs(n_envs, f"{path}: key 'n_envs'")
@@ -267,7 +275,7 @@ def train_config_from_data(data: Any, path: Path, algo: str) -> TrainConfig:
     env_kwargs = hp.get("env_kwargs", {}) or {}
     if not isinstance(env_kwargs, dict):
         raise ConfigError(f"{path}: key 'env_kwargs' must be a mapping, got {short(env_kwargs)}")
-    check_env_kwargs(path, "env_kwargs", env_kwargs)
+    check_env_kwargs(path, "env_kwargs", env_kwargs, env_id)
     env_wrapper = resolve_wrappers(hp.get("env_wrapper"), path, "env_wrapper")
     vec_env_wrapper = resolve_wrappers(hp.get("vec_env_wrapper"), path, "vec_env_wrapper")
     frame_stack = _frame_stack_option(hp, path)
@@ -292,22 +300,33 @@ def train_config_from_data(data: Any, path: Path, algo: str) -> TrainConfig:
         env_wrapper=env_wrapper,
         vec_env_wrapper=vec_env_wrapper,
         frame_stack=frame_stack,
+        env_id=env_id,
     )
     check_buffer_size(cfg)
     return cfg
 
 
-def _hyperparameters(data: Any, path: Path) -> dict[str, Any]:
-    """The hyperparameter mapping under the one top-level key, the env id, of a zoo file."""
-    if not isinstance(data, dict) or ENV_ID not in data:
-        raise ConfigError(f"{path}: expected a top-level key {ENV_ID!r} (RL Zoo format)")
-    extra_top = sorted(set(data) - {ENV_ID})
-    if extra_top:
-        raise ConfigError(f"{path}: unexpected top-level key(s) {extra_top}; only {ENV_ID!r} is allowed")
-    hp = data[ENV_ID]
+def config_env_id(data: Any, path: Path) -> str:
+    """The one top-level key of a zoo file: the env id of its tier (:data:`~rover_soil_env.envs.tiers.TIERS`)."""
+    keys = sorted(data) if isinstance(data, dict) else []
+    tiers = [k for k in keys if k in TIERS]
+    if not tiers:
+        raise ConfigError(f"{path}: expected one top-level key, an env id of {list(TIERS)} (RL Zoo format)")
+    if len(keys) != 1:
+        raise ConfigError(
+            f"{path}: unexpected top-level key(s) {[k for k in keys if k != tiers[0]]}; a file holds one env id "
+            f"of {list(TIERS)}"
+        )
+    return str(tiers[0])
+
+
+def _hyperparameters(data: Any, path: Path) -> tuple[str, dict[str, Any]]:
+    """The env id and the hyperparameter mapping under it, the one top-level key of a zoo file."""
+    env_id = config_env_id(data, path)
+    hp = data[env_id]
     if not isinstance(hp, dict):
-        raise ConfigError(f"{path}: key {ENV_ID!r} must hold a mapping of hyperparameters")
-    return hp
+        raise ConfigError(f"{path}: key {env_id!r} must hold a mapping of hyperparameters")
+    return env_id, hp
 
 
 def _check_hyperparameter_keys(hp: dict[str, Any], path: Path, algo: str) -> None:
@@ -443,7 +462,7 @@ def buffer_bytes(cfg: TrainConfig) -> tuple[int, int, int]:
     With the default 7 observations and 1 action: 56 bytes per PPO transition, 72 per SAC one.
     """
 
-    obs_space, act_space = env_spaces(EnvConfig(**check_config_kwargs(dict(cfg.env_kwargs))))
+    obs_space, act_space = env_spaces(cfg.env_config())
     obs = int(obs_space.shape[0]) * (cfg.frame_stack or 1) * obs_space.dtype.itemsize
     act = int(act_space.shape[0]) * act_space.dtype.itemsize
     if cfg.algo == "ppo":
@@ -527,10 +546,10 @@ def _check_policy_kwargs(algo: str, policy_kwargs: dict[str, Any]) -> None:
             check_value(f"policy_kwargs.{key}", value, rules[key])
 
 
-def check_env_kwargs(path: str | Path, key: str, env_kwargs: dict[str, Any]) -> None:
-    """Build the env configuration once so that a bad env argument fails now, naming file and key."""
+def check_env_kwargs(path: str | Path, key: str, env_kwargs: dict[str, Any], env_id: str = ENV_ID) -> None:
+    """Build the configuration of tier ``env_id`` once so that a bad env argument fails now, naming file and key."""
 
     try:
-        EnvConfig(**check_config_kwargs(dict(env_kwargs)))
+        tier_config(env_id, env_kwargs)
     except (ValueError, TypeError) as exc:
         raise ConfigError(f"{path}: key {key!r}: {exc}") from None

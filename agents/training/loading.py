@@ -16,10 +16,11 @@ holds:
   is only read with ``trust_pickle=True`` (``--trust-pickle``), which warns.
 * ``config.yml``: read with ``yaml.safe_load``; holds the observation spec the policy was trained
   with (checked against the env's) and its wrappers. A policy trained with wrappers that change
-  what it observes (``frame_stack``, an ``env_wrapper`` or ``vec_env_wrapper`` other than
+  what it observes (an ``env_wrapper`` or ``vec_env_wrapper`` other than
   :data:`agents.training.wrappers.OBSERVATION_NEUTRAL_WRAPPERS`) is refused by :func:`agents.training.policies.load_policy`, naming
-  them: the evaluation runs policies on the native batch of rovers, which has none of them.
-  ``rover-soil train --resume`` rebuilds them (:func:`load_model` with ``observation_space``).
+  them: the evaluation runs policies on the native batch of rovers, which has none of them. A
+  ``frame_stack`` is rebuilt there (:class:`agents.training.policies.FrameStack`);
+  ``rover-soil train --resume`` rebuilds every wrapper (:func:`load_model` with ``observation_space``).
 * ``checksums.json``: SHA-256 of the files above, verified on load when present (the shipped
   policies always have it; a mismatch is an error).
 """
@@ -374,7 +375,21 @@ class _NoOptimizer:
     step = zero_grad
 
 
-def load_inference_policy(algo: str, run: str | Path, cfg: EnvConfig, *, trust_pickle: bool = False) -> Any:
+def stacked_space(space: Any, frame_stack: int) -> Any:
+    """The observation space of ``frame_stack`` stacked observations of ``space``, as SB3's
+    ``VecFrameStack`` builds it (the bounds repeated along the last axis); ``space`` for 1."""
+    if frame_stack <= 1:
+        return space
+    from gymnasium import spaces
+
+    low = np.repeat(space.low, frame_stack, axis=-1)
+    high = np.repeat(space.high, frame_stack, axis=-1)
+    return spaces.Box(low=low, high=high, dtype=space.dtype)
+
+
+def load_inference_policy(
+    algo: str, run: str | Path, cfg: EnvConfig, *, trust_pickle: bool = False, frame_stack: int = 1
+) -> Any:
     """The SB3 policy of ``run/model.zip``, built to act: the same checks and weights as
     :func:`load_model`, without the algorithm around it or its optimizers.
 
@@ -385,6 +400,9 @@ def load_inference_policy(algo: str, run: str | Path, cfg: EnvConfig, *, trust_p
     actions as ``load_model(...).predict``. Where the policy's settings exist only as a pickle
     (``trust_pickle=True`` with entries this loader cannot rebuild), it falls back to
     ``load_model(...).policy``.
+
+    ``frame_stack``: the run's ``frame_stack`` (the policy then observes that many stacked
+    observations, :func:`stacked_space`).
 
     Returns:
         A ``stable_baselines3`` ``BasePolicy`` in evaluation mode on the CPU.
@@ -397,13 +415,14 @@ def load_inference_policy(algo: str, run: str | Path, cfg: EnvConfig, *, trust_p
 
     if ALGORITHMS[algo].framework == "jax":
         return _load_jax_actor(algo, Path(run), cfg)
-    path, data, custom = _read_archive(algo, Path(run), cfg, trust_pickle, None)
+    obs_space, act_space = env_spaces(cfg)
+    obs_space = stacked_space(obs_space, frame_stack)
+    path, data, custom = _read_archive(algo, Path(run), cfg, trust_pickle, obs_space)
     stored_kwargs = data.get("policy_kwargs", {})
     policy_kwargs = custom.get("policy_kwargs", stored_kwargs)
     if not isinstance(policy_kwargs, dict) or ":serialized:" in policy_kwargs:
-        return load_model(algo, run, cfg, trust_pickle=trust_pickle, device="cpu").policy
+        return load_model(algo, run, cfg, trust_pickle=trust_pickle, device="cpu", observation_space=obs_space).policy
     cls = algo_class(algo).policy_aliases["MlpPolicy"]
-    obs_space, act_space = env_spaces(cfg)
     kwargs = {**policy_kwargs, "use_sde": bool(data.get("use_sde", False)), "optimizer_class": _NoOptimizer}
     try:
         with _weights_only(path):

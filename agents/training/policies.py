@@ -12,14 +12,16 @@ from agents import paths
 from agents.algorithms import ALGOS, is_algo
 from agents.control.controllers import Controller, make_classical
 from agents.files import verify_checksums
-from agents.training.loading import load_inference_policy, read_run_config, zoo_stats_dir
+from agents.training.config import FRAME_STACK
+from agents.training.loading import load_inference_policy, read_run_config, stacked_space, zoo_stats_dir
 from agents.training.normalization import NORM_FILE, PICKLE_NORM_FILE, Normalization, load_normalization
-from agents.training.schema import ConfigError
+from agents.training.schema import ConfigError, check_value
 from agents.training.status import read_status
 from agents.training.wrappers import OBSERVATION_NEUTRAL_WRAPPERS, unevaluable_wrappers
 from rover_soil_env.envs.config import EnvConfig
 from rover_soil_env.envs.rover_soil_drop import env_spaces
-from rover_soil_env.envs.spec import check_observation_signature, observation_signature
+from rover_soil_env.envs.spec import ENV_ID, check_observation_signature, observation_signature
+from rover_soil_env.envs.tiers import tier_config
 
 #: The policies shipped in the package, ``agents/policies/<name>/``.
 POLICY_DIR = paths.POLICIES
@@ -35,13 +37,38 @@ def shipped_policies() -> tuple[str, ...]:
 
 
 @dataclass
+class FrameStack:
+    """The last ``size`` normalised observations of each of N episodes, as SB3's ``VecFrameStack``
+    stacks them after ``VecNormalize``: along the last axis, the newest last, zeros before the
+    first observation of an episode. :meth:`reset` starts new episodes (every row)."""
+
+    size: int
+    frames: np.ndarray | None = field(default=None, repr=False)
+
+    def reset(self) -> None:
+        self.frames = None
+
+    def push(self, x: np.ndarray) -> np.ndarray:
+        """Add the observations ``x`` (N, n_obs) and return the stacks (N, size * n_obs)."""
+        width = x.shape[-1]
+        if self.frames is None or self.frames.shape != (x.shape[0], self.size * width):
+            self.frames = np.zeros((x.shape[0], self.size * width), dtype=np.float32)
+        self.frames = np.roll(self.frames, -width, axis=-1)
+        self.frames[:, -width:] = x
+        return self.frames.copy()
+
+
+@dataclass
 class Policy:
     """A trained policy ready to act: the SB3 policy (``model``, built by :func:`load_inference_policy`)
-    plus its frozen normalisation.
+    plus its frozen normalisation and, for a run trained with ``frame_stack``, its frame stack.
 
     ``predict(obs)`` takes raw observations of the env, shape ``(n_obs,)`` or ``(N, n_obs)``,
     normalises them as in training and returns deterministic actions of shape ``(1,)`` or
-    ``(N, 1)`` (float32, in [-1, 1]).
+    ``(N, 1)`` (float32, in [-1, 1]). A frame-stacked policy (``frame_stack`` > 1) has memory:
+    each call adds one observation per episode to its :class:`FrameStack`, and :meth:`reset`
+    starts new episodes; call it before the first observation of each episode (or batch of
+    episodes that start together).
     """
 
     algo: str
@@ -50,11 +77,24 @@ class Policy:
     normalization: Normalization | None
     config: EnvConfig
     shipped: bool = False
+    frame_stack: int = 1
+    stack: FrameStack | None = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.frame_stack > 1 and self.stack is None:
+            self.stack = FrameStack(self.frame_stack)
+
+    def reset(self) -> None:
+        """Start new episodes: forget the stacked observations (nothing to do without a frame stack)."""
+        if self.stack is not None:
+            self.stack.reset()
 
     def predict(self, obs: np.ndarray, deterministic: bool = True) -> np.ndarray:
         x = np.asarray(obs, dtype=np.float32)
         if self.normalization is not None:
             x = self.normalization.normalize_obs(x)
+        if self.stack is not None:
+            x = self.stack.push(x.reshape(-1, x.shape[-1])).reshape(x.shape[:-1] + (-1,))
         action, _ = self.model.predict(x, deterministic=deterministic)
         return np.asarray(action, dtype=np.float32).reshape(x.shape[:-1] + (1,))
 
@@ -62,6 +102,7 @@ class Policy:
         """Raise ``ValueError`` naming the difference if this policy cannot act in an env of ``config``."""
         check_observation_signature(self.observation_spec, config.privileged, source=f"policy {self.run_dir}")
         obs_space, act_space = env_spaces(config)
+        obs_space = stacked_space(obs_space, self.frame_stack)
         if self.model.observation_space != obs_space:
             raise ValueError(
                 f"policy {self.run_dir}: trained on observation space {self.model.observation_space}, "
@@ -145,7 +186,12 @@ def load_policy(name_or_dir: str | Path, algo: str | None = None, *, trust_pickl
     if not isinstance(env_kwargs, dict):
         raise ValueError(f"{run / 'config.yml'}: env_kwargs must be a mapping")
     check_evaluable(run, run_config)
-    config = EnvConfig(**env_kwargs)
+    env_id = run_config.get("env_id", ENV_ID)
+    try:
+        config = tier_config(env_id, env_kwargs)
+    except ValueError as exc:
+        raise ValueError(f"{run / 'config.yml'}: env_id and env_kwargs: {exc}") from None
+    frame_stack = run_frame_stack(run, run_config)
     normalize = run_config.get("normalize")
     wants_norm = bool(normalize.get("norm_obs", True)) if isinstance(normalize, dict) else bool(normalize)
     stats_dir = zoo_stats_dir(run) or run
@@ -156,12 +202,29 @@ def load_policy(name_or_dir: str | Path, algo: str | None = None, *, trust_pickl
             "the trained policy, so loading it is refused. A best/ of a run trained before best/ kept its "
             f"statistics lacks it: use the run folder or one of its checkpoints/<steps>/ (each has its {NORM_FILE})"
         )
-    model = load_inference_policy(algo, run, config, trust_pickle=trust_pickle)
-    dim = int(model.observation_space.shape[0])
+    model = load_inference_policy(algo, run, config, trust_pickle=trust_pickle, frame_stack=frame_stack)
+    dim = int(model.observation_space.shape[0]) // frame_stack
     stats = load_normalization(stats_dir, dim, trust_pickle=trust_pickle, required=wants_norm)
     if stats is not None and not stats.norm_obs:
         stats = None
-    return Policy(algo, run, model, stats, config, shipped)
+    return Policy(algo, run, model, stats, config, shipped, frame_stack)
+
+
+def run_frame_stack(run: Path, run_config: dict[str, Any]) -> int:
+    """The ``frame_stack`` a run trained with (1 without one), from its ``config.yml``'s hyperparameters.
+
+    Raises:
+        ValueError: a value that is not an integer in [1, 1000], naming the file.
+    """
+    hyper = run_config.get("hyperparameters")
+    value = hyper.get("frame_stack") if isinstance(hyper, dict) else None
+    if value is None:
+        return 1
+    try:
+        check_value("frame_stack", value, FRAME_STACK)
+    except ValueError as exc:
+        raise ValueError(f"{run / 'config.yml'}: {exc}") from None
+    return int(value)
 
 
 @dataclass
@@ -189,6 +252,7 @@ class PolicyController(Controller):
 
     def reset(self, config: EnvConfig) -> None:
         self.policy.check_env(config)
+        self.policy.reset()
         super().reset(config)
 
     batched: ClassVar[bool] = True

@@ -54,7 +54,6 @@ from agents.training.loading import load_model, read_run_config
 from agents.training.normalization import load_normalization
 from agents.training.schema import ConfigError
 from agents.training.vec_envs import NATIVE_EVAL_ENVS, VEC_ENV_KINDS, build_vec_env, resolve_vec_env
-from rover_soil_env.envs.config import EnvConfig
 from rover_soil_env.envs.spec import observation_signature
 from rover_soil_env.extras import BAD_INPUT
 from rover_soil_env.files import short
@@ -72,9 +71,10 @@ def _resolved(cfg: TrainConfig, args: dict[str, Any]) -> dict[str, Any]:
             return value.__name__
         return value
 
-    privileged = EnvConfig(**cfg.env_kwargs).privileged
+    privileged = cfg.env_config().privileged
     return {
         "algo": cfg.algo,
+        "env_id": cfg.env_id,
         "config_file": str(cfg.path),
         "observation_spec": observation_signature(privileged),
         "hyperparameters": plain(cfg.raw),
@@ -384,7 +384,7 @@ def _resume_model(plan: _RunPlan, source: Path, venv: Any, trust_pickle: bool, s
     model = load_model(
         plan.algo,
         source,
-        EnvConfig(**cfg.env_kwargs),
+        cfg.env_config(),
         trust_pickle=trust_pickle,
         env=venv,
         device="cpu",

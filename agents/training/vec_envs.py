@@ -15,7 +15,10 @@ from agents.training.wrappers import apply_wrappers
 from rover_soil_env.envs.spec import ENV_ID
 from rover_soil_env.sb3 import make_native_vec_env
 
-ENV_SPEC = f"rover_soil_env:{ENV_ID}"  # importable in subprocess workers
+
+def env_spec(env_id: str) -> str:
+    """The ``make_vec_env`` id of tier ``env_id``, importable in subprocess workers."""
+    return f"rover_soil_env:{env_id}"
 
 
 #: ``--vec-env`` choices: the native batched adapter (default), or ``make_vec_env`` workers.
@@ -36,8 +39,9 @@ def make_envs(
     vec_env: str = "native",
     num_threads: int | None = None,
     env_wrapper: Callable[[Any], Any] | None = None,
+    env_id: str = ENV_ID,
 ):
-    """The training ``VecEnv`` of ``n_envs`` envs, of kind ``vec_env`` (:data:`VEC_ENV_KINDS`).
+    """The training ``VecEnv`` of ``n_envs`` envs of tier ``env_id``, of kind ``vec_env`` (:data:`VEC_ENV_KINDS`).
 
     ``"native"``: :func:`rover_soil_env.sb3.make_native_vec_env` (one process, every rover in
     one compiled batch step on ``num_threads`` threads, default every core; VecMonitor-wrapped);
@@ -64,11 +68,13 @@ def make_envs(
         if env_wrapper is not None:
             raise ConfigError("--vec-env native: per-env gym wrappers (env_wrapper) need --vec-env dummy or subproc")
 
-        return make_native_vec_env(n_envs, seed=seed, num_threads=num_threads, **env_kwargs)
+        return make_native_vec_env(n_envs, seed=seed, num_threads=num_threads, env_id=env_id, **env_kwargs)
     workers: dict[str, Any] = {"vec_env_cls": DummyVecEnv}
     if vec_env == "subproc" and n_envs > 1:
         workers = {"vec_env_cls": SubprocVecEnv, "vec_env_kwargs": {"start_method": "forkserver"}}
-    venv = make_vec_env(ENV_SPEC, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs, wrapper_class=env_wrapper, **workers)
+    venv = make_vec_env(
+        env_spec(env_id), n_envs=n_envs, seed=seed, env_kwargs=env_kwargs, wrapper_class=env_wrapper, **workers
+    )
     if env_wrapper is None:
         return venv
     with warnings.catch_warnings():
@@ -121,7 +127,13 @@ def build_vec_env(
     from stable_baselines3.common.vec_env import VecFrameStack, VecNormalize
 
     venv = make_envs(
-        n_envs, seed, cfg.env_kwargs, vec_env=vec_env, num_threads=num_threads, env_wrapper=cfg.env_wrapper_fn()
+        n_envs,
+        seed,
+        cfg.env_kwargs,
+        vec_env=vec_env,
+        num_threads=num_threads,
+        env_wrapper=cfg.env_wrapper_fn(),
+        env_id=cfg.env_id,
     )
     venv = apply_wrappers(venv, cfg.vec_env_wrapper)
     if cfg.normalize is not None:

@@ -220,15 +220,14 @@ def unevaluable_wrappers(hyperparameters: dict[str, Any], path: str | Path) -> l
     """The wrappers of a run's ``hyperparameters`` that change what its policy observes or does.
 
     ``rover-soil evaluate`` runs policies on the native batch of rovers, with no per-env gym
-    wrapper, VecEnv wrapper or frame stack; only :data:`OBSERVATION_NEUTRAL_WRAPPERS` can be left
-    out there without showing the policy other observations. Reads names only (imports nothing).
-    Each item reads like ``"frame_stack: 2"`` or ``"env_wrapper: module.Class"``.
+    wrapper or VecEnv wrapper; only :data:`OBSERVATION_NEUTRAL_WRAPPERS` can be left out there
+    without showing the policy other observations. A ``frame_stack`` is not listed: the
+    evaluation stacks the observations itself (:class:`agents.training.policies.FrameStack`).
+    Reads names only (imports nothing). Each item reads like ``"env_wrapper: module.Class"``.
     """
     found = []
     for key in WRAPPER_KEYS:
         for name, _ in wrapper_entries(hyperparameters.get(key), path, key):
             if name not in OBSERVATION_NEUTRAL_WRAPPERS:
                 found.append(f"{key}: {name}")
-    if hyperparameters.get("frame_stack") is not None:
-        found.append(f"frame_stack: {hyperparameters['frame_stack']}")
     return found

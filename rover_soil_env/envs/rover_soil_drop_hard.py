@@ -13,6 +13,7 @@ from .config import check_options, sample_scenarios
 from .hard import HardRanges, RoverVariant, SensorNoise, hard_config, sample_variants
 from .rover_soil_drop import env_spaces, scalar_action
 from .spec import HARD_ENV_ID
+from .tiers import hard_arguments
 
 
 class RoverSoilDropHardEnv(gym.Env):
@@ -69,9 +70,8 @@ class RoverSoilDropHardEnv(gym.Env):
     ) -> None:
         if render_mode is not None:
             raise ValueError(f"{HARD_ENV_ID} has no render mode yet, got render_mode={render_mode!r}")
-        self.ranges = ranges if isinstance(ranges, HardRanges) else HardRanges(**(ranges or {}))
-        self.noise = noise if isinstance(noise, SensorNoise) else SensorNoise(**(noise or {}))
-        self.config = hard_config(self.ranges, env_kwargs)
+        self.ranges, self.noise, rest = hard_arguments({"ranges": ranges, "noise": noise, **env_kwargs})
+        self.config = hard_config(self.ranges, rest)
         self.observation_space, self.action_space = env_spaces(self.config)
         self._lo, self._hi = self.config.obs_bounds()
         self._batch = RoverBatch(self.config, 1, num_threads=1)
