@@ -4,6 +4,9 @@ Each entry names the class that trains it and the package it comes from:
 
 * ``ppo``, ``sac``: Stable-Baselines3 (torch), the ``rl`` extra;
 * ``tqc``, ``crossq``: sb3-contrib (torch), also the ``rl`` extra;
+* ``recurrent-ppo``: sb3-contrib's ``RecurrentPPO`` (PPO with an LSTM policy, ``MlpLstmPolicy``):
+  a learner with memory, which can infer the hidden soil and rover from what it has seen
+  (issue 22); its policy carries the LSTM state from one control period to the next;
 * ``sbx-sac``: SAC of SBX (``sbx-rl``, JAX), the ``jax`` extra. Its updates cost about half of
   SB3's on a CPU (``python -m benchmarks.offpolicy``), which makes it the learner that trains to
   the 93 % held-out target in 3 minutes (issue 23, ``configs/sbx_sac_fast.yml``).
@@ -29,7 +32,9 @@ class Algorithm:
 
     ``critic_head`` is the key of the critic's layers in a ``net_arch`` dict (``vf`` for PPO's
     value function, ``qf`` for the Q-functions of the off-policy learners); ``framework`` is
-    ``"torch"`` or ``"jax"``; ``extra`` the pip extra that installs it.
+    ``"torch"`` or ``"jax"``; ``extra`` the pip extra that installs it; ``policy`` the name of its
+    policy class for a vector observation (a config's ``policy`` key); ``recurrent``: the policy
+    has a state (an LSTM's) that acting carries over.
     """
 
     name: str
@@ -40,6 +45,8 @@ class Algorithm:
     label: str
     framework: str = "torch"
     extra: str = "rl"
+    policy: str = "MlpPolicy"
+    recurrent: bool = False
 
     def load_class(self) -> Any:
         """The algorithm class (imports its package, and so torch or JAX).
@@ -64,6 +71,16 @@ ALGORITHMS: dict[str, Algorithm] = {
         Algorithm("sac", "stable_baselines3", "SAC", True, "qf", "SAC"),
         Algorithm("tqc", "sb3_contrib", "TQC", True, "qf", "TQC"),
         Algorithm("crossq", "sb3_contrib", "CrossQ", True, "qf", "CrossQ"),
+        Algorithm(
+            "recurrent-ppo",
+            "sb3_contrib",
+            "RecurrentPPO",
+            False,
+            "vf",
+            "RecurrentPPO",
+            policy="MlpLstmPolicy",
+            recurrent=True,
+        ),
         Algorithm("sbx-sac", "sbx", "SAC", True, "qf", "SBX-SAC", framework="jax", extra="jax"),
     )
 }

@@ -113,3 +113,31 @@ def test_report_aggregation_matches_a_hand_computation(tmp_path):
     first = (out / "configurations.csv").read_text()
     write_report(study, reps=2_000, seed=0, baselines=False, curve_reps=300)
     assert (out / "configurations.csv").read_text() == first  # seeded bootstrap: deterministic
+
+
+def test_report_compares_learners_of_one_algorithm_and_aggregates_the_scores(tmp_path):
+    """Two PPO configurations (frame_stack 1 and 4, the hard study's learners) are compared with
+    each other, and the held-out SWC and SWE are averaged over seeds with intervals."""
+    study = _synthetic_study(tmp_path)
+    swc = {1: [0.5, 0.6, 0.7, 0.4, 0.55], 4: [0.65, 0.7, 0.6, 0.5, 0.75]}
+    for path in sorted((study / "records").glob("*.json")):
+        record = json.loads(path.read_text())
+        if not record.get("final"):
+            continue
+        stack = 1 if record["algo"] == "ppo" else 4
+        record["algo"], record["swept"] = "ppo", {"frame_stack": stack}
+        record["final"]["heldout_swc"] = swc[stack][record["seed"]]
+        record["final"]["heldout_swe"] = swc[stack][record["seed"]] / 2
+        path.write_text(json.dumps(record))
+    out = write_report(study, reps=2_000, seed=0, baselines=False, curve_reps=300)
+    rows = {r["configuration"]: r for r in csv.DictReader((out / "configurations.csv").open())}
+    assert sorted(rows) == ["ppo frame_stack=1", "ppo frame_stack=4"]
+    for stack, values in swc.items():
+        row = rows[f"ppo frame_stack={stack}"]
+        # independent (below): the values above by hand
+        assert float(row["swc_mean"]) == pytest.approx(sum(values) / 5)
+        assert float(row["swe_mean"]) == pytest.approx(sum(values) / 10)
+        assert min(values) <= float(row["swc_ci_low"]) <= float(row["swc_mean"]) <= float(row["swc_ci_high"])
+    (poi,) = list(csv.DictReader((out / "improvement.csv").open()))
+    assert (poi["x"], poi["y"]) == ("ppo frame_stack=1", "ppo frame_stack=4")
+    assert "| ppo frame_stack=4 | 0.64 [" in (out / "report.md").read_text()  # SWC mean 0.64

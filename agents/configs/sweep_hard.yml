@@ -1,7 +1,7 @@
 # The hard-tier study of issue 22 (docs/sweeps.md "Hard tier"): `rover-soil sweep --config configs/sweep_hard.yml`.
-# Three learners on RoverSoilDropHard-v0, 5 seeds each: PPO without memory (frame_stack 1), PPO
-# with the last four observations stacked (frame_stack 4: memory of 80 ms, enough to see the
-# first contact's deceleration and infer the soil and the rover), and SAC. 15 trials of 2-5
+# Four learners on RoverSoilDropHard-v0, 5 seeds each: PPO without memory (frame_stack 1), PPO
+# with the last four observations stacked (frame_stack 4: 80 ms of memory, the first contact's
+# deceleration), RecurrentPPO (an LSTM: memory of the whole episode) and SAC. 20 trials of 1-10
 # minutes on this machine (2 cores: two at a time). Selection uses only the training
 # distribution's evaluations; the held-out set is the tier's shipped one (200 scenarios, seed
 # 2024), on which the oracle's labels ship.
@@ -10,6 +10,10 @@ seeds: 5
 algorithms:
   ppo:
     config: ppo_hard            # configs/ppo_hard.yml: 64 native envs x 64 steps
+    timesteps: 1000000
+    eval_freq: 100000
+  recurrent-ppo:
+    config: recurrent_ppo_hard  # configs/recurrent_ppo_hard.yml: ppo_hard's rollout with an LSTM policy
     timesteps: 1000000
     eval_freq: 100000
   sac:

@@ -62,7 +62,7 @@ __all__ = [
     "merged_zoo_config",
 ]
 
-ALGORITHMS = ("ppo", "sac")
+ALGORITHMS = ("ppo", "sac", "recurrent-ppo")
 #: Search-space kinds; ``grid`` axes are crossed, the others sampled.
 DISTRIBUTIONS = ("grid", "choice", "uniform", "loguniform", "randint")
 #: ``search.algorithm``: ``grid`` and ``random`` both run Tune's BasicVariantGenerator

@@ -268,8 +268,11 @@ def train_config_from_data(data: Any, path: Path, algo: str) -> TrainConfig:
     check_n_envs(n_envs, f"{path}: key 'n_envs'")
     n_timesteps = _positive_int(hp, path, "n_timesteps")
     policy = hp["policy"]
-    if policy not in ("MlpPolicy",):
-        raise ConfigError(f"{path}: key 'policy' must be 'MlpPolicy' for this vector observation, got {short(policy)}")
+    expected = ALGORITHMS[algo].policy
+    if policy != expected:
+        raise ConfigError(
+            f"{path}: key 'policy' must be {expected!r} for {algo} on this vector observation, got {short(policy)}"
+        )
     normalize = _normalize_option(hp, path)
     policy_kwargs = _policy_kwargs_option(hp, path, algo)
     env_kwargs = hp.get("env_kwargs", {}) or {}
@@ -279,7 +282,7 @@ def train_config_from_data(data: Any, path: Path, algo: str) -> TrainConfig:
     env_wrapper = resolve_wrappers(hp.get("env_wrapper"), path, "env_wrapper")
     vec_env_wrapper = resolve_wrappers(hp.get("vec_env_wrapper"), path, "vec_env_wrapper")
     frame_stack = _frame_stack_option(hp, path)
-    if algo == "ppo":
+    if not ALGORITHMS[algo].off_policy:
         rollout = int(hp.get("n_steps", 2048)) * n_envs
         if rollout < 2 or int(hp.get("batch_size", 64)) > rollout:
             raise ConfigError(
@@ -459,15 +462,21 @@ def buffer_bytes(cfg: TrainConfig) -> tuple[int, int, int]:
       ``2 o + a + 3`` float32 (observation, next observation, reward, done, timeout;
       ``o + a + 3`` with ``optimize_memory_usage``).
 
+    * RecurrentPPO, ``RecurrentRolloutBuffer``: PPO's, plus the LSTM states of the actor and the
+      critic (hidden and cell: 4 x ``n_lstm_layers`` x ``lstm_hidden_size`` float32).
+
     With the default 7 observations and 1 action: 56 bytes per PPO transition, 72 per SAC one.
     """
 
     obs_space, act_space = env_spaces(cfg.env_config())
     obs = int(obs_space.shape[0]) * (cfg.frame_stack or 1) * obs_space.dtype.itemsize
     act = int(act_space.shape[0]) * act_space.dtype.itemsize
-    if cfg.algo == "ppo":
+    if not ALGORITHMS[cfg.algo].off_policy:
         transitions = int(_default(cfg, "n_steps")) * cfg.n_envs
         per = obs + act + 6 * 4
+        if ALGORITHMS[cfg.algo].recurrent:
+            lstm = cfg.policy_kwargs
+            per += 4 * int(lstm.get("n_lstm_layers", 1)) * int(lstm.get("lstm_hidden_size", 256)) * 4
     else:
         transitions = max(int(_default(cfg, "buffer_size")) // cfg.n_envs, 1) * cfg.n_envs
         per = (1 if _default(cfg, "optimize_memory_usage") else 2) * obs + act + 3 * 4
@@ -511,7 +520,7 @@ def check_buffer_size(cfg: TrainConfig, n_envs_from: str = "key 'n_envs'") -> No
     if total <= MAX_BUFFER_BYTES:
         return
     bound = f"at most {MAX_BUFFER_BYTES:,} bytes ({_bytes(MAX_BUFFER_BYTES)}) are allowed"
-    if cfg.algo == "ppo":
+    if not ALGORITHMS[cfg.algo].off_policy:
         n_steps = int(_default(cfg, "n_steps"))
         raise ConfigError(
             f"{cfg.path}: key 'n_steps' and {n_envs_from}: the rollout buffer of n_steps * n_envs = "

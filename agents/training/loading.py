@@ -188,7 +188,7 @@ def _custom_objects(
     if target_entropy == "auto" or not isinstance(target_entropy, int | float):
         target_entropy = -np.prod(act_space.shape).astype(np.float32)
     replacements: dict[str, Any] = {
-        "policy_class": cls.policy_aliases["MlpPolicy"],
+        "policy_class": cls.policy_aliases[ALGORITHMS[algo].policy],
         "observation_space": obs_space,
         "action_space": act_space,
         # schedules are rebuilt as constants; rover-soil train restores the config's own on resume
@@ -247,7 +247,7 @@ def _read_archive(
     data = parse_json(text, f"{path}: entry 'data'")
     if not isinstance(data, dict):
         raise ValueError(f"{path}: its data entry is not a mapping")
-    expected_module = algo_class(algo).policy_aliases["MlpPolicy"].__module__
+    expected_module = algo_class(algo).policy_aliases[ALGORITHMS[algo].policy].__module__
     stored_module = (
         (data.get("policy_class") or {}).get("__module__") if isinstance(data.get("policy_class"), dict) else None
     )
@@ -393,7 +393,8 @@ def load_inference_policy(
     """The SB3 policy of ``run/model.zip``, built to act: the same checks and weights as
     :func:`load_model`, without the algorithm around it or its optimizers.
 
-    The policy class is SB3's own (``MlpPolicy`` of ``algo``), built with the run's
+    The policy class is SB3's own (``MlpPolicy`` of ``algo``; sb3-contrib's ``MlpLstmPolicy`` for
+    ``recurrent-ppo``), built with the run's
     ``policy_kwargs`` and ``use_sde`` exactly as SB3 builds it, then given the archive's
     ``policy`` weights (``torch.load(weights_only=True)``, by SB3's ``load_from_zip_file``) with a
     strict ``load_state_dict``; :func:`~agents.training.policies.Policy.predict` then gives the same
@@ -422,7 +423,7 @@ def load_inference_policy(
     policy_kwargs = custom.get("policy_kwargs", stored_kwargs)
     if not isinstance(policy_kwargs, dict) or ":serialized:" in policy_kwargs:
         return load_model(algo, run, cfg, trust_pickle=trust_pickle, device="cpu", observation_space=obs_space).policy
-    cls = algo_class(algo).policy_aliases["MlpPolicy"]
+    cls = algo_class(algo).policy_aliases[ALGORITHMS[algo].policy]
     kwargs = {**policy_kwargs, "use_sde": bool(data.get("use_sde", False)), "optimizer_class": _NoOptimizer}
     try:
         with _weights_only(path):

@@ -9,7 +9,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from agents import paths
-from agents.algorithms import ALGOS, is_algo
+from agents.algorithms import ALGORITHMS, ALGOS, is_algo
 from agents.control.controllers import Controller, make_classical
 from agents.files import verify_checksums
 from agents.training.config import FRAME_STACK
@@ -65,10 +65,11 @@ class Policy:
 
     ``predict(obs)`` takes raw observations of the env, shape ``(n_obs,)`` or ``(N, n_obs)``,
     normalises them as in training and returns deterministic actions of shape ``(1,)`` or
-    ``(N, 1)`` (float32, in [-1, 1]). A frame-stacked policy (``frame_stack`` > 1) has memory:
-    each call adds one observation per episode to its :class:`FrameStack`, and :meth:`reset`
-    starts new episodes; call it before the first observation of each episode (or batch of
-    episodes that start together).
+    ``(N, 1)`` (float32, in [-1, 1]). A frame-stacked policy (``frame_stack`` > 1) and a
+    recurrent one (``recurrent-ppo``: its LSTM state, ``lstm_state``) have memory: each call adds
+    one observation per episode, and :meth:`reset` starts new episodes; call it before the first
+    observation of each episode (or batch of episodes that start together). A call with another
+    number of episodes than the last one also starts new ones.
     """
 
     algo: str
@@ -78,16 +79,19 @@ class Policy:
     config: EnvConfig
     shipped: bool = False
     frame_stack: int = 1
+    recurrent: bool = False
     stack: FrameStack | None = field(default=None, repr=False)
+    lstm_state: tuple[np.ndarray, ...] | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         if self.frame_stack > 1 and self.stack is None:
             self.stack = FrameStack(self.frame_stack)
 
     def reset(self) -> None:
-        """Start new episodes: forget the stacked observations (nothing to do without a frame stack)."""
+        """Start new episodes: forget the stacked observations and the LSTM state (if any)."""
         if self.stack is not None:
             self.stack.reset()
+        self.lstm_state = None
 
     def predict(self, obs: np.ndarray, deterministic: bool = True) -> np.ndarray:
         x = np.asarray(obs, dtype=np.float32)
@@ -95,7 +99,17 @@ class Policy:
             x = self.normalization.normalize_obs(x)
         if self.stack is not None:
             x = self.stack.push(x.reshape(-1, x.shape[-1])).reshape(x.shape[:-1] + (-1,))
-        action, _ = self.model.predict(x, deterministic=deterministic)
+        if not self.recurrent:
+            action, _ = self.model.predict(x, deterministic=deterministic)
+            return np.asarray(action, dtype=np.float32).reshape(x.shape[:-1] + (1,))
+        rows = x.reshape(-1, x.shape[-1])
+        state = self.lstm_state
+        if state is not None and state[0].shape[1] != rows.shape[0]:
+            state = None
+        starts = np.full(rows.shape[0], state is None)
+        action, self.lstm_state = self.model.predict(
+            rows, state=state, episode_start=starts, deterministic=deterministic
+        )
         return np.asarray(action, dtype=np.float32).reshape(x.shape[:-1] + (1,))
 
     def check_env(self, config: EnvConfig) -> None:
@@ -207,7 +221,7 @@ def load_policy(name_or_dir: str | Path, algo: str | None = None, *, trust_pickl
     stats = load_normalization(stats_dir, dim, trust_pickle=trust_pickle, required=wants_norm)
     if stats is not None and not stats.norm_obs:
         stats = None
-    return Policy(algo, run, model, stats, config, shipped, frame_stack)
+    return Policy(algo, run, model, stats, config, shipped, frame_stack, ALGORITHMS[algo].recurrent)
 
 
 def run_frame_stack(run: Path, run_config: dict[str, Any]) -> int:

@@ -168,6 +168,10 @@ HYPERPARAMETERS: dict[str, dict[str, Rule]] = {
     },
 }
 
+# RecurrentPPO takes PPO's constructor arguments (its batch_size counts transitions of whole
+# sequences, as PPO's does)
+HYPERPARAMETERS["recurrent-ppo"] = dict(HYPERPARAMETERS["ppo"])
+
 #: VecNormalize options a config's ``normalize`` may set.
 NORMALIZE: dict[str, Rule] = {
     "norm_obs": Rule("bool"),
@@ -195,6 +199,16 @@ POLICY_KWARGS: dict[str, dict[str, Rule]] = {
         "batch_norm_momentum": Rule("float", 0.0, 1.0, low_open=True),
         "batch_norm_eps": Rule("float", 0.0, 1.0, low_open=True),
         "renorm_warmup_steps": Rule("int", 0, 1e9),
+    },
+    # the LSTM of sb3-contrib's RecurrentActorCriticPolicy (one per network unless shared_lstm)
+    "recurrent-ppo": {
+        "log_std_init": Rule("float", -20.0, 5.0),
+        "ortho_init": Rule("bool"),
+        "full_std": Rule("bool"),
+        "lstm_hidden_size": Rule("int", 1, 4096),
+        "n_lstm_layers": Rule("int", 1, 16),
+        "shared_lstm": Rule("bool"),
+        "enable_critic_lstm": Rule("bool"),
     },
     # JAX networks: ReLU only (actor.npz), no torch activation_fn (_check_policy_kwargs)
     "sbx-sac": {

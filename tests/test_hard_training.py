@@ -1,0 +1,193 @@
+"""Training and studies on the hard tier (issue 22 part 4): its native batch, configs keyed by the
+tier, frame-stacked policies in the evaluation, hard-tier sweep files and their report."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import yaml
+from conftest import TINY_PPO
+
+import rover_soil_env  # noqa: F401
+from rover_soil_env.envs.hard import HardRanges
+from rover_soil_env.envs.hard_vector import HardSameStepBatch
+from rover_soil_env.envs.spec import ENV_ID, HARD_ENV_ID
+from rover_soil_env.envs.tiers import tier_config
+
+pytest.importorskip("stable_baselines3")
+
+
+def test_the_hard_batch_of_one_is_the_single_env_step_by_step():
+    """With one env and the same seed, the batch draws scenarios, variants and noise in the single
+    env's order: every observation, reward and flag is the same (one machine, so bit for bit)."""
+    batch = HardSameStepBatch(1)
+    obs, _ = batch.reset(seed=7)
+    env = gym.make(HARD_ENV_ID)  # with the registered TimeLimit of 250 steps
+    single, _ = env.reset(seed=7)
+    assert np.array_equal(single, obs[0])
+    rng = np.random.default_rng(0)
+    episodes = truncations = 0
+    for t in range(2500):
+        a = rng.uniform(-1.2, 1.2, size=1).astype(np.float32)  # out of range too: both clip
+        obs, reward, terminated, truncated, _, final = batch.step_same_step_lean(a[None])
+        single, r, term, trunc, _ = env.step(a)
+        assert np.array_equal(final[0], single) and reward[0] == r, t
+        assert (terminated[0], truncated[0]) == (term, trunc), t
+        if term or trunc:
+            episodes += 1
+            truncations += int(trunc)
+            single, _ = env.reset()
+            assert np.array_equal(obs[0], single), t
+    assert episodes >= 10  # independent: 2,500 periods of at most 250 each
+
+
+def test_the_native_hard_vec_env_draws_many_rovers_and_reports_successes():
+    from rover_soil_env.sb3 import make_native_vec_env
+
+    venv = make_native_vec_env(32, seed=3, env_id=HARD_ENV_ID, num_threads=1)
+    obs = venv.reset()
+    assert obs.shape == (32, 7) and obs.dtype == np.float32
+    masses = venv.venv.venv._batch.params.copy()  # noqa: SLF001 - each row its own rover
+    assert len({tuple(row) for row in masses}) == 32
+    ended = 0
+    for _ in range(300):
+        obs, reward, dones, infos = venv.step(np.ones((32, 1), dtype=np.float32))
+        for i in np.nonzero(dones)[0]:
+            ended += 1
+            assert {"terminal_observation", "TimeLimit.truncated", "is_success"} <= set(infos[i])
+    assert ended >= 32  # independent: every episode ends within 250 periods
+    venv.close()
+
+
+def test_bad_hard_batch_input_names_the_parameter():
+    with pytest.raises(ValueError, match="num_envs must be an integer >= 1"):
+        HardSameStepBatch(0)
+    with pytest.raises(ValueError, match=r"'ranges': unknown field\(s\) \['mass'\]"):
+        HardSameStepBatch(2, ranges={"mass": (1, 2)})
+    with pytest.raises(ValueError, match=r"draws \['damping_ratio'\] per episode"):
+        HardSameStepBatch(2, damping_ratio=0.2)
+    batch = HardSameStepBatch(2)
+    with pytest.raises(RuntimeError, match="reset"):
+        batch.step_same_step_lean(np.zeros(2))
+    batch.reset(seed=0)
+    with pytest.raises(ValueError, match=r"non-finite values at envs \[1\]"):
+        batch.step_same_step_lean(np.array([0.0, np.nan]))
+    with pytest.raises(ValueError, match=r"shape \(2, 1\)"):
+        batch.step_same_step_lean(np.zeros(3))
+
+
+def test_tier_config_builds_each_tier_and_refuses_others():
+    assert tier_config(ENV_ID, {"damping_ratio": 0.0}).damping_ratio == 0.0
+    hard = tier_config(HARD_ENV_ID, {"ranges": {"k2_range": [2e5, 4e5]}})
+    assert hard.k2_range == (2e5, 4e5) and hard.moduli_sampling == "log-uniform"
+    assert tier_config(HARD_ENV_ID).n_range == HardRanges().n_range
+    with pytest.raises(ValueError, match=r"env id must be one of \['RoverSoilDrop-v0', 'RoverSoilDropHard-v0'\]"):
+        tier_config("CartPole-v1")
+    with pytest.raises(ValueError, match="'noise' must be a mapping of SensorNoise fields"):
+        tier_config(HARD_ENV_ID, {"noise": 0.1})
+
+
+@pytest.mark.parametrize("size", [1, 2, 4])
+def test_the_evaluation_frame_stack_is_sb3s(size):
+    """FrameStack stacks as SB3's VecFrameStack does on 1-D observations: zeros before the
+    first, the newest last (compared with SB3's own StackedObservations on random frames)."""
+    from gymnasium import spaces
+    from stable_baselines3.common.vec_env.stacked_observations import StackedObservations
+
+    from agents.training.policies import FrameStack
+
+    space = spaces.Box(-10.0, 10.0, (7,), np.float32)
+    theirs = StackedObservations(5, size, space)
+    ours = FrameStack(size)
+    rng = np.random.default_rng(size)
+    first = rng.normal(size=(5, 7)).astype(np.float32)
+    assert np.array_equal(ours.push(first), theirs.reset(first))
+    for _ in range(6):
+        frame = rng.normal(size=(5, 7)).astype(np.float32)
+        expected, _ = theirs.update(frame, np.zeros(5, dtype=bool), [{} for _ in range(5)])
+        assert np.array_equal(ours.push(frame), expected)
+    ours.reset()
+    assert np.array_equal(ours.push(first), theirs.reset(first))
+
+
+def _hard_config(tmp_path: Path, **changes) -> Path:
+    values = {k: v for k, v in {**TINY_PPO, **changes}.items() if v is not None}
+    path = tmp_path / "hard.yml"
+    path.write_text(yaml.safe_dump({HARD_ENV_ID: values}, sort_keys=False))
+    return path
+
+
+def test_hard_training_configs_are_checked_against_the_tier(tmp_path):
+    from agents.training.config import load_train_config
+    from agents.training.schema import ConfigError
+
+    cfg = load_train_config(_hard_config(tmp_path, frame_stack=3), "ppo")
+    assert cfg.env_id == HARD_ENV_ID and cfg.frame_stack == 3
+    assert load_train_config("ppo_hard", "ppo").env_id == HARD_ENV_ID  # the shipped configs
+    assert load_train_config("sac_hard", "sac").env_id == HARD_ENV_ID
+    with pytest.raises(ConfigError, match=r"key 'env_kwargs'.*draws \['damping_ratio'\] per episode"):
+        load_train_config(_hard_config(tmp_path, env_kwargs={"damping_ratio": 0.3}), "ppo")
+    bad = {"ranges": {"damping_ratio_range": [0.0, 2.0]}}
+    with pytest.raises(ConfigError, match=r"key 'env_kwargs'.*damping_ratio_range must satisfy"):
+        load_train_config(_hard_config(tmp_path, env_kwargs=bad), "ppo")
+    two = tmp_path / "two.yml"
+    two.write_text(yaml.safe_dump({ENV_ID: dict(TINY_PPO), HARD_ENV_ID: dict(TINY_PPO)}))
+    with pytest.raises(ConfigError, match="a file holds one env id"):
+        load_train_config(two, "ppo")
+
+
+@pytest.mark.slow
+def test_a_frame_stacked_ppo_trains_on_the_hard_tier_and_is_evaluated_there(tmp_path):
+    """A tiny run of a hard config records its tier; the evaluation loads it with its stack and
+    scores it on the hard tier's shipped set against its shipped oracle labels."""
+    from agents.evaluation.evaluate import run_evaluation
+    from agents.training.policies import load_policy
+    from agents.training.train import train
+
+    config = _hard_config(tmp_path, frame_stack=2, n_timesteps=512)
+    run = train("ppo", config, out=tmp_path / "run", eval_freq=256, eval_episodes=4, progress_bar=False)
+    doc = yaml.safe_load((run / "config.yml").read_text())
+    assert doc["env_id"] == HARD_ENV_ID and doc["vec_env"] == "native"
+    policy = load_policy(run)
+    assert policy.frame_stack == 2 and policy.config.k2_range == HardRanges().k2_range
+    result = run_evaluation([f"ppo:{run}"], 200, 2024, progress=False, suspension="hard")
+    (metrics,) = result.summary.values()
+    assert 0.0 <= metrics["success_rate"] <= 1.0 and result.oracle is not None
+    assert result.oracle.origin.startswith("shipped")
+
+
+def test_hard_sweep_files_load_and_bad_ones_name_the_key(tmp_path):
+    from agents.studies.config import SweepConfig, load_sweep_config
+    from agents.training.schema import ConfigError
+
+    cfg = load_sweep_config("configs/sweep_hard.yml")
+    # independent (below): the values written in configs/sweep_hard.yml
+    assert cfg.env_id == HARD_ENV_ID and sorted(cfg.algorithms) == ["ppo", "sac"] and cfg.seeds == [0, 1, 2, 3, 4]
+    assert cfg.algorithms["ppo"].space == {"frame_stack": {"grid": [1, 4]}}
+    assert SweepConfig.from_json(json.loads(json.dumps(cfg.to_json()))) == cfg
+    assert load_sweep_config("configs/sweep.yml").env_id == ENV_ID
+    mixed = tmp_path / "mixed.yml"
+    mixed.write_text(
+        "algorithms:\n  ppo: {config: ppo_hard, timesteps: 4096, eval_freq: 1024}\n"
+        "  sac: {config: sac_native, timesteps: 4096, eval_freq: 1024}\n"
+    )
+    with pytest.raises(ConfigError, match="'algorithms'.*different tiers"):
+        load_sweep_config(mixed)
+    ranged = tmp_path / "ranged.yml"
+    ranged.write_text(
+        "algorithms:\n  ppo: {config: ppo_hard, timesteps: 4096, eval_freq: 1024}\n"
+        "env_kwargs: {ranges: {k2_range: [2.0e+5, 4.0e+5]}}\n"
+    )
+    with pytest.raises(ConfigError, match=r"'env_kwargs'.*sets \['ranges'\]"):
+        load_sweep_config(ranged)
+    stacked = tmp_path / "stacked.yml"
+    stacked.write_text(
+        "algorithms:\n  ppo: {config: ppo_hard, timesteps: 4096, eval_freq: 1024}\n"
+        "search_space: {hyperparameters: {ppo: {frame_stack: {grid: [1, 0]}}}}\n"
+    )
+    with pytest.raises(ConfigError, match=r"frame_stack.*\[1, 1000\]"):
+        load_sweep_config(stacked)
