@@ -35,7 +35,7 @@ extensions = [
 source_suffix = {".md": "markdown", ".rst": "restructuredtext"}
 root_doc = "index"
 # study/headline/ is the output of `rover-soil sweep-report`: its report is a page, the rest are data
-exclude_patterns = ["_build", "study/headline/results.md", "Thumbs.db", ".DS_Store"]
+exclude_patterns = ["_build", "study/*/results.md", "Thumbs.db", ".DS_Store"]
 
 myst_enable_extensions = ["colon_fence", "dollarmath"]
 myst_heading_anchors = 3  # [text](page.md#a-heading) links to headings down to H3

@@ -7,8 +7,10 @@
 ``ppo`` and ``sac`` are the policies of the damped evaluation setting (damping 0.3),
 ``ppo-undamped`` and ``sac-undamped`` those of the undamped one (damping 0 with the actuator),
 ``ppo-levels500`` the PPO of the generalisation split (``configs/ppo_levels.yml``, 500 training
-levels) and ``ppo-energy`` the energy-aware PPO (``configs/ppo_energy.yml``); those two are not in
-the training-curves figure.
+levels) and ``ppo-energy`` the energy-aware PPO (``configs/ppo_energy.yml``); ``ppo-hard``,
+``ppo-hard-stack4``, ``recurrent-ppo-hard`` and ``sac-hard`` the learners of the hard-tier study
+(``configs/sweep_hard.yml``; ``scripts/pick_study_best.py`` picks each one's trial). Those are not
+in the training-curves figure.
 The final model of each run is shipped (not ``best/``; runs trained before ``best/`` kept its
 normalisation statistics lack them there). Files are copied as the run wrote them (``model.zip``,
 ``vecnormalize.npz``, ``config.yml``, ``evaluations.npz``) and the checksums are rewritten.
@@ -26,7 +28,18 @@ from agents.plots import training_curves
 ROOT = Path(__file__).resolve().parents[1]
 POLICIES = ROOT / "agents" / "policies"
 FIGURE = ROOT / "docs" / "figures" / "training_curves.png"
-NAMES = ("ppo", "sac", "ppo-undamped", "sac-undamped", "ppo-levels500", "ppo-energy")
+NAMES = (
+    "ppo",
+    "sac",
+    "ppo-undamped",
+    "sac-undamped",
+    "ppo-levels500",
+    "ppo-energy",
+    "ppo-hard",
+    "ppo-hard-stack4",
+    "recurrent-ppo-hard",
+    "sac-hard",
+)
 #: The policies of the training-curves figure.
 CURVE_NAMES = NAMES[:4]
 FILES = ("model.zip", "vecnormalize.npz", "config.yml")

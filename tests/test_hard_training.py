@@ -166,7 +166,8 @@ def test_hard_sweep_files_load_and_bad_ones_name_the_key(tmp_path):
 
     cfg = load_sweep_config("configs/sweep_hard.yml")
     # independent (below): the values written in configs/sweep_hard.yml
-    assert cfg.env_id == HARD_ENV_ID and sorted(cfg.algorithms) == ["ppo", "sac"] and cfg.seeds == [0, 1, 2, 3, 4]
+    assert cfg.env_id == HARD_ENV_ID and cfg.seeds == [0, 1, 2, 3, 4]
+    assert sorted(cfg.algorithms) == ["ppo", "recurrent-ppo", "sac"]
     assert cfg.algorithms["ppo"].space == {"frame_stack": {"grid": [1, 4]}}
     assert SweepConfig.from_json(json.loads(json.dumps(cfg.to_json()))) == cfg
     assert load_sweep_config("configs/sweep.yml").env_id == ENV_ID
@@ -191,3 +192,51 @@ def test_hard_sweep_files_load_and_bad_ones_name_the_key(tmp_path):
     )
     with pytest.raises(ConfigError, match=r"frame_stack.*\[1, 1000\]"):
         load_sweep_config(stacked)
+
+
+def test_recurrent_ppo_configs_name_its_lstm_policy_and_keys(tmp_path):
+    from agents.training.config import load_train_config
+    from agents.training.schema import ConfigError
+
+    cfg = load_train_config("recurrent_ppo_hard", "recurrent-ppo")
+    assert cfg.policy == "MlpLstmPolicy" and cfg.policy_kwargs["lstm_hidden_size"] == 64
+    with pytest.raises(ConfigError, match="key 'policy' must be 'MlpLstmPolicy' for recurrent-ppo"):
+        load_train_config(_hard_config(tmp_path), "recurrent-ppo")
+    lstm = {"policy": "MlpLstmPolicy", "policy_kwargs": "dict(lstm_hidden_size=0)"}
+    with pytest.raises(ConfigError, match=r"policy_kwargs.lstm_hidden_size.*\[1, 4096\]"):
+        load_train_config(_hard_config(tmp_path, **lstm), "recurrent-ppo")
+    with pytest.raises(ConfigError, match="key 'policy' must be 'MlpPolicy' for ppo"):
+        load_train_config(_hard_config(tmp_path, policy="MlpLstmPolicy"), "ppo")
+
+
+def test_a_recurrent_policy_carries_its_lstm_state_as_sb3_does(tmp_path):
+    """The evaluation's recurrent policy acts as RecurrentPPO's own predict with the state passed
+    along (and the episode starts marked), and reset() starts the episodes again."""
+    from agents.training.loading import load_model
+    from agents.training.policies import make_controller
+    from agents.training.train import train
+
+    config = _hard_config(
+        tmp_path, policy="MlpLstmPolicy", policy_kwargs="dict(lstm_hidden_size=8, net_arch=[8])", n_timesteps=64
+    )
+    run = train("recurrent-ppo", config, out=tmp_path / "run", eval_freq=64, eval_episodes=2, progress_bar=False)
+    controller = make_controller(f"recurrent-ppo:{run}")
+    policy = controller.policy
+    assert policy.recurrent
+    model = load_model("recurrent-ppo", run, policy.config)
+    batch = HardSameStepBatch(5)
+    obs, _ = batch.reset(seed=11)
+    controller.reset(policy.config)
+    state, starts = None, np.ones(5, dtype=bool)
+    first = None
+    for step in range(15):
+        x = policy.normalization.normalize_obs(obs) if policy.normalization is not None else obs
+        expected, state = model.predict(x, state=state, episode_start=starts, deterministic=True)
+        starts[:] = False
+        got = controller.act_batch(obs)
+        assert np.allclose(got, expected, atol=1e-6), step
+        first = got if first is None else first
+        obs, *_ = batch.step_same_step_lean(expected)
+    controller.reset(policy.config)
+    again = controller.act_batch(batch.reset(seed=11)[0])
+    assert np.allclose(again, first, atol=1e-6)  # a fresh LSTM state: the first action again

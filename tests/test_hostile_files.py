@@ -625,14 +625,25 @@ def test_buffer_bytes_is_what_sb3_allocates_and_the_shipped_configs_are_far_belo
         ("ppo", {"n_steps": 8, "batch_size": 8}, 2, 3, {"observation_mode": "privileged"}),
         ("sac", {"buffer_size": 1001}, 4, None, {}),
         ("sac", {"buffer_size": 2}, 5, 2, {}),  # fewer than n_envs: SB3 keeps one row of n_envs
+        ("recurrent-ppo", {"n_steps": 8, "batch_size": 8}, 3, None, {}),  # the default LSTM: 1 layer of 256
+        (
+            "recurrent-ppo",
+            {"n_steps": 4, "batch_size": 4, "lstm": {"lstm_hidden_size": 5, "n_lstm_layers": 2}},
+            2,
+            2,
+            {},
+        ),
     ]
     for algo, hp, n_envs, frame_stack, env_kwargs in cases:
+        hp = dict(hp)
+        lstm = hp.pop("lstm", {})
         venv = make_native_vec_env(n_envs, seed=0, **env_kwargs)
         venv = VecFrameStack(venv, frame_stack) if frame_stack else venv
-        model = algo_class(algo)("MlpPolicy", venv, device="cpu", **hp)
-        buffer = model.rollout_buffer if algo == "ppo" else model.replay_buffer
+        policy = "MlpLstmPolicy" if algo == "recurrent-ppo" else "MlpPolicy"
+        model = algo_class(algo)(policy, venv, device="cpu", policy_kwargs=lstm or None, **hp)
+        buffer = model.replay_buffer if algo == "sac" else model.rollout_buffer
         allocated = sum(v.nbytes for v in vars(buffer).values() if isinstance(v, np.ndarray))
-        cfg = TrainConfig(ROOT / "x.yml", algo, n_envs, 1, "MlpPolicy", None, {}, env_kwargs, {}, hp)
+        cfg = TrainConfig(ROOT / "x.yml", algo, n_envs, 1, policy, None, lstm, env_kwargs, {}, hp)
         cfg.frame_stack = frame_stack
         assert buffer_bytes(cfg)[2] == allocated, (algo, hp, n_envs, frame_stack, env_kwargs)
         venv.close()
@@ -640,6 +651,9 @@ def test_buffer_bytes_is_what_sb3_allocates_and_the_shipped_configs_are_far_belo
         ("sac_native", "sac"),
         ("sac_undamped", "sac"),
         ("sbx_sac_fast", "sbx-sac"),
+        ("ppo_hard", "ppo"),
+        ("sac_hard", "sac"),
+        ("recurrent_ppo_hard", "recurrent-ppo"),
     ]:
         cfg = load_train_config(name, algo)
         assert buffer_bytes(cfg)[2] < MAX_BUFFER_BYTES / 500, name  # 0.2 MB and 22 MB against 16 GiB

@@ -234,10 +234,17 @@ def test_every_shipped_policy_loads_by_name(name):
     assert policy.shipped and policy.run_dir == POLICY_DIR / name
     assert policy.algo == yaml.safe_load((POLICY_DIR / name / "config.yml").read_text())["algo"]
     assert policy.normalization is not None  # every shipped config normalises
-    damping = 0.0 if name.endswith("-undamped") else 0.3  # independent: docs/training.md (damping 0 / 0.3)
-    assert policy.config.damping_ratio == damping
-    env = gym.make(ENV_ID, damping_ratio=damping)
+    if name.endswith("-hard"):  # independent: docs/sweeps.md (the hard-tier study's learners)
+        from rover_soil_env.envs.hard import HardRanges
+
+        assert policy.config.k2_range == HardRanges().k2_range
+        env = gym.make("RoverSoilDropHard-v0")
+    else:
+        damping = 0.0 if name.endswith("-undamped") else 0.3  # independent: docs/training.md (damping 0 / 0.3)
+        assert policy.config.damping_ratio == damping
+        env = gym.make(ENV_ID, damping_ratio=damping)
     obs, _ = env.reset(seed=0)
+    policy.reset()
     policy.check_env(env.unwrapped.config)
     assert policy.predict(obs).shape == (1,)
     assert load_policy(POLICY_DIR / name).shipped  # by path too: its checksums are then required
@@ -250,10 +257,19 @@ def test_the_policy_built_to_act_gives_the_full_models_actions(name):
     from agents.training.loading import load_model
 
     policy = load_policy(name)
-    full = load_model(policy.algo, policy.run_dir, policy.config, device="cpu")
+    full = load_model(
+        policy.algo, policy.run_dir, policy.config, device="cpu", observation_space=policy.model.observation_space
+    )
     assert type(policy.model) is type(full.policy)
-    obs = np.random.default_rng(7).normal(0.0, 2.0, size=(2000, full.observation_space.shape[0])).astype(np.float32)
-    expected, _ = full.predict(policy.normalization.normalize_obs(obs), deterministic=True)
+    width = full.observation_space.shape[0] // policy.frame_stack
+    obs = np.random.default_rng(7).normal(0.0, 2.0, size=(2000, width)).astype(np.float32)
+    seen = policy.normalization.normalize_obs(obs)
+    if policy.frame_stack > 1:  # the first observation of new episodes: zeros before it, as VecFrameStack
+        seen = np.concatenate([np.zeros((2000, width * (policy.frame_stack - 1)), np.float32), seen], axis=1)
+    policy.reset()
+    starts = np.ones(2000, dtype=bool)  # a recurrent policy: new episodes, a zero LSTM state
+    extra = {"episode_start": starts} if policy.recurrent else {}
+    expected, _ = full.predict(seen, deterministic=True, **extra)
     # independent: the same network on the same inputs; round-off (measured here: identical, 0.0)
     np.testing.assert_allclose(policy.predict(obs), expected, rtol=0, atol=1e-6)
     optimizer = policy.model.actor.optimizer if policy.algo == "sac" else policy.model.optimizer

@@ -512,7 +512,7 @@ def test_docs_pages_are_in_the_toctree_and_their_links_resolve():
             entries = [e.strip() for e in block.splitlines() if e.strip() and not e.startswith(":")]
             listed |= {(page.parent / e).with_suffix(".md").resolve() for e in entries}
     pages = {p.resolve() for p in docs.rglob("*.md") if "_build" not in p.parts} - {(docs / "index.md").resolve()}
-    pages -= {(docs / "study" / "headline" / "results.md").resolve()}  # data of the study, excluded in conf.py
+    pages -= {p.resolve() for p in (docs / "study").glob("*/results.md")}  # data of the studies, excluded in conf.py
     assert pages <= listed, sorted(str(p.relative_to(ROOT)) for p in pages - listed)
     broken = []
     for page in [ROOT / "README.md", *docs.rglob("*.md")]:

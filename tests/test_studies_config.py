@@ -45,7 +45,7 @@ def test_shipped_and_tiny_sweep_files_load():
     ("text", "key", "detail"),
     [
         (GOOD + "seed: 3\n", "seed", "allowed"),
-        (GOOD.replace("ppo: {", "a2c: {"), "algorithms.a2c", "allowed: ['ppo', 'sac']"),
+        (GOOD.replace("ppo: {", "a2c: {"), "algorithms.a2c", "allowed: ['ppo', 'recurrent-ppo', 'sac']"),
         (GOOD + "search_space: {hyperparameters: {ppo: {buffer_size: {grid: [100]}}}}\n", "buffer_size", "ppo"),
         (
             GOOD + "search_space: {hyperparameters: {ppo: {learning_rate: {grid: [0.001, 2.0]}}}}\n",

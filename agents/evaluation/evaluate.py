@@ -91,6 +91,7 @@ from agents.evaluation.results import (
 )
 from agents.evaluation.workers import FigureWorkers, main_reimportable
 from agents.processes import available_workers
+from agents.training.loading import read_run_config
 from agents.training.policies import POLICY_DIR, make_controller
 from agents.training.project import load_project_config
 from agents.training.schema import ConfigError
@@ -104,9 +105,20 @@ from rover_soil_env.extras import BAD_INPUT
 SHIPPED_POLICIES = {
     "damped": {"ppo": "ppo", "ppo-energy": "ppo-energy", "sac": "sac"},
     "undamped": {"ppo": "ppo-undamped", "sac": "sac-undamped"},
-    # trained on RoverSoilDrop-v0 (damped): baselines
-    "hard": {"ppo": "ppo", "ppo-energy": "ppo-energy", "sac": "sac"},
+    # ppo, ppo-energy, sac: trained on RoverSoilDrop-v0 (damped), baselines; the others: the
+    # best trial of each learner of the hard-tier study (configs/sweep_hard.yml)
+    "hard": {
+        "ppo": "ppo",
+        "ppo-energy": "ppo-energy",
+        "sac": "sac",
+        "ppo-hard": "ppo-hard",
+        "ppo-hard-stack4": "ppo-hard-stack4",
+        "recurrent-ppo-hard": "recurrent-ppo-hard",
+        "sac-hard": "sac-hard",
+    },
 }
+#: The learners of the hard-tier study, evaluated by default on the hard setting (before the oracle).
+HARD_LEARNERS = ("ppo-hard", "ppo-hard-stack4", "recurrent-ppo-hard", "sac-hard")
 #: The names that stand for a shipped policy.
 SHIPPED_NAMES = frozenset(name for names in SHIPPED_POLICIES.values() for name in names)
 
@@ -144,13 +156,12 @@ def resolve_specs(specs: Sequence[str], suspension: str = "damped") -> list[str]
     shipped = SHIPPED_POLICIES[suspension]
     for spec in specs:
         if spec in SHIPPED_NAMES:
-            algo = spec.split("-", 1)[0]
             if spec not in shipped:
-                raise ConfigError(f"no shipped {spec} policy for the {suspension} setting; pass {algo}:RUN_DIR")
+                raise ConfigError(f"no shipped {spec} policy for the {suspension} setting; pass ALGO:RUN_DIR")
             path = POLICY_DIR / shipped[spec]
             if not (path / "model.zip").is_file():
-                raise ConfigError(f"no shipped {spec} policy in {path}; train one or pass {algo}:RUN_DIR")
-            out.append(f"{algo}:{path}")
+                raise ConfigError(f"no shipped {spec} policy in {path}; train one or pass ALGO:RUN_DIR")
+            out.append(f"{read_run_config(path).get('algo')}:{path}")
         else:
             out.append(spec)
     return out
@@ -160,9 +171,12 @@ def default_controllers(suspension: str) -> list[str]:
     """:data:`DEFAULT_CONTROLLERS` of a setting: without ``passive`` where it is the reference
     (undamped) and without a shipped policy the setting has none of."""
     shipped = SHIPPED_POLICIES[suspension]
+    names = list(DEFAULT_CONTROLLERS)
+    if suspension == "hard":
+        names[names.index(ORACLE) : names.index(ORACLE)] = HARD_LEARNERS
     return [
         c
-        for c in DEFAULT_CONTROLLERS
+        for c in names
         if not (suspension == "undamped" and c == "passive") and (c not in SHIPPED_NAMES or c in shipped)
     ]
 

@@ -194,7 +194,7 @@ def aggregate(configs: Sequence[Configuration], reps: int = DEFAULT_REPS, seed: 
             continue
         points, cis = interval_estimates(held, lambda x: np.array([np.mean(x)]), reps, seed)
         for row in rows:
-            label = row["configuration"]
+            label = str(row["configuration"])
             found = label in held
             row[f"{name}_mean"] = float(points[label][0]) if found else math.nan
             row[f"{name}_ci_low"] = float(cis[label][0, 0]) if found else math.nan

@@ -9,6 +9,7 @@ top-level key, as an RL-Zoo file names its env.
 
 from __future__ import annotations
 
+from dataclasses import fields
 from typing import Any
 
 from .config import EnvConfig, check_config_kwargs
@@ -31,7 +32,7 @@ def _part(kind: type, name: str, value: Any) -> Any:
         return value if value is not None else kind()
     if not isinstance(value, dict):
         raise ValueError(f"{HARD_ENV_ID} argument {name!r} must be a mapping of {kind.__name__} fields, got {value!r}")
-    allowed = sorted(f for f in kind.__dataclass_fields__ if not f.startswith("_"))
+    allowed = sorted(f.name for f in fields(kind) if not f.name.startswith("_"))
     unknown = sorted(set(value) - set(allowed))
     if unknown:
         raise ValueError(f"{HARD_ENV_ID} argument {name!r}: unknown field(s) {unknown}; allowed: {allowed}")
