@@ -240,3 +240,44 @@ def test_a_recurrent_policy_carries_its_lstm_state_as_sb3_does(tmp_path):
     controller.reset(policy.config)
     again = controller.act_batch(batch.reset(seed=11)[0])
     assert np.allclose(again, first, atol=1e-6)  # a fresh LSTM state: the first action again
+
+
+@pytest.mark.parametrize("kind", ["dummy", "subproc"])
+def test_hard_configs_train_on_gym_envs_too(tmp_path, kind):
+    """make_vec_env's copies of gym.make("RoverSoilDropHard-v0") (SB3 asks for render_mode
+    "rgb_array", which the hard env now draws)."""
+    from agents.training.train import train
+
+    run = train(
+        "ppo",
+        _hard_config(tmp_path, n_timesteps=64),
+        out=tmp_path / kind,
+        vec_env=kind,
+        eval_freq=10_000,
+        eval_episodes=1,
+        progress_bar=False,
+    )
+    assert yaml.safe_load((run / "config.yml").read_text())["vec_env"] == kind
+    env = gym.make(HARD_ENV_ID, render_mode="rgb_array")
+    env.reset(seed=0)
+    assert env.render().shape == (640, 480, 3)
+
+
+def test_configs_that_sb3_cannot_train_are_refused_naming_the_key(tmp_path):
+    from agents.training.config import load_train_config
+    from agents.training.schema import ConfigError
+
+    sac = {"policy": "MlpPolicy", "n_timesteps": 64, "normalize": True, "frame_stack": 2}
+    path = tmp_path / "sac.yml"
+    path.write_text(yaml.safe_dump({HARD_ENV_ID: sac}))
+    with pytest.raises(ConfigError, match="key 'frame_stack' \\(2\\) with 'normalize' is not supported for sac"):
+        load_train_config(path, "sac")
+    shared = {"policy": "MlpLstmPolicy", "policy_kwargs": "dict(shared_lstm=True)"}
+    with pytest.raises(ConfigError, match="shared_lstm': True needs enable_critic_lstm=False"):
+        load_train_config(_hard_config(tmp_path, **shared), "recurrent-ppo")
+    both = {"policy": "MlpLstmPolicy", "policy_kwargs": "dict(shared_lstm=True, enable_critic_lstm=False)"}
+    assert load_train_config(_hard_config(tmp_path, **both), "recurrent-ppo").policy_kwargs["shared_lstm"]
+    with pytest.raises(ValueError, match="no training levels"):
+        gym.make(HARD_ENV_ID, levels=10)
+    with pytest.raises(ValueError, match=r"energy_budget_range: an infinite high end .* needs low == high"):
+        HardRanges(energy_budget_range=(0.0, float("inf")))

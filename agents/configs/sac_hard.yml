@@ -1,6 +1,6 @@
 # SAC on the hard tier RoverSoilDropHard-v0 (issue 22): configs/sac_native.yml's hyperparameters
 # (8 native envs, 4 gradient steps per env step) on the tier's native batch. The study
-# configs/sweep_hard.yml trains it for 40 k steps, 5 seeds.
+# configs/sweep_hard.yml trains it for 50 k steps, 5 seeds.
 # Command: rover-soil train --algo sac --config sac_hard --seed S --out DIR --no-progress
 RoverSoilDropHard-v0:
   n_envs: 8

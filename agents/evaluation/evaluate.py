@@ -18,7 +18,8 @@ the 200 N actuator, and ``undamped``, damping ratio 0 with the actuator. ``--env
 RoverSoilDropHard-v0`` evaluates the hard tier's one setting, ``hard``: each scenario also draws
 its rover and actuator (:mod:`rover_soil_env.envs.hard`), the controllers see noisy sensors
 (seeded by the evaluation seed), ``passive-undamped`` is each scenario's rover with damping 0,
-and ``ppo`` and ``sac`` are the damped policies (trained on RoverSoilDrop-v0). Each table also has
+``ppo`` and ``sac`` are the damped policies (trained on RoverSoilDrop-v0), and the learners of
+the hard-tier study (:data:`HARD_LEARNERS`) are added. Each table also has
 the paper's reference, the passive undamped rover (no actuator), and the ``oracle``
 (:mod:`agents.control.oracle`: an upper bound that knows the soil and plans the episode; its shipped
 per-scenario results, :mod:`agents.evaluation.labels`, are replayed when the scenario set is the
@@ -157,7 +158,11 @@ def resolve_specs(specs: Sequence[str], suspension: str = "damped") -> list[str]
     for spec in specs:
         if spec in SHIPPED_NAMES:
             if spec not in shipped:
-                raise ConfigError(f"no shipped {spec} policy for the {suspension} setting; pass ALGO:RUN_DIR")
+                where = [name for name, names in SHIPPED_POLICIES.items() if spec in names]
+                raise ConfigError(
+                    f"no shipped {spec} policy for the {suspension} setting; it is shipped for {where} "
+                    f"(the hard setting: --env {HARD_ENV_ID}); to evaluate it here anyway pass ALGO:RUN_DIR"
+                )
             path = POLICY_DIR / shipped[spec]
             if not (path / "model.zip").is_file():
                 raise ConfigError(f"no shipped {spec} policy in {path}; train one or pass ALGO:RUN_DIR")
@@ -561,9 +566,10 @@ def build_parser() -> argparse.ArgumentParser:
         nargs="+",
         metavar="NAME",
         help="classical: passive, passive-undamped, pump, capacity-pump; trained: ppo, ppo-energy, sac (shipped), "
+        f"{', '.join(HARD_LEARNERS)} (shipped for the hard setting), "
         f"ALGO:RUN_DIR with ALGO one of {', '.join(ALGOS)}; oracle (default: all of "
         + ", ".join(DEFAULT_CONTROLLERS)
-        + "; passive is the reference in the undamped setting)",
+        + f"; on the hard setting also {', '.join(HARD_LEARNERS)}; passive is the reference in the undamped setting)",
     )
     p.add_argument(
         "--suspension",

@@ -362,7 +362,9 @@ def _study_tier(path: Path, algorithms: dict[str, AlgorithmSpec], env_kwargs: di
     check_env_kwargs(path, "env_kwargs", env_kwargs, env_id)
     fixed = sorted({"ranges", "noise"} & set(env_kwargs))
     if env_id == HARD_ENV_ID and fixed:
-        raise _err(path, "env_kwargs", f"sets {fixed}: a {HARD_ENV_ID} study trains and evaluates on the tier's own")
+        raise _err(
+            path, "env_kwargs", f"sets {fixed}: a {HARD_ENV_ID} study trains and evaluates on the tier's own ranges and noise"
+        )
     return env_id
 
 
@@ -392,7 +394,7 @@ def _load_search_space(
         where = f"search_space.env_kwargs.{key}"
 
         if env_id == HARD_ENV_ID and key in ("ranges", "noise"):
-            raise _err(path, where, f"a {HARD_ENV_ID} study trains and evaluates on the tier's own {key}")
+            raise _err(path, where, f"a {HARD_ENV_ID} study trains and evaluates on the tier's own ranges and noise")
 
         def check_env(k: str, v: Any, key: str = key) -> None:
             check_env_kwargs(path, k, {**env_kwargs, key: v}, env_id)

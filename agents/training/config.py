@@ -282,6 +282,12 @@ def train_config_from_data(data: Any, path: Path, algo: str) -> TrainConfig:
     env_wrapper = resolve_wrappers(hp.get("env_wrapper"), path, "env_wrapper")
     vec_env_wrapper = resolve_wrappers(hp.get("vec_env_wrapper"), path, "vec_env_wrapper")
     frame_stack = _frame_stack_option(hp, path)
+    if ALGORITHMS[algo].off_policy and (frame_stack or 1) > 1 and normalize is not None:
+        raise ConfigError(
+            f"{path}: key 'frame_stack' ({frame_stack}) with 'normalize' is not supported for {algo}: SB3's "
+            "off-policy learners store VecNormalize's original observations in their replay buffer, which the "
+            "VecFrameStack over it has not stacked; drop one of the two keys"
+        )
     if not ALGORITHMS[algo].off_policy:
         rollout = int(hp.get("n_steps", 2048)) * n_envs
         if rollout < 2 or int(hp.get("batch_size", 64)) > rollout:
@@ -539,6 +545,11 @@ def _check_policy_kwargs(algo: str, policy_kwargs: dict[str, Any]) -> None:
     if unknown:
         raise ValueError(
             f"unknown key(s) {[f'policy_kwargs.{k}' for k in unknown]}; allowed: {sorted({*rules, 'net_arch', 'activation_fn'})}"
+        )
+    if policy_kwargs.get("shared_lstm") and policy_kwargs.get("enable_critic_lstm", True):
+        raise ValueError(
+            "key 'policy_kwargs.shared_lstm': True needs enable_critic_lstm=False (sb3-contrib's RecurrentPPO: the "
+            "critic uses either the shared LSTM or its own, and enable_critic_lstm defaults to True)"
         )
     for key, value in policy_kwargs.items():
         if key == "net_arch":

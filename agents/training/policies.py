@@ -28,9 +28,10 @@ POLICY_DIR = paths.POLICIES
 
 
 def shipped_policies() -> tuple[str, ...]:
-    """Names of the policies shipped in :data:`POLICY_DIR` (``ppo``, ``ppo-undamped``, ``sac``,
-    ``sac-undamped``): every folder of it with a ``model.zip`` (``zoo/`` is the RL-Zoo layout of
-    ``ppo`` and ``sac``, loaded by path)."""
+    """Names of the policies shipped in :data:`POLICY_DIR`: every folder of it with a ``model.zip``
+    (docs/training.md lists them: ``ppo``, ``sac``, their ``-undamped`` versions, ``ppo-energy``,
+    ``ppo-levels500`` and the hard tier's ``ppo-hard``, ``ppo-hard-stack4``, ``recurrent-ppo-hard``,
+    ``sac-hard``; ``zoo/`` is the RL-Zoo layout of ``ppo`` and ``sac``, loaded by path)."""
     if not POLICY_DIR.is_dir():
         return ()
     return tuple(sorted(p.name for p in POLICY_DIR.iterdir() if p.is_dir() and (p / "model.zip").is_file()))
@@ -161,7 +162,7 @@ def check_evaluable(run: str | Path, run_config: dict[str, Any]) -> None:
 
 
 def load_policy(name_or_dir: str | Path, algo: str | None = None, *, trust_pickle: bool = False) -> Policy:
-    """Load a shipped policy (``"ppo"``, ``"sac"``, ``"ppo-undamped"``, ``"sac-undamped"``) or a run folder, safely.
+    """Load a shipped policy (a name of :func:`shipped_policies`: ``"ppo"``, ``"recurrent-ppo-hard"``, ...) or a run folder, safely.
 
     See the module docstring. A name of :func:`shipped_policies` that is not also a folder of the
     current directory is the shipped policy; its checksums are required, by name or by path.

@@ -1,4 +1,4 @@
-"""Train PPO, SAC, TQC or CrossQ on ``RoverSoilDrop-v0`` from an RL-Zoo-format config.
+"""Train a learner (:data:`agents.algorithms.ALGOS`) on ``RoverSoilDrop-v0`` or ``RoverSoilDropHard-v0`` (the config's top-level key) from an RL-Zoo-format config.
 
 Usage::
 
@@ -502,11 +502,14 @@ def _setting(given: int | None, previous: dict[str, Any], key: str, default: int
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = command_parser("train", "Train PPO, SAC, TQC or CrossQ on RoverSoilDrop-v0.")
+    p = command_parser(
+        "train", "Train a learner on RoverSoilDrop-v0 or RoverSoilDropHard-v0 (the config's top-level key)."
+    )
     p.add_argument(
         "--algo",
         choices=list(ALGOS),
-        help="algorithm (ppo, sac: Stable-Baselines3; tqc, crossq: sb3-contrib); required unless --resume "
+        help="algorithm (ppo, sac: Stable-Baselines3; tqc, crossq, recurrent-ppo: sb3-contrib; sbx-sac: SBX, JAX); "
+        "required unless --resume "
         "(then the run's; must agree)",
     )
     p.add_argument(

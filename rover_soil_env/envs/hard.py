@@ -186,6 +186,12 @@ class HardRanges:
         }
         for name, (low, high, unit) in limits.items():
             object.__setattr__(self, name, _pair(name, getattr(self, name), low, high, unit))
+        lo_e, hi_e = self.energy_budget_range
+        if math.isinf(hi_e) and lo_e != hi_e:
+            raise ValueError(
+                f"energy_budget_range: an infinite high end means no budget and needs low == high (inf, inf), "
+                f"got {self.energy_budget_range!r}"
+            )
         lo, hi = self.delay_range
         if not all(isinstance(v, int) and not isinstance(v, bool) for v in (lo, hi)) or not 0 <= lo <= hi <= 10:
             raise ValueError(f"delay_range must be integers with 0 <= low <= high <= 10, got {self.delay_range!r}")
@@ -207,7 +213,14 @@ def hard_config(ranges: HardRanges, env_kwargs: dict[str, Any] | None = None) ->
     kwargs = check_config_kwargs(dict(env_kwargs or {}))
     fixed = sorted(TIER_ARGUMENTS & set(kwargs))
     if fixed:
-        raise ValueError(f"{HARD_ENV_ID} draws {fixed} per episode: set them through ranges=HardRanges(...)")
+        raise ValueError(
+            f"{HARD_ENV_ID} draws {fixed} per episode: set their ranges in the argument ranges (HardRanges "
+            "fields, e.g. ranges={'damping_ratio_range': (0.0, 0.5)})"
+        )
+    if kwargs.get("levels") is not None:
+        raise ValueError(
+            f"{HARD_ENV_ID} has no training levels (levels is a RoverSoilDrop-v0 argument); got levels={kwargs['levels']!r}"
+        )
     return EnvConfig(
         **kwargs,
         n_range=ranges.n_range,

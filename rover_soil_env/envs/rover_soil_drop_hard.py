@@ -12,7 +12,6 @@ from .batch import RoverBatch
 from .config import check_options, sample_scenarios
 from .hard import HardRanges, RoverVariant, SensorNoise, hard_config, sample_variants
 from .rover_soil_drop import env_spaces, scalar_action
-from .spec import HARD_ENV_ID
 from .tiers import hard_arguments
 
 
@@ -46,7 +45,8 @@ class RoverSoilDropHardEnv(gym.Env):
 
     As ``RoverSoilDrop-v0`` (the reward weights are arguments), on the episode's own rover:
     the success test uses its standing height, the energy term its actuator's work. Truncation
-    after 250 steps (the registered ``max_episode_steps``).
+    after 250 steps (the registered ``max_episode_steps``). ``render_mode="rgb_array"`` draws
+    the episode's own rover.
 
     ## Arguments
 
@@ -59,7 +59,7 @@ class RoverSoilDropHardEnv(gym.Env):
     (a :class:`~rover_soil_env.envs.hard.RoverVariant`) to fix the rover and actuator.
     """
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
 
     def __init__(
         self,
@@ -68,8 +68,12 @@ class RoverSoilDropHardEnv(gym.Env):
         render_mode: str | None = None,
         **env_kwargs: Any,
     ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            # a TypeError, as for an unknown argument: SB3's make_vec_env then retries without it
+            raise TypeError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        self.render_mode = render_mode
         if render_mode is not None:
-            raise ValueError(f"{HARD_ENV_ID} has no render mode yet, got render_mode={render_mode!r}")
+            from . import rendering  # noqa: F401  (fails now, not at the first frame, without the render extra)
         self.ranges, self.noise, rest = hard_arguments({"ranges": ranges, "noise": noise, **env_kwargs})
         self.config = hard_config(self.ranges, rest)
         self.observation_space, self.action_space = env_spaces(self.config)
@@ -128,6 +132,17 @@ class RoverSoilDropHardEnv(gym.Env):
         info.update(self.variant.info())
         info["energy_spent"] = bool(self._batch.actuator.spent[0])
         return info
+
+    def render(self) -> np.ndarray | None:
+        """The frame of the current episode's rover (``render_mode="rgb_array"``), else None."""
+        if self.render_mode is None:
+            gym.logger.warn('render() called without a render_mode; use render_mode="rgb_array"')
+            return None
+        if self.variant is None:
+            raise RuntimeError("call reset() before render()")
+        from .rendering import draw_frame
+
+        return draw_frame(self.variant.rover, self._batch, 0)
 
     @property
     def dt(self) -> float:
