@@ -281,3 +281,31 @@ def test_configs_that_sb3_cannot_train_are_refused_naming_the_key(tmp_path):
         gym.make(HARD_ENV_ID, levels=10)
     with pytest.raises(ValueError, match=r"energy_budget_range: an infinite high end .* needs low == high"):
         HardRanges(energy_budget_range=(0.0, float("inf")))
+
+
+def test_whole_number_floats_of_integer_keys_train_as_ints(tmp_path):
+    """The rules accept 64.0 for an integer; torch would refuse it as a size, so it is made an int."""
+    from agents.training.config import load_train_config
+    from agents.training.train import train
+
+    lstm = {"policy": "MlpLstmPolicy", "policy_kwargs": "dict(lstm_hidden_size=8.0, net_arch=[8.0])", "n_steps": 16.0}
+    cfg = load_train_config(_hard_config(tmp_path, **lstm), "recurrent-ppo")
+    assert cfg.policy_kwargs == {"lstm_hidden_size": 8, "net_arch": [8]} and cfg.algo_kwargs["n_steps"] == 16
+    assert all(type(v) is int for v in (cfg.policy_kwargs["lstm_hidden_size"], *cfg.policy_kwargs["net_arch"]))
+    run = train(
+        "recurrent-ppo", _hard_config(tmp_path, **lstm, n_timesteps=32), out=tmp_path / "run", progress_bar=False
+    )
+    assert (run / "model.zip").is_file()
+
+
+def test_a_sweep_samples_integer_hyperparameters_only_as_integers(tmp_path):
+    from agents.studies.config import load_sweep_config
+    from agents.training.schema import ConfigError
+
+    path = tmp_path / "uniform.yml"
+    path.write_text(
+        "algorithms:\n  ppo: {config: ppo_hard, timesteps: 4096, eval_freq: 1024}\n"
+        "search_space: {hyperparameters: {ppo: {frame_stack: {uniform: [1, 4]}}}}\nsearch: {algorithm: random}\n"
+    )
+    with pytest.raises(ConfigError, match="frame_stack.*is an integer: sample it with randint"):
+        load_sweep_config(path)

@@ -403,8 +403,11 @@ def _load_search_space(
     hp_space = _mapping(path, "search_space.hyperparameters", space.get("hyperparameters"), set(algorithms))
     for algo, entries in hp_space.items():
         check = _hyperparameter_checker(path, algo)
+        rules = {**HYPERPARAMETERS[algo], **ZOO_OVERRIDES}
         for key, spec in _mapping(path, f"search_space.hyperparameters.{algo}", entries).items():
             where = f"search_space.hyperparameters.{algo}.{key}"
+            if key in rules and rules[key].kind == "int" and isinstance(spec, dict) and set(spec) & {"uniform", "loguniform"}:
+                raise _err(path, where, "is an integer: sample it with randint (or grid, choice), not a real distribution")
             algorithms[algo].space[key] = _check_distribution(
                 path, where, spec, lambda k, v, key=key, check=check: check(k, key, v)
             )

@@ -304,7 +304,7 @@ def train_config_from_data(data: Any, path: Path, algo: str) -> TrainConfig:
         normalize=normalize,
         policy_kwargs=policy_kwargs,
         env_kwargs=env_kwargs,
-        algo_kwargs=_algo_kwargs(hp, path),
+        algo_kwargs=_as_integers(_algo_kwargs(hp, path), HYPERPARAMETERS[algo]),
         raw=hp,
         env_wrapper=env_wrapper,
         vec_env_wrapper=vec_env_wrapper,
@@ -317,16 +317,15 @@ def train_config_from_data(data: Any, path: Path, algo: str) -> TrainConfig:
 
 def config_env_id(data: Any, path: Path) -> str:
     """The one top-level key of a zoo file: the env id of its tier (:data:`~rover_soil_env.envs.tiers.TIERS`)."""
-    keys = sorted(data) if isinstance(data, dict) else []
+    keys = sorted(map(str, data)) if isinstance(data, dict) else []
+    found = f"; found {keys}" if keys else ""
     tiers = [k for k in keys if k in TIERS]
-    if not tiers:
-        raise ConfigError(f"{path}: expected one top-level key, an env id of {list(TIERS)} (RL Zoo format)")
-    if len(keys) != 1:
+    if len(keys) != 1 or not tiers:
         raise ConfigError(
-            f"{path}: unexpected top-level key(s) {[k for k in keys if k != tiers[0]]}; a file holds one env id "
-            f"of {list(TIERS)}"
+            f"{path}: expected one top-level key, an env id of {list(TIERS)} (RL Zoo format); a file holds one env "
+            f"id{found}"
         )
-    return str(tiers[0])
+    return tiers[0]
 
 
 def _hyperparameters(data: Any, path: Path) -> tuple[str, dict[str, Any]]:
@@ -402,8 +401,17 @@ def _normalize_option(hp: dict[str, Any], path: Path) -> dict[str, Any] | None:
     return normalize
 
 
+def _as_integers(values: dict[str, Any], rules: dict[str, Rule]) -> dict[str, Any]:
+    """``values`` with every value of an integer rule as an ``int`` (the rules accept whole-number
+    floats, 64.0 or 1e4, which torch and SB3 would refuse as sizes)."""
+    return {
+        k: int(v) if k in rules and rules[k].kind == "int" and isinstance(v, float) else v for k, v in values.items()
+    }
+
+
 def _policy_kwargs_option(hp: dict[str, Any], path: Path, algo: str) -> dict[str, Any]:
-    """The checked ``policy_kwargs`` of ``hp`` (a dict, or a zoo-style string of one)."""
+    """The checked ``policy_kwargs`` of ``hp`` (a dict, or a zoo-style string of one), integer
+    values (layer widths, LSTM sizes) as ints."""
     policy_kwargs = hp.get("policy_kwargs", {})
     if isinstance(policy_kwargs, str):
         policy_kwargs = parse_literal(policy_kwargs, path, "policy_kwargs")
@@ -413,6 +421,12 @@ def _policy_kwargs_option(hp: dict[str, Any], path: Path, algo: str) -> dict[str
         _check_policy_kwargs(algo, policy_kwargs)
     except ValueError as exc:
         raise ConfigError(f"{path}: {exc}") from None
+    policy_kwargs = _as_integers(policy_kwargs, POLICY_KWARGS[algo])
+    arch = policy_kwargs.get("net_arch")
+    if isinstance(arch, list):
+        policy_kwargs["net_arch"] = [int(w) for w in arch]
+    elif isinstance(arch, dict):
+        policy_kwargs["net_arch"] = {head: [int(w) for w in widths] for head, widths in arch.items()}
     return policy_kwargs
 
 
