@@ -162,7 +162,6 @@ def test_a_frame_stacked_ppo_trains_on_the_hard_tier_and_is_evaluated_there(tmp_
 
 def test_hard_sweep_files_load_and_bad_ones_name_the_key(tmp_path):
     from agents.studies.config import SweepConfig, load_sweep_config
-    from agents.training.schema import ConfigError
 
     cfg = load_sweep_config("configs/sweep_hard.yml")
     # independent (below): the values written in configs/sweep_hard.yml
@@ -171,27 +170,23 @@ def test_hard_sweep_files_load_and_bad_ones_name_the_key(tmp_path):
     assert cfg.algorithms["ppo"].space == {"frame_stack": {"grid": [1, 4]}}
     assert SweepConfig.from_json(json.loads(json.dumps(cfg.to_json()))) == cfg
     assert load_sweep_config("configs/sweep.yml").env_id == ENV_ID
-    mixed = tmp_path / "mixed.yml"
-    mixed.write_text(
-        "algorithms:\n  ppo: {config: ppo_hard, timesteps: 4096, eval_freq: 1024}\n"
-        "  sac: {config: sac_native, timesteps: 4096, eval_freq: 1024}\n"
+    _refused_sweep(
+        tmp_path, "  sac: {config: sac_native, timesteps: 4096, eval_freq: 1024}\n", "'algorithms'.*different tiers"
     )
-    with pytest.raises(ConfigError, match="'algorithms'.*different tiers"):
-        load_sweep_config(mixed)
-    ranged = tmp_path / "ranged.yml"
-    ranged.write_text(
-        "algorithms:\n  ppo: {config: ppo_hard, timesteps: 4096, eval_freq: 1024}\n"
-        "env_kwargs: {ranges: {k2_range: [2.0e+5, 4.0e+5]}}\n"
-    )
-    with pytest.raises(ConfigError, match=r"'env_kwargs'.*sets \['ranges'\]"):
-        load_sweep_config(ranged)
-    stacked = tmp_path / "stacked.yml"
-    stacked.write_text(
-        "algorithms:\n  ppo: {config: ppo_hard, timesteps: 4096, eval_freq: 1024}\n"
-        "search_space: {hyperparameters: {ppo: {frame_stack: {grid: [1, 0]}}}}\n"
-    )
-    with pytest.raises(ConfigError, match=r"frame_stack.*\[1, 1000\]"):
-        load_sweep_config(stacked)
+    _refused_sweep(tmp_path, "env_kwargs: {ranges: {k2_range: [2.0e+5, 4.0e+5]}}\n", r"'env_kwargs'.*sets \['ranges'\]")
+    grid = "search_space: {hyperparameters: {ppo: {frame_stack: {grid: [1, 0]}}}}\n"
+    _refused_sweep(tmp_path, grid, r"frame_stack.*\[1, 1000\]")
+
+
+def _refused_sweep(tmp_path: Path, extra: str, match: str) -> None:
+    """A sweep of the hard PPO config with ``extra`` YAML lines is refused with ``match``."""
+    from agents.studies.config import load_sweep_config
+    from agents.training.schema import ConfigError
+
+    path = tmp_path / "sweep.yml"
+    path.write_text("algorithms:\n  ppo: {config: ppo_hard, timesteps: 4096, eval_freq: 1024}\n" + extra)
+    with pytest.raises(ConfigError, match=match):
+        load_sweep_config(path)
 
 
 def test_recurrent_ppo_configs_name_its_lstm_policy_and_keys(tmp_path):
@@ -299,13 +294,5 @@ def test_whole_number_floats_of_integer_keys_train_as_ints(tmp_path):
 
 
 def test_a_sweep_samples_integer_hyperparameters_only_as_integers(tmp_path):
-    from agents.studies.config import load_sweep_config
-    from agents.training.schema import ConfigError
-
-    path = tmp_path / "uniform.yml"
-    path.write_text(
-        "algorithms:\n  ppo: {config: ppo_hard, timesteps: 4096, eval_freq: 1024}\n"
-        "search_space: {hyperparameters: {ppo: {frame_stack: {uniform: [1, 4]}}}}\nsearch: {algorithm: random}\n"
-    )
-    with pytest.raises(ConfigError, match="frame_stack.*is an integer: sample it with randint"):
-        load_sweep_config(path)
+    extra = "search_space: {hyperparameters: {ppo: {frame_stack: {uniform: [1, 4]}}}}\nsearch: {algorithm: random}\n"
+    _refused_sweep(tmp_path, extra, "frame_stack.*is an integer: sample it with randint")
