@@ -116,10 +116,13 @@ def report_markdown(results: Sequence[Evaluation]) -> str:
         ]
         if ev.oracle is not None:
             replay = f" ({ev.oracle.origin}: {ev.oracle_replay.summary()})" if ev.oracle_replay is not None else ""
-            notes.append(
-                f"Oracle: {ev.summary.get(ORACLE, {}).get('success_rate', float('nan')):.1%} success; "
-                f"{int(ev.oracle.success.sum())}/{n} scenarios feasible{replay}."
+            rate = ev.summary.get(ORACLE, {}).get("success_rate")
+            played = (
+                f"{rate:.1%} success; "
+                if rate is not None
+                else "labels read, not replayed (not among the controllers); "
             )
+            notes.append(f"Oracle: {played}{int(ev.oracle.success.sum())}/{n} scenarios feasible{replay}.")
         parts.append("\n" + "\n".join(f"- {x}" for x in notes) + "\n")
         if ORACLE in ev.summary:
             parts.append("Against the oracle, on the scenarios both solve:\n")

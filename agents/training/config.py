@@ -542,8 +542,10 @@ def check_buffer_size(cfg: TrainConfig, n_envs_from: str = "key 'n_envs'") -> No
     bound = f"at most {MAX_BUFFER_BYTES:,} bytes ({_bytes(MAX_BUFFER_BYTES)}) are allowed"
     if not ALGORITHMS[cfg.algo].off_policy:
         n_steps = int(_default(cfg, "n_steps"))
+        lstm = " (with the LSTM states of policy_kwargs lstm_hidden_size and n_lstm_layers)"
         raise ConfigError(
-            f"{cfg.path}: key 'n_steps' and {n_envs_from}: the rollout buffer of n_steps * n_envs = "
+            f"{cfg.path}: key 'n_steps' and {n_envs_from}{lstm if ALGORITHMS[cfg.algo].recurrent else ''}: the "
+            "rollout buffer of n_steps * n_envs = "
             f"{_amount(n_steps)} * {_amount(cfg.n_envs)} = {_amount(transitions)} transitions of {per} bytes is "
             f"{_amount(total)} bytes ({_bytes(total)}); {bound}"
         )
