@@ -102,24 +102,16 @@ from rover_soil_env.envs.hard import SensorNoise
 from rover_soil_env.envs.spec import ENV_ID, HARD_ENV_ID
 from rover_soil_env.extras import BAD_INPUT
 
+#: The learners of the hard-tier study, evaluated by default on the hard setting (before the oracle).
+HARD_LEARNERS = ("ppo-hard", "ppo-hard-stack4", "recurrent-ppo-hard", "sac-hard")
 #: Shipped policy folder of each algorithm per suspension.
 SHIPPED_POLICIES = {
     "damped": {"ppo": "ppo", "ppo-energy": "ppo-energy", "sac": "sac"},
     "undamped": {"ppo": "ppo-undamped", "sac": "sac-undamped"},
     # ppo, ppo-energy, sac: trained on RoverSoilDrop-v0 (damped), baselines; the others: the
     # best trial of each learner of the hard-tier study (configs/sweep_hard.yml)
-    "hard": {
-        "ppo": "ppo",
-        "ppo-energy": "ppo-energy",
-        "sac": "sac",
-        "ppo-hard": "ppo-hard",
-        "ppo-hard-stack4": "ppo-hard-stack4",
-        "recurrent-ppo-hard": "recurrent-ppo-hard",
-        "sac-hard": "sac-hard",
-    },
+    "hard": {"ppo": "ppo", "ppo-energy": "ppo-energy", "sac": "sac", **{name: name for name in HARD_LEARNERS}},
 }
-#: The learners of the hard-tier study, evaluated by default on the hard setting (before the oracle).
-HARD_LEARNERS = ("ppo-hard", "ppo-hard-stack4", "recurrent-ppo-hard", "sac-hard")
 #: The names that stand for a shipped policy.
 SHIPPED_NAMES = frozenset(name for names in SHIPPED_POLICIES.values() for name in names)
 
@@ -159,9 +151,10 @@ def resolve_specs(specs: Sequence[str], suspension: str = "damped") -> list[str]
         if spec in SHIPPED_NAMES:
             if spec not in shipped:
                 where = [name for name, names in SHIPPED_POLICIES.items() if spec in names]
+                hint = f" (the hard setting: --env {HARD_ENV_ID})" if "hard" in where else ""
                 raise ConfigError(
-                    f"no shipped {spec} policy for the {suspension} setting; it is shipped for {where} "
-                    f"(the hard setting: --env {HARD_ENV_ID}); to evaluate it here anyway pass ALGO:RUN_DIR"
+                    f"no shipped {spec} policy for the {suspension} setting; it is shipped for {where}{hint}; "
+                    "to evaluate it here anyway pass ALGO:RUN_DIR"
                 )
             path = POLICY_DIR / shipped[spec]
             if not (path / "model.zip").is_file():

@@ -352,14 +352,14 @@ def load_sweep_config(path: str | Path) -> SweepConfig:
 
 
 def _study_tier(path: Path, algorithms: dict[str, AlgorithmSpec], env_kwargs: dict[str, Any]) -> str:
-    """The one tier of every algorithm's config (a study compares learners on one tier), with the
-    fixed ``env_kwargs`` checked for it. A hard-tier study takes no ``ranges`` or ``noise``: its
-    held-out evaluation is on the tier's shipped set, with its own ranges."""
+    """The one tier of every algorithm's config (a study compares learners on one tier; the fixed
+    ``env_kwargs`` were checked for it with each algorithm's merged config). A hard-tier study
+    takes no ``ranges`` or ``noise``: its held-out evaluation is on the tier's shipped set, with
+    its own ranges."""
     tiers = {a: spec.env_id for a, spec in algorithms.items()}
     if len(set(tiers.values())) > 1:
         raise _err(path, "algorithms", f"the configs train on different tiers ({tiers}); a study uses one")
     env_id = next(iter(tiers.values()))
-    check_env_kwargs(path, "env_kwargs", env_kwargs, env_id)
     fixed = sorted({"ranges", "noise"} & set(env_kwargs))
     if env_id == HARD_ENV_ID and fixed:
         raise _err(

@@ -25,6 +25,7 @@ the baselines are kept in ``STUDY_DIR/baselines.json`` (evaluated once per env s
 from __future__ import annotations
 
 import csv
+from collections import Counter
 import json
 import math
 import sys
@@ -215,9 +216,7 @@ def improvement(
 
     pairs: dict[str, list[np.ndarray]] = {}
     meta: dict[str, tuple[str, str]] = {}
-    per_env: dict[str, int] = {}
-    for c in configs:
-        per_env[json.dumps(c.env_kwargs, sort_keys=True)] = per_env.get(json.dumps(c.env_kwargs, sort_keys=True), 0) + 1
+    per_env = Counter(json.dumps(c.env_kwargs, sort_keys=True) for c in configs)
     for i, x in enumerate(configs):
         key_env = json.dumps(x.env_kwargs, sort_keys=True)
         every = per_env[key_env] <= ALL_PAIRS_UP_TO

@@ -281,7 +281,7 @@ def train_config_from_data(data: Any, path: Path, algo: str) -> TrainConfig:
     check_env_kwargs(path, "env_kwargs", env_kwargs, env_id)
     env_wrapper = resolve_wrappers(hp.get("env_wrapper"), path, "env_wrapper")
     vec_env_wrapper = resolve_wrappers(hp.get("vec_env_wrapper"), path, "vec_env_wrapper")
-    frame_stack = _frame_stack_option(hp, path)
+    frame_stack = frame_stack_option(hp, path)
     if ALGORITHMS[algo].off_policy and (frame_stack or 1) > 1 and normalize is not None:
         raise ConfigError(
             f"{path}: key 'frame_stack' ({frame_stack}) with 'normalize' is not supported for {algo}: SB3's "
@@ -430,8 +430,9 @@ def _policy_kwargs_option(hp: dict[str, Any], path: Path, algo: str) -> dict[str
     return policy_kwargs
 
 
-def _frame_stack_option(hp: dict[str, Any], path: Path) -> int | None:
-    """The checked ``frame_stack`` of ``hp`` as an int, or None without one."""
+def frame_stack_option(hp: dict[str, Any], path: Path) -> int | None:
+    """The checked ``frame_stack`` of ``hp`` (hyperparameters of a config or a run) as an int, or
+    None without one; :class:`ConfigError` naming ``path`` otherwise."""
     frame_stack = hp.get("frame_stack")
     if frame_stack is None:
         return None

@@ -12,10 +12,10 @@ from agents import paths
 from agents.algorithms import ALGORITHMS, ALGOS, is_algo
 from agents.control.controllers import Controller, make_classical
 from agents.files import verify_checksums
-from agents.training.config import FRAME_STACK
+from agents.training.config import frame_stack_option
 from agents.training.loading import load_inference_policy, read_run_config, stacked_space, zoo_stats_dir
 from agents.training.normalization import NORM_FILE, PICKLE_NORM_FILE, Normalization, load_normalization
-from agents.training.schema import ConfigError, check_value
+from agents.training.schema import ConfigError
 from agents.training.status import read_status
 from agents.training.wrappers import OBSERVATION_NEUTRAL_WRAPPERS, unevaluable_wrappers
 from rover_soil_env.envs.config import EnvConfig
@@ -155,7 +155,7 @@ def check_evaluable(run: str | Path, run_config: dict[str, Any]) -> None:
     if found:
         raise ValueError(
             f"{run}: the policy was trained with {'; '.join(found)} ({where}). Policies are evaluated on the native "
-            "batch of rovers, which applies no per-env gym wrapper, VecEnv wrapper or frame stack, so this policy "
+            "batch of rovers, which applies no per-env gym wrapper or VecEnv wrapper (only a frame stack), so this policy "
             "would see other observations than in training; evaluating it is refused. Wrappers that change no "
             f"observation are allowed: {sorted(OBSERVATION_NEUTRAL_WRAPPERS)}"
         )
@@ -232,14 +232,7 @@ def run_frame_stack(run: Path, run_config: dict[str, Any]) -> int:
         ValueError: a value that is not an integer in [1, 1000], naming the file.
     """
     hyper = run_config.get("hyperparameters")
-    value = hyper.get("frame_stack") if isinstance(hyper, dict) else None
-    if value is None:
-        return 1
-    try:
-        check_value("frame_stack", value, FRAME_STACK)
-    except ValueError as exc:
-        raise ValueError(f"{run / 'config.yml'}: {exc}") from None
-    return int(value)
+    return frame_stack_option(hyper if isinstance(hyper, dict) else {}, run / "config.yml") or 1
 
 
 @dataclass

@@ -18,10 +18,10 @@ from gymnasium.utils import seeding
 
 from .batch import RoverBatch
 from .config import sample_scenarios
-from .hard import sample_variants
-from .rover_soil_drop import env_spaces, real_array
+from .hard import hard_config, sample_variants
+from .rover_soil_drop import batch_actions, env_spaces
 from .spec import DEFAULT_MAX_EPISODE_STEPS
-from .tiers import hard_arguments, tier_config
+from .tiers import hard_arguments
 
 
 class HardSameStepBatch:
@@ -44,8 +44,8 @@ class HardSameStepBatch:
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
         if not isinstance(max_episode_steps, int | np.integer) or max_episode_steps < 1:
             raise ValueError(f"max_episode_steps must be an integer >= 1, got {max_episode_steps!r}")
-        self.ranges, self.noise, _ = hard_arguments(kwargs)
-        self.config = tier_config("RoverSoilDropHard-v0", kwargs)
+        self.ranges, self.noise, rest = hard_arguments(kwargs)
+        self.config = hard_config(self.ranges, rest)
         self.num_envs, self.max_episode_steps = int(num_envs), int(max_episode_steps)
         self.single_observation_space, self.single_action_space = env_spaces(self.config)
         self._lo, self._hi = self.config.obs_bounds()
@@ -81,14 +81,7 @@ class HardSameStepBatch:
         ``(obs, reward, terminated, truncated, pulled_out, final_obs)``, the envs that ended reset."""
         if not self._has_reset:
             raise RuntimeError("call reset() before step()")
-        a = real_array("actions", actions)
-        if a.shape not in ((self.num_envs, 1), (self.num_envs,)):
-            raise ValueError(f"actions must have shape ({self.num_envs}, 1), got {a.shape}")
-        a = a.reshape(self.num_envs)
-        if not np.all(np.isfinite(a)):
-            raise ValueError(
-                f"actions must be finite, got non-finite values at envs {np.nonzero(~np.isfinite(a))[0].tolist()}"
-            )
+        a = batch_actions(actions, self.num_envs)
         self._batch.step(np.clip(a, -1.0, 1.0), self._active)
         terminated = self._batch.terminated().copy()
         self._steps += 1

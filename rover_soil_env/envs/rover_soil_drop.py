@@ -293,6 +293,20 @@ def real_array(name: str, value: Any) -> np.ndarray:
     return arr.astype(float)
 
 
+def batch_actions(actions: Any, num_envs: int) -> np.ndarray:
+    """The actions of ``num_envs`` envs, shape (num_envs, 1) or (num_envs,), as a float64 array of
+    shape (num_envs,): real (:func:`real_array`) and finite, else ``ValueError`` naming the envs."""
+    a = real_array("actions", actions)
+    if a.shape not in ((num_envs, 1), (num_envs,)):
+        raise ValueError(f"actions must have shape ({num_envs}, 1), got {a.shape}")
+    a = a.reshape(num_envs)
+    if not np.all(np.isfinite(a)):
+        raise ValueError(
+            f"actions must be finite, got non-finite values at envs {np.nonzero(~np.isfinite(a))[0].tolist()}"
+        )
+    return a
+
+
 def scalar_action(action: Any) -> float:
     """The one number of an action of shape (1,) or a scalar (``ValueError``/``TypeError`` otherwise)."""
     if type(action) is np.ndarray and action.shape == (1,) and action.dtype.kind == "f":

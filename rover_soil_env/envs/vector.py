@@ -11,7 +11,7 @@ from gymnasium.vector.utils import batch_space
 from ..soil import SoilParameters
 from .batch import RoverBatch
 from .config import EnvConfig, check_config_kwargs, check_options, check_scenarios, draw_scenarios
-from .rover_soil_drop import RoverSoilDropEnv, env_spaces, real_array
+from .rover_soil_drop import RoverSoilDropEnv, batch_actions, env_spaces
 from .spec import DEFAULT_MAX_EPISODE_STEPS
 
 
@@ -116,14 +116,7 @@ class RoverSoilDropVectorEnv(VectorEnv):
         """Validate, clip and apply actions; returns (reward, terminated, truncated, clipped)."""
         if not self._has_reset:
             raise RuntimeError("call reset() before step()")
-        a = real_array("actions", actions)
-        if a.shape not in ((self.num_envs, 1), (self.num_envs,)):
-            raise ValueError(f"actions must have shape ({self.num_envs}, 1), got {a.shape}")
-        a = a.reshape(self.num_envs)
-        if not np.all(np.isfinite(a)):
-            raise ValueError(
-                f"actions must be finite, got non-finite values at envs {np.nonzero(~np.isfinite(a))[0].tolist()}"
-            )
+        a = batch_actions(actions, self.num_envs)
         clipped = (a < -1.0) | (a > 1.0)
         a = np.clip(a, -1.0, 1.0)
         active = ~self._prev_done
