@@ -70,3 +70,10 @@ def check_range(
         unit_txt = f" {unit}" if unit else ""
         raise ValueError(f"{name} must be in {lo}{low:g}, {high:g}{hi}{unit_txt}, got {value!r}")
     return value
+
+
+def check_choice(name: str, value: Any, choices: tuple[str, ...]) -> str:
+    """``value`` if it is one of ``choices``, else ``ValueError`` naming ``name`` and listing them."""
+    if not isinstance(value, str) or value not in choices:
+        raise ValueError(f"{name} must be one of {list(choices)}, got {value!r}")
+    return value

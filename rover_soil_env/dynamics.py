@@ -22,6 +22,11 @@ Soil (the paper's plastic soil, three stages):
 * ``"air"``: the wheel is above the rut bottom (in the rut or above the surface); ``F = 0``.
   Falling back to the rut bottom continues the loading curve below it.
 
+Contact models: ``"full"`` (default) integrates an impact's sinkage on the loading curve;
+``"impulse"`` (the paper's future work) replaces it by an instantaneous plastic arrest
+(:func:`rover_soil_env.kernel.stages.impulse_arrest`, derived in ``docs/physics.md``); the
+stuck stage, the pull-out and a sinkage from rest are the same in both.
+
 Soil laws (:func:`contact_law`): ``"series"`` (default; the closed form derived in
 :func:`rover_soil_env.terramechanics.clamped_wheel_coefficients`, within 2e-4 of Eq. 17 for
 sinkage up to half the radius), ``"exact"`` (the same series to round-off, i.e. Eq. 17 with
@@ -45,7 +50,7 @@ from typing import Any, Literal
 import numpy as np
 
 from . import kernel as kn
-from .checks import check_real
+from .checks import check_choice, check_real
 from .laws import soil_law_curve
 from .soil import SoilParameters
 
@@ -89,6 +94,7 @@ MAX_SIMULATE_RK_STEPS = 20_000_000
 STAGES: tuple[str, ...] = kn.STAGE_NAMES
 #: Names of the registered soil laws (:mod:`rover_soil_env.laws`).
 SoilLaw = str
+CONTACT_MODELS: tuple[str, ...] = kn.CONTACT_MODELS  #: of :class:`RoverSimulator` (module docstring)
 
 
 class SimulationError(RuntimeError):
@@ -430,6 +436,7 @@ class RoverSimulator:
         rtol: float = 1e-10,
         atol_position: float = 1e-13,
         atol_velocity: float = 1e-11,
+        contact_model: str = "full",
     ) -> None:
         if not isinstance(rover, RoverParameters):
             raise ValueError(f"rover must be a RoverParameters, got {type(rover).__name__}")
@@ -439,9 +446,11 @@ class RoverSimulator:
         atol_position = _check("atol_position", atol_position, 0.0, unit="m")
         atol_velocity = _check("atol_velocity", atol_velocity, 0.0, unit="m/s")
         soil.check_width(rover.width)  # a negative k1 needs a positive modulus at this wheel's width
+        self.contact_model = check_choice("contact_model", contact_model, CONTACT_MODELS)
         self.rover, self.soil, self.law = rover, soil, law
         p, coef = contact_law(soil, rover, law)
         fixed = rover.kernel_params(rtol=rtol, atol_position=atol_position, atol_velocity=atol_velocity)
+        fixed[kn.CONTACT] = CONTACT_MODELS.index(self.contact_model)
         self.params = kn.pack_params(fixed, p, coef)
 
     # --- start states ----------------------------------------------------------------------
@@ -474,7 +483,10 @@ class RoverSimulator:
                 impact_velocity = math.sqrt(2.0 * r.gravity * h)
             v0 = _check("impact_velocity", impact_velocity, 0.0, low_open=False, unit="m/s")
             bnd = kn.BND_STAGE if v0 == 0.0 else 0  # at rest on the surface: v = 0 is on its boundary
-            return kn.KernelState([0.0, 0.0, v0, v0], 0.0, kn.SINKAGE, kn.zone_of(0.0, self.params), 0.0, bnd)
+            st = kn.KernelState([0.0, 0.0, v0, v0], 0.0, kn.SINKAGE, kn.zone_of(0.0, self.params), 0.0, bnd)
+            if v0 > 0.0 and self.contact_model == "impulse":
+                st.int_state[kn.J_FLAGS] |= kn.FLAG_IMPACT
+            return st
         assert drop_height is not None
         h = _check("drop_height", drop_height, 0.0, low_open=False, unit="m")
         d = r.static_compression
@@ -539,6 +551,7 @@ def simulate(
     control_period: float = 1e-3,
     output_dt: float = 1e-3,
     rtol: float = 1e-10,
+    contact_model: str = "full",
 ) -> Trajectory:
     """Simulate a drop of the quarter rover onto plastic soil.
 
@@ -557,6 +570,8 @@ def simulate(
         control_period: Hold time of a callable force [s].
         output_dt: Sample spacing [s]; event times are added.
         rtol: Relative tolerance of the sinkage-stage Runge-Kutta integrator.
+        contact_model: ``"full"`` (the impact's sinkage integrated) or ``"impulse"`` (an
+            instantaneous plastic arrest; see the module docstring).
 
     Returns:
         A :class:`Trajectory`.
@@ -568,7 +583,7 @@ def simulate(
     control_period = _check("control_period", control_period, 0.0, unit="s")
     output_dt = _check("output_dt", output_dt, 0.0, unit="s")
     _check_sample_count(duration, control_period, output_dt, callable(force))
-    sim = RoverSimulator(rover, soil, law, rtol=rtol)
+    sim = RoverSimulator(rover, soil, law, rtol=rtol, contact_model=contact_model)
     st = sim.initial_state(drop_height=drop_height, impact_velocity=impact_velocity, start=start)
     force_fn: Callable[[float, np.ndarray], float] | None = None
     if force is None:

@@ -9,8 +9,10 @@
 ``ppo-levels500`` the PPO of the generalisation split (``configs/ppo_levels.yml``, 500 training
 levels) and ``ppo-energy`` the energy-aware PPO (``configs/ppo_energy.yml``); ``ppo-hard``,
 ``ppo-hard-stack4``, ``recurrent-ppo-hard`` and ``sac-hard`` the learners of the hard-tier study
-(``configs/sweep_hard.yml``; ``scripts/pick_study_best.py`` picks each one's trial). Those are not
-in the training-curves figure.
+(``configs/sweep_hard.yml``; ``scripts/pick_study_best.py`` picks each one's trial);
+``ppo-impulse`` the PPO trained on the impulse contact model (``configs/ppo_impulse.yml``, the
+contact-model cross-evaluation of ``python -m agents.evaluation.contact``). Those are not in the
+training-curves figure.
 The final model of each run is shipped (not ``best/``; runs trained before ``best/`` kept its
 normalisation statistics lack them there). Files are copied as the run wrote them (``model.zip``,
 ``vecnormalize.npz``, ``config.yml``, ``evaluations.npz``) and the checksums are rewritten.
@@ -39,6 +41,7 @@ NAMES = (
     "ppo-hard-stack4",
     "recurrent-ppo-hard",
     "sac-hard",
+    "ppo-impulse",
 )
 #: The policies of the training-curves figure.
 CURVE_NAMES = NAMES[:4]

@@ -311,6 +311,7 @@ def test_kernel_layout_names_every_index_once():
         "rtol": layout.RTOL,
         "atol_z": layout.ATOL_Z,
         "atol_v": layout.ATOL_V,
+        "contact_model": layout.CONTACT,
     }
     fs = {
         "t": layout.F_T,

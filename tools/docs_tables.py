@@ -199,7 +199,22 @@ TABLES: dict[str, Callable[[], str]] = {
     "generalisation": generalisation_markdown,
     "headline": headline_markdown,
     "ood": lambda: _ood(),
+    "impulse": lambda: _impulse(),
+    "contact": lambda: _contact(),
 }
+
+
+def _impulse() -> str:
+    """The impulse contact model against the full one (1,000 scenarios per damping; about a minute on 2 cores)."""
+    from rover_soil_env.validation.impulse import impulse_table
+
+    return impulse_table()
+
+
+def _contact() -> str:
+    from agents.evaluation.contact import contact_table
+
+    return contact_table()
 
 
 def _ood() -> str:

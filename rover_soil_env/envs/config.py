@@ -118,6 +118,7 @@ class EnvConfig:
     shaping_gamma: float = PARAMETER_DEFAULTS["shaping_gamma"]
     observation_mode: str = PARAMETER_DEFAULTS["observation_mode"]
     law: str = PARAMETER_DEFAULTS["law"]
+    contact_model: str = PARAMETER_DEFAULTS["contact_model"]
     levels: int | None = PARAMETER_DEFAULTS["levels"]
 
     def __post_init__(self) -> None:
@@ -160,6 +161,7 @@ class EnvConfig:
         object.__setattr__(self, "shaping_gamma", _number("shaping_gamma", self.shaping_gamma))
         _choice("observation_mode", self.observation_mode)
         _choice("law", self.law)
+        _choice("contact_model", self.contact_model)
         if self.levels is not None and (
             isinstance(self.levels, bool)
             or not isinstance(self.levels, int | np.integer)

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from ..dynamics import GRAVITY, GRAVITY_RANGE, RoverParameters
+from ..dynamics import CONTACT_MODELS, GRAVITY, GRAVITY_RANGE, RoverParameters
 from ..laws import law_names
 
 __all__ = [
@@ -346,6 +346,15 @@ PARAMETERS: tuple[EnvParameter, ...] = (
         choices=OBSERVATION_MODES,
     ),
     EnvParameter("law", "str", "series", "-", "soil loading law of `rover_soil_env.dynamics`", choices=law_names()),
+    EnvParameter(
+        "contact_model",
+        "str",
+        "full",
+        "-",
+        '"full": an impact\'s sinkage integrated on the loading curve; "impulse": an instantaneous plastic '
+        "arrest at touchdown (the paper's future work, docs/physics.md)",
+        choices=CONTACT_MODELS,
+    ),
     EnvParameter(
         "levels",
         "levels",

@@ -37,6 +37,13 @@ AIR = STAGE_NAMES.index("air")
 SINKAGE = STAGE_NAMES.index("sinkage")
 STUCK = STAGE_NAMES.index("stuck")
 
+#: Contact models (``prm[CONTACT]``): ``"full"`` integrates the sinkage stage of an impact with the
+#: soil's loading curve; ``"impulse"`` replaces it by an instantaneous plastic arrest
+#: (:func:`rover_soil_env.kernel.stages.impulse_arrest`), the paper's future work.
+CONTACT_MODELS: tuple[str, ...] = ("full", "impulse")
+CONTACT_FULL = CONTACT_MODELS.index("full")
+CONTACT_IMPULSE = CONTACT_MODELS.index("impulse")
+
 #: Return codes of the advancers.
 STATUS_NAMES: tuple[str, ...] = ("ok", "buried", "too many events", "step underflow", "work budget exceeded")
 OK = 0
@@ -70,6 +77,7 @@ PARAM_FIELDS: tuple[tuple[str, str, str], ...] = (
     ("rtol", "-", "relative tolerance of the sinkage-stage Runge-Kutta steps"),
     ("atol_z", "m", "absolute position tolerance"),
     ("atol_v", "m/s", "absolute velocity tolerance"),
+    ("contact_model", "-", "index into CONTACT_MODELS: 0 full (event-exact sinkage), 1 impulse (plastic arrest)"),
 )
 _PARAM_NAMES = tuple(f[0] for f in PARAM_FIELDS)
 M_S = _PARAM_NAMES.index("m_s")
@@ -85,6 +93,7 @@ P_EXP = _PARAM_NAMES.index("law_exponent")
 RTOL = _PARAM_NAMES.index("rtol")
 ATOL_Z = _PARAM_NAMES.index("atol_z")
 ATOL_V = _PARAM_NAMES.index("atol_v")
+CONTACT = _PARAM_NAMES.index("contact_model")
 N_FIXED = len(PARAM_FIELDS)
 
 # --- integrator record: float_state (indices F_*) and int_state (indices J_*) ----------------
@@ -131,6 +140,7 @@ N_INT_STATE = len(INT_STATE_FIELDS)
 # bits of int_state[J_FLAGS]
 FLAG_LANDED = 1  # has entered SINKAGE at least once
 FLAG_LEFT = 2  # has gone from contact to AIR at least once
+FLAG_IMPACT = 4  # impulse model: the SINKAGE just entered is an impact, to be arrested at once
 
 # bits of int_state[J_BND]: which event function starts exactly on its boundary
 BND_STAGE = 1  # the stage event just crossed (landing, R = 0, v = 0 restart)
@@ -183,6 +193,7 @@ def fixed_params(
     rtol: float,
     atol_z: float,
     atol_v: float,
+    contact_model: int = CONTACT_FULL,
 ) -> np.ndarray:
     """The first :data:`N_FIXED` entries of a parameter vector; ``P_EXP`` is left at 0."""
     prm = np.zeros(N_FIXED)
@@ -190,6 +201,7 @@ def fixed_params(
     prm[GRAV], prm[D_MIN], prm[D_MAX] = gravity, stroke_min, stroke_max
     prm[K_BUMP], prm[RADIUS] = bump_stiffness, radius
     prm[RTOL], prm[ATOL_Z], prm[ATOL_V] = rtol, atol_z, atol_v
+    prm[CONTACT] = contact_model
     return prm
 
 

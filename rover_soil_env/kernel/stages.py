@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 
 from .dopri import dense_state, dp_step, hermite_travel
-from .forces import bump_linear, reaction, rut_force, soil_force
+from .forces import bump_linear, reaction, rut_force, soil_force, soil_work, zone_of
 from .jit import drop_stale_cache, jit, jit_inline
 from .layout import (
     AIR,
@@ -29,13 +29,17 @@ from .layout import (
     BND_UP,
     BURIED,
     C_S,
+    CONTACT,
+    CONTACT_IMPULSE,
     D_MAX,
     D_MIN,
+    EPS,
     F_ABSWORK,
     F_H,
     F_T,
     F_WORK,
     F_ZMAX,
+    FLAG_IMPACT,
     FLAG_LANDED,
     FLAG_LEFT,
     GRAV,
@@ -109,6 +113,9 @@ DENSE_MAX_ITER = 60
 LOCATE_MAX_ITER = 100
 LOCATE_RTOL = 1e-12  # of the step length
 LOCATE_ATOL = 1e-18  # [s]
+# Plastic arrest of the impulse model: Newton's method on the arrest depth, bisection as fallback
+ARREST_MAX_ITER = 200
+ARREST_XTOL_REL = 4.0 * EPS  # of the depth
 
 
 @jit_inline
@@ -227,6 +234,8 @@ def advance_air(y, float_state, int_state, t_end, u, prm, V):
         y[Z_US] = zmax
         if y[V_US] > 0.0:
             enter_contact(int_state, SINKAGE, float_state)
+            if prm[CONTACT] == CONTACT_IMPULSE:
+                int_state[J_FLAGS] |= FLAG_IMPACT
         else:  # grazing landing at zero speed
             y[V_US] = 0.0
             r = reaction(y, u, zone, prm)
@@ -455,6 +464,81 @@ def enter_after_v_zero(y, float_state, int_state, u, prm):
 
 
 @jit
+def arrest_depth(z0, energy, prm):
+    """Depth ``z1 > z0`` [m] where the plastic work from ``z0`` equals ``energy`` [J]:
+    ``W(z1) = W(z0) + energy`` with ``W(z) = int_0^z F dz``; the wheel radius when even the radius
+    does not absorb it (buried).
+
+    For the power law ``F = C z^p`` this is ``z1 = (z0^(p+1) + (p+1) energy / C)^(1/(p+1))``; for
+    the series laws, the root of ``f(z) = W(z) - W(z0) - energy``: ``f(z0) < 0``, ``f' = F > 0``
+    and, with a rising loading curve, ``f`` is convex, so Newton's method from the radius (where
+    ``f > 0``) falls monotonically onto the root; a step that leaves the bracket is replaced by
+    bisection.
+    """
+    target = soil_work(z0, prm) + energy
+    a, b = z0, prm[RADIUS]
+    if soil_work(b, prm) <= target:
+        return b
+    x = b
+    for _ in range(ARREST_MAX_ITER):
+        fx = soil_work(x, prm) - target
+        if fx > 0.0:
+            b = x
+        elif fx < 0.0:
+            a = x
+        else:
+            return x
+        slope = soil_force(x, prm)
+        x_new = x - fx / slope if slope > 0.0 else 0.5 * (a + b)
+        if not (a < x_new < b):
+            x_new = 0.5 * (a + b)
+        if abs(x_new - x) <= ARREST_XTOL_REL * x or b - a <= ARREST_XTOL_REL * b:
+            return x_new
+        x = x_new
+    return b
+
+
+@jit
+def impulse_arrest(y, float_state, int_state, u, prm):
+    """Impulse model: the wheel that has just touched down at ``z0 = z_us`` with ``v0 = v_us > 0``
+    is stopped at once; returns ``BURIED`` or ``OK``.
+
+    Momentum (Eqs. 27-28 integrated over a contact of duration ``tau -> 0``): the soil's impulse
+    ``J = m_us v0`` takes the wheel's momentum, while the finite forces (gravity, spring, damper,
+    bump stop, actuator) give either mass an impulse of order ``tau``. So the body keeps its
+    position and velocity and the wheel stops where it is. The rut it leaves: the soil's plastic
+    work takes the wheel's kinetic energy, ``W(z1) - W(z0) = m_us v0^2 / 2``
+    (:func:`arrest_depth`). The finite forces act after the arrest, in the time-resolved stages:
+    the wheel, at rest at ``z1`` with the stroke shortened by ``z1 - z0``, takes STUCK, AIR or a
+    (quasi-static) SINKAGE from rest as after any stop (:func:`enter_after_v_zero`), and the
+    actuator's force works over the stroke lost.
+    """
+    int_state[J_FLAGS] &= ~FLAG_IMPACT
+    zone = int_state[J_ZONE]
+    z0 = y[Z_US]
+    v0 = y[V_US]
+    d0 = y[Z_S] - z0
+    z1 = arrest_depth(z0, 0.5 * prm[M_US] * v0 * v0, prm)
+    d1 = y[Z_S] - z1
+    float_state[F_WORK] -= u * (d1 - d0)
+    if u != 0.0:
+        float_state[F_ABSWORK] += abs(u) * (z1 - z0)
+    y[Z_US] = z1
+    y[V_US] = 0.0
+    new_zone = zone_of(d1, prm)
+    if new_zone != zone:
+        int_state[J_ZONE] = new_zone
+        int_state[J_NEV] += 1
+    int_state[J_BND] = 0
+    if z1 >= prm[RADIUS]:
+        y[Z_US] = prm[RADIUS]
+        float_state[F_ZMAX] = prm[RADIUS]
+        return BURIED
+    enter_after_v_zero(y, float_state, int_state, u, prm)
+    return OK
+
+
+@jit
 def accept_step(y, yn, float_state, u, h):
     """Take the Runge-Kutta result ``yn``: actuator work, clock and rut depth follow."""
     d0 = y[Z_S] - y[Z_US]
@@ -482,6 +566,8 @@ def advance_sinkage(y, float_state, int_state, t_end, u, prm, K, V):
     system stiffer than the validation allows), else ``OK``. The last accepted step length is kept in ``float_state[F_H]`` for the next
     entry.
     """
+    if int_state[J_FLAGS] & FLAG_IMPACT:
+        return impulse_arrest(y, float_state, int_state, u, prm)
     zone = int_state[J_ZONE]
     G = V[ROW_EVENTS:]  # pending events of a step: which, value at the start, value at the end, guess
     attempts = 0
