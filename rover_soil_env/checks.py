@@ -75,5 +75,6 @@ def check_range(
 def check_choice(name: str, value: Any, choices: tuple[str, ...]) -> str:
     """``value`` if it is one of ``choices``, else ``ValueError`` naming ``name`` and listing them."""
     if not isinstance(value, str) or value not in choices:
-        raise ValueError(f"{name} must be one of {list(choices)}, got {value!r}")
+        allowed = f"{choices[0]!r} or {choices[1]!r}" if len(choices) == 2 else f"one of {list(choices)}"
+        raise ValueError(f"{name} must be {allowed}, got {value!r}")
     return value

@@ -22,10 +22,8 @@ Soil (the paper's plastic soil, three stages):
 * ``"air"``: the wheel is above the rut bottom (in the rut or above the surface); ``F = 0``.
   Falling back to the rut bottom continues the loading curve below it.
 
-Contact models: ``"full"`` (default) integrates an impact's sinkage on the loading curve;
-``"impulse"`` (the paper's future work) replaces it by an instantaneous plastic arrest
-(:func:`rover_soil_env.kernel.stages.impulse_arrest`, derived in ``docs/physics.md``); the
-stuck stage, the pull-out and a sinkage from rest are the same in both.
+Contact models: ``"full"`` (default) integrates an impact's sinkage; ``"impulse"`` (the paper's
+future work) makes it an instant plastic arrest (:func:`rover_soil_env.kernel.stages.impulse_arrest`).
 
 Soil laws (:func:`contact_law`): ``"series"`` (default; the closed form derived in
 :func:`rover_soil_env.terramechanics.clamped_wheel_coefficients`, within 2e-4 of Eq. 17 for
@@ -54,23 +52,10 @@ from .checks import check_choice, check_real
 from .laws import soil_law_curve
 from .soil import SoilParameters
 
-__all__ = [
-    "GRAVITY",
-    "RoverParameters",
-    "Trajectory",
-    "RoverSimulator",
-    "SimulationError",
-    "failure_message",
-    "GRAVITY_RANGE",
-    "MAX_SUSPENSION_RATE",
-    "MAX_SIMULATE_SAMPLES",
-    "MAX_SIMULATE_RK_STEPS",
-    "BuriedWheelError",
-    "contact_law",
-    "simulate",
-    "modal_analysis",
-    "static_sinkage",
-    "STAGES",
+__all__ = [  # noqa: RUF022  (grouped by kind, not sorted)
+    *("GRAVITY", "GRAVITY_RANGE", "MAX_SUSPENSION_RATE", "MAX_SIMULATE_SAMPLES", "MAX_SIMULATE_RK_STEPS", "STAGES"),
+    *("CONTACT_MODELS", "RoverParameters", "Trajectory", "RoverSimulator", "SimulationError", "BuriedWheelError"),
+    *("failure_message", "contact_law", "simulate", "modal_analysis", "static_sinkage"),
 ]
 
 #: Surface gravity presets [m/s^2].
@@ -80,12 +65,9 @@ GRAVITY: dict[str, float] = {"mars": 3.71, "moon": 1.62, "earth": 9.81}
 MASS_RANGE: tuple[float, float] = (1e-3, 1e6)
 #: Accepted gravity [m/s^2]: from Deimos (0.003) to Jupiter's cloud tops (24.8), with margin.
 GRAVITY_RANGE: tuple[float, float] = (1e-3, 100.0)
-#: Fastest suspension rate the integrator supports [1/s] (:attr:`RoverParameters.fastest_rate`).
-#: The explicit Runge-Kutta sinkage stage needs about one step per 3 / rate seconds and the
-#: closed-form event scan one piece per 0.39 / omega seconds, so at this rate one simulated
-#: second costs at most some 3e5 steps (0.1 s of CPU) instead of a hang; the default rover is
-#: at 5e2 1/s. Beyond it the suspension is, for the dynamics, rigid: model it with a stiffer
-#: rover within this bound.
+#: Fastest suspension rate the integrator supports [1/s] (:attr:`RoverParameters.fastest_rate`):
+#: Runge-Kutta needs a step per 3 / rate s, the closed-form scan a piece per 0.39 / omega s, so one
+#: simulated second costs at most some 3e5 steps (0.1 s of CPU); the default rover is at 5e2 1/s.
 MAX_SUSPENSION_RATE = 1e6
 #: Output samples plus control updates one :func:`simulate` call may produce (about 0.5 GB).
 MAX_SIMULATE_SAMPLES = 1_000_000
@@ -446,7 +428,7 @@ class RoverSimulator:
         atol_position = _check("atol_position", atol_position, 0.0, unit="m")
         atol_velocity = _check("atol_velocity", atol_velocity, 0.0, unit="m/s")
         soil.check_width(rover.width)  # a negative k1 needs a positive modulus at this wheel's width
-        self.contact_model = check_choice("contact_model", contact_model, CONTACT_MODELS)
+        self._contact_model = check_choice("contact_model", contact_model, CONTACT_MODELS)
         self.rover, self.soil, self.law = rover, soil, law
         p, coef = contact_law(soil, rover, law)
         fixed = rover.kernel_params(rtol=rtol, atol_position=atol_position, atol_velocity=atol_velocity)
@@ -484,7 +466,7 @@ class RoverSimulator:
             v0 = _check("impact_velocity", impact_velocity, 0.0, low_open=False, unit="m/s")
             bnd = kn.BND_STAGE if v0 == 0.0 else 0  # at rest on the surface: v = 0 is on its boundary
             st = kn.KernelState([0.0, 0.0, v0, v0], 0.0, kn.SINKAGE, kn.zone_of(0.0, self.params), 0.0, bnd)
-            if v0 > 0.0 and self.contact_model == "impulse":
+            if v0 > 0.0 and self._contact_model == "impulse":
                 st.int_state[kn.J_FLAGS] |= kn.FLAG_IMPACT
             return st
         assert drop_height is not None
@@ -493,6 +475,11 @@ class RoverSimulator:
         stage = kn.AIR if h > 0.0 else kn.SINKAGE
         bnd = kn.BND_STAGE if h == 0.0 else 0
         return kn.KernelState([-h + d, -h, 0.0, 0.0], 0.0, stage, kn.zone_of(d, self.params), 0.0, bnd)
+
+    @property
+    def contact_model(self) -> str:
+        """``"full"`` or ``"impulse"``, fixed at construction (it is in :attr:`params`)."""
+        return self._contact_model
 
     def check_force(self, force: float) -> float:
         """Validate an actuator force [N] against the limit (raises; never clips)."""
@@ -518,10 +505,7 @@ class RoverSimulator:
         """
         status = kn.advance(state, float(t_end), float(force), self.params, events, stop_on_stage)
         if status == kn.BURIED:
-            raise BuriedWheelError(
-                f"wheel sinkage {state.y[1]:.4g} m exceeds the wheel radius {self.rover.radius:g} m "
-                f"at t = {state.t:.6g} s"
-            )
+            raise _buried(state, self.rover)
         if status != kn.OK:
             raise SimulationError(failure_message(status, state.stage, state.t, self.rover))
 
@@ -610,6 +594,10 @@ def simulate(
 _GRID_SCALE = 1e12
 
 
+def _buried(state: kn.KernelState, rover: RoverParameters) -> BuriedWheelError:  # noqa: D103
+    return BuriedWheelError(f"wheel sinkage reached the wheel radius {rover.radius:g} m at t = {state.t:.6g} s")
+
+
 def _check_sample_count(duration: float, control_period: float, output_dt: float, controlled: bool) -> None:
     """``ValueError`` when :func:`simulate` would record more than :data:`MAX_SIMULATE_SAMPLES` rows."""
     samples = duration / output_dt + (duration / control_period if controlled else 0.0)
@@ -671,6 +659,11 @@ def _advance_to(
         sim.advance(st, t_next, u, events, stop_on_stage=True)
         if len(events) > n_events and st.t < t_next:
             rows.append(_sample(sim, st, u))
+        if st.int_state[kn.J_FLAGS] & kn.FLAG_IMPACT:  # an impulse landing: sampled on both sides of its arrest
+            if kn.arrest_pending(st, u, sim.params, events) == kn.BURIED:
+                raise _buried(st, sim.rover)
+            if st.t < t_next:
+                rows.append(_sample(sim, st, u))
         if st.rk_steps > MAX_SIMULATE_RK_STEPS:
             raise SimulationError(
                 failure_message(

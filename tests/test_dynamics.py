@@ -298,7 +298,7 @@ def test_bad_simulation_input():
 
 def test_buried_wheel_raises():
     mud = SoilParameters(n=1.0, k1=10.0, k2=1e3)
-    with pytest.raises(BuriedWheelError, match="exceeds the wheel radius"):
+    with pytest.raises(BuriedWheelError, match="wheel sinkage reached the wheel radius"):
         simulate(ROVER, mud, drop_height=0.5, duration=2.0)
 
 

@@ -12,42 +12,50 @@ import rover_soil_env  # noqa: F401  (registers the envs)
 import rover_soil_env.kernel as kn
 from rover_soil_env.dynamics import RoverParameters, RoverSimulator, simulate
 from rover_soil_env.kernel import stages
-from rover_soil_env.kernel.layout import N_FIXED, RADIUS, pack_params
+from rover_soil_env.kernel.layout import K_BUMP, K_S, RADIUS, pack_params
 from rover_soil_env.soil import SoilParameters, soil_preset
 
 UNDAMPED = RoverParameters().with_damping_ratio(0.0)
 DAMPED = RoverParameters().with_damping_ratio(0.3)
 
 
-def _power_law(coefficient: float, exponent: float, radius: float = 0.13) -> np.ndarray:
-    """A parameter vector whose loading curve is ``F = coefficient z^exponent``."""
+def _power_law(coefficient: float, exponent: float, spring: bool = False, radius: float = 0.13) -> np.ndarray:
+    """A parameter vector whose loading curve is ``F = coefficient z^exponent``; the default
+    rover's spring and bump stops if ``spring``, else none."""
     fixed = UNDAMPED.kernel_params(rtol=1e-10, atol_position=1e-13, atol_velocity=1e-11)
     fixed[RADIUS] = radius
+    if not spring:
+        fixed[K_S] = fixed[K_BUMP] = 0.0
     return pack_params(fixed, exponent, np.array([coefficient]))
 
 
 @pytest.mark.parametrize("exponent", [0.5, 1.0, 1.6])
 def test_arrest_depth_is_the_power_laws_closed_form(exponent):
-    """``C (z1^(p+1) - z0^(p+1)) / (p+1) = E``, so ``z1 = (z0^(p+1) + (p+1) E / C)^(1/(p+1))``."""
+    """No load and no spring: ``C (z1^(p+1) - z0^(p+1)) / (p+1) = E``."""
     prm = _power_law(2e6, exponent)
     for z0 in (0.0, 0.004, 0.03):
         for energy in (1e-3, 0.5, 20.0):
-            z1 = stages.arrest_depth(z0, energy, prm)
+            z1 = stages.arrest_depth(z0, 0.01, 0.0, energy, prm)
             expected = (z0 ** (exponent + 1.0) + (exponent + 1.0) * energy / 2e6) ** (1.0 / (exponent + 1.0))
             assert z1 == pytest.approx(expected, rel=1e-13)
 
 
-def test_arrest_depth_takes_the_energy_on_a_series_law_or_buries_the_wheel():
-    """On the default series law of a preset: ``W(z1) - W(z0) = E`` to round-off, z1 growing with E;
-    the radius (buried) when even the whole radius cannot absorb E."""
-    prm = RoverSimulator(UNDAMPED, soil_preset("dry_sand", UNDAMPED.width)).params
-    previous = 0.0
-    for energy in (1e-4, 0.1, 1.0, 10.0):
-        z1 = stages.arrest_depth(0.01, energy, prm)
-        assert previous < z1 < UNDAMPED.radius
-        assert kn.soil_work(z1, prm) - kn.soil_work(0.01, prm) == pytest.approx(energy, rel=1e-12)
-        previous = z1
-    assert stages.arrest_depth(0.0, 1e6, prm) == prm[RADIUS]
+def test_arrest_depth_balances_the_work_with_a_load_a_spring_and_bump_stops():
+    """From a rut ``z0`` and stroke ``d0``, a load ``L`` (either sign) and the default spring with
+    its bump stops: ``W(z1) - W(z0) = E + L (z1 - z0) + S(d0) - S(d0 - (z1 - z0))``, S written out
+    here (a stop entered or left on the way); the radius (buried) when the radius cannot absorb it."""
+    k_s, k_b, d_min, d_max = UNDAMPED.k_s, UNDAMPED.bump_stiffness, UNDAMPED.stroke_min, UNDAMPED.stroke_max
+    prm = _power_law(5e5, 1.2, spring=True)
+
+    def stored(d):
+        return 0.5 * k_s * d**2 + 0.5 * k_b * (max(d - d_max, 0.0) ** 2 + min(d - d_min, 0.0) ** 2)
+
+    for z0, d0, load, energy in ((0.01, 0.02, 150.0, 2.0), (0.03, -0.04, -80.0, 0.4), (0.0, 0.09, 400.0, 1e-6)):
+        z1 = stages.arrest_depth(z0, d0, load, energy, prm)
+        assert z1 > z0
+        work = kn.soil_work(z1, prm) - kn.soil_work(z0, prm)
+        assert work == pytest.approx(energy + load * (z1 - z0) + stored(d0) - stored(d0 - (z1 - z0)), rel=1e-12)
+    assert stages.arrest_depth(0.0, 0.0, 0.0, 1e6, prm) == prm[RADIUS]
 
 
 def _first_stop(rover: RoverParameters, soil: SoilParameters, model: str, v0: float) -> kn.KernelState:
@@ -61,28 +69,88 @@ def _first_stop(rover: RoverParameters, soil: SoilParameters, model: str, v0: fl
 
 def test_the_arrest_takes_the_wheels_momentum_and_leaves_the_body():
     """At first contact (spring at free length, both masses at v0): the body keeps its state, the
-    wheel stops at once where the plastic work is its kinetic energy."""
+    wheel stops at once where ``W(z1) = m_us v0^2 / 2 + m_us g z1 - k_s z1^2 / 2`` (the spring
+    stretched by the sinkage under the held body)."""
     soil = SoilParameters(n=1.0, k1=1e4, k2=1e6)
     v0 = 2.0
     st = _first_stop(UNDAMPED, soil, "impulse", v0)
     assert st.t == 0.0 and st.y[3] == 0.0
     assert (st.y[0], st.y[2]) == (0.0, v0)
-    sim = RoverSimulator(UNDAMPED, soil)
     z1 = st.zmax
-    assert kn.soil_work(z1, sim.params) == pytest.approx(0.5 * UNDAMPED.m_us * v0**2, rel=1e-12)
+    r = UNDAMPED
+    work = kn.soil_work(z1, RoverSimulator(r, soil).params)
+    assert work == pytest.approx(0.5 * r.m_us * v0**2 + r.m_us * r.gravity * z1 - 0.5 * r.k_s * z1**2, rel=1e-12)
+
+
+def _damper_loss(traj) -> np.ndarray:
+    """Running ``int c_s (d')^2 dt`` [J], shape (N,): Simpson's rule on each smooth piece, the pieces
+    cut at the stage changes and between two samples of one instant (an arrest's two sides)."""
+    from scipy import integrate
+
+    t = traj.t
+    dv2 = traj.rover.c_s * (traj.v_s - traj.v_us) ** 2
+    changes = {t for t, _, _ in traj.events}
+    pieces, start = [], 0
+    for k in range(1, t.size):
+        if t[k] == t[k - 1]:
+            pieces.append((start, k - 1))
+            start = k
+        elif t[k] in changes:
+            pieces.append((start, k))
+            start = k
+    pieces.append((start, t.size - 1))
+    out = np.zeros_like(t)
+    acc = 0.0
+    for a, b in pieces:
+        if b > a:
+            part = integrate.cumulative_simpson(dv2[a : b + 1], x=t[a : b + 1], initial=0.0)
+            out[a : b + 1] = acc + part
+            acc += part[-1]
+        else:
+            out[a] = acc
+    return out
+
+
+@pytest.mark.parametrize("zeta", [0.0, 0.3])
+@pytest.mark.parametrize("with_force", [False, True], ids=["passive", "actuated"])
+def test_the_impulse_model_conserves_energy_through_every_arrest(zeta, with_force):
+    """Drops from rest (the spring at its static compression, swinging in the air): mechanical
+    energy + soil work + damper loss - actuator work stays the drop's energy through every arrest
+    and stage, to 1e-6 of the energies involved, with and without an actuator force."""
+    rover = UNDAMPED.with_damping_ratio(zeta)
+    soil = soil_preset("dry_sand", rover.width)
+
+    def force(t, y):
+        return 60.0 * math.sin(25.0 * t)
+
+    traj = simulate(
+        rover,
+        soil,
+        drop_height=0.3,
+        start="rest",
+        duration=1.5,
+        output_dt=2e-5,
+        force=force if with_force else None,
+        contact_model="impulse",
+    )
+    arrests = sum(1 for _, a, b in traj.events if (a, b) == ("air", "sinkage"))
+    assert arrests >= 1
+    e0 = traj.mechanical_energy()[0]
+    balance = traj.mechanical_energy() + traj.soil_work() + _damper_loss(traj) - traj.actuator_work
+    scale = abs(e0) + traj.soil_work()[-1]
+    assert np.max(np.abs(balance - e0)) / scale < 1e-6
 
 
 @pytest.mark.parametrize(
     ("rover", "scales", "last"),
-    [(UNDAMPED, (1.0, 10.0, 100.0, 1e3, 1e4, 1e5), 5e-4), (DAMPED, (10.0, 100.0, 1e3, 1e4, 1e5), 5e-3)],
+    [(UNDAMPED, (1.0, 10.0, 100.0, 1e3, 1e4, 1e5), 1e-4), (DAMPED, (10.0, 100.0, 1e3, 1e4, 1e5), 5e-3)],
     ids=["undamped", "damped"],
 )
 def test_the_impulse_model_is_the_full_models_limit_of_a_short_contact(rover, scales, last):
     """Stiffer soil at the same 2 m/s impact shortens the contact; the full model's first stop
     approaches the arrest depth, at least halving the error per decade of stiffness. Measured:
-    undamped -7.0 %, -1.5 %, -0.43 %, -0.15 %, -0.055 %, -0.021 %; damped (the damper's push,
-    which the arrest leaves to the stages after it, fades more slowly) -14.7 %, -5.6 %, -2.2 %,
-    -0.86 %, -0.34 %."""
+    undamped -30 %, -6.4 %, -1.1 %, -0.17 %, -0.027 %, -0.0043 %; damped (the damper's push, which
+    does no work in the arrest, fades more slowly) -18.9 %, -6.2 %, -2.2 %, -0.84 %, -0.33 %."""
     errors = []
     for scale in scales:
         soil = SoilParameters(n=1.0, k1=1e4 * scale, k2=1e6 * scale)
@@ -93,15 +161,18 @@ def test_the_impulse_model_is_the_full_models_limit_of_a_short_contact(rover, sc
     assert errors[-1] < last, errors
 
 
-def test_the_default_model_is_full_and_an_explicit_full_changes_no_bit():
+def test_the_default_model_is_full_and_the_models_differ():
+    """The keyword's default is the full model (its bits against the tree before are the stored
+    references of tests/test_rollout.py and the rollout hashes of tests/test_vector.py); the
+    impulse model arrests every impact, so it needs fewer Runge-Kutta steps and gives another rut."""
     soil = soil_preset("dry_sand", DAMPED.width)
     a = simulate(DAMPED, soil, drop_height=0.3, start="rest", duration=1.5)
     b = simulate(DAMPED, soil, drop_height=0.3, start="rest", duration=1.5, contact_model="full")
     c = simulate(DAMPED, soil, drop_height=0.3, start="rest", duration=1.5, contact_model="impulse")
     assert np.array_equal(a.z_us, b.z_us) and a.events == b.events
-    assert not np.array_equal(a.z_us, c.z_us)
+    assert c.rk_steps < a.rk_steps and abs(c.peak_sinkage / a.peak_sinkage - 1.0) > 0.01
     assert RoverSimulator(DAMPED, soil).params[kn.CONTACT] == 0.0
-    assert N_FIXED == len(kn.layout.PARAM_FIELDS)
+    assert RoverSimulator(DAMPED, soil, contact_model="impulse").params[kn.CONTACT] == 1.0
 
 
 def test_an_impulse_landing_jumps_the_rut_to_the_arrest_depth():
@@ -114,7 +185,8 @@ def test_an_impulse_landing_jumps_the_rut_to_the_arrest_depth():
     sim.advance(st, 2.0, events=[], stop_on_stage=True)
     assert st.stage == kn.SINKAGE and st.zmax == 0.0
     landing = st.y.copy()
-    expected = stages.arrest_depth(0.0, 0.5 * DAMPED.m_us * landing[3] ** 2, sim.params)
+    load = DAMPED.m_us * DAMPED.gravity
+    expected = stages.arrest_depth(0.0, landing[0] - landing[1], load, 0.5 * DAMPED.m_us * landing[3] ** 2, sim.params)
     sim.advance(st, st.t + 1e-9)
     assert st.zmax == pytest.approx(expected, rel=1e-6)
     assert abs(st.y[3]) < 1e-5 * landing[3]
@@ -123,10 +195,9 @@ def test_an_impulse_landing_jumps_the_rut_to_the_arrest_depth():
     assert traj.rk_steps > 0 and traj.peak_sinkage > expected
 
 
-@pytest.mark.parametrize("env_id", ["RoverSoilDrop-v0", "RoverSoilDropHard-v0"])
-def test_both_envs_take_the_contact_model(env_id):
-    env = gym.make(env_id, contact_model="impulse")
-    check_env(env.unwrapped)
+def _ruts(env_id: str, model: str) -> list[float]:
+    """The rut depth [m] after each of an episode's first 60 zero-action steps (seed 5)."""
+    env = gym.make(env_id, contact_model=model)
     env.reset(seed=5)
     rut = []
     for _ in range(60):
@@ -134,13 +205,23 @@ def test_both_envs_take_the_contact_model(env_id):
         rut.append(info["rut_depth"])
         if terminated or truncated:
             break
-    assert max(rut) > 0.0 and all(math.isfinite(x) for x in rut)
+    return rut
+
+
+@pytest.mark.parametrize("env_id", ["RoverSoilDrop-v0", "RoverSoilDropHard-v0"])
+def test_both_envs_take_the_contact_model(env_id):
+    """Both envs pass Gymnasium's checker with impulses, and their ruts are the impulse model's:
+    the same episode, another rut than the full model's."""
+    check_env(gym.make(env_id, contact_model="impulse").unwrapped)
+    impulse, full = _ruts(env_id, "impulse"), _ruts(env_id, "full")
+    assert max(impulse) > 0.0 and all(math.isfinite(x) for x in impulse)
+    assert abs(max(impulse) / max(full) - 1.0) > 1e-3
     with pytest.raises(ValueError, match=r"contact_model must be 'full' or 'impulse', got 'elastic'"):
         gym.make(env_id, contact_model="elastic")
 
 
 def test_simulate_refuses_an_unknown_contact_model():
-    with pytest.raises(ValueError, match=r"contact_model must be one of \['full', 'impulse'\], got 'soft'"):
+    with pytest.raises(ValueError, match=r"contact_model must be 'full' or 'impulse', got 'soft'"):
         simulate(DAMPED, soil_preset("dry_sand", DAMPED.width), drop_height=0.1, duration=0.1, contact_model="soft")
 
 
@@ -149,6 +230,7 @@ def test_the_vector_env_steps_as_the_single_env_with_impulses():
     vec = gym.make_vec("RoverSoilDrop-v0", num_envs=1, vectorization_mode="vector_entry_point", contact_model="impulse")
     o1, _ = single.reset(seed=11)
     o2, _ = vec.reset(seed=11)
+    assert single.unwrapped._batch.params[0, kn.CONTACT] == 1.0
     rng = np.random.default_rng(0)
     for _ in range(80):
         a = rng.uniform(-1, 1, size=(1,)).astype(np.float32)

@@ -15,7 +15,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from ..checks import check_finite, check_range
+from ..checks import check_choice, check_finite, check_range
 from ..dynamics import GRAVITY, RoverParameters
 from ..soil import SoilParameters, load_soil, soil_preset
 from .spec import (
@@ -84,11 +84,7 @@ def _range_pair(name: str, value: Any) -> tuple[float, float]:
 
 def _choice(name: str, value: Any) -> str:
     """``value`` if it is one of the choices of parameter ``name``, else ``ValueError`` listing them."""
-    choices = parameter(name).choices
-    if value not in choices:
-        allowed = f"{choices[0]!r} or {choices[1]!r}" if len(choices) == 2 else f"one of {list(choices)}"
-        raise ValueError(f"{name} must be {allowed}, got {value!r}")
-    return value
+    return check_choice(name, value, tuple(parameter(name).choices))
 
 
 @dataclass(frozen=True)

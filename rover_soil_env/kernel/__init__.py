@@ -17,7 +17,7 @@ Internal to :mod:`rover_soil_env`: :mod:`rover_soil_env.dynamics` and
 
 from __future__ import annotations
 
-from .driver import KernelState, advance, advance_state
+from .driver import KernelState, advance, advance_state, arrest_pending
 from .forces import reaction, soil_force, soil_work, suspension_push, zone_of
 from .jit import JIT_ENABLED, available_threads, drop_stale_cache, jit, jit_inline, parallel_jit, prange
 from .layout import (
@@ -63,6 +63,7 @@ __all__ = [
     "KernelState",
     "advance",
     "advance_state",
+    "arrest_pending",
     "available_threads",
     "drop_stale_cache",
     "fixed_params",

@@ -17,6 +17,7 @@ from .layout import (
     F_T,
     F_WORK,
     F_ZMAX,
+    FLAG_IMPACT,
     J_BND,
     J_FLAGS,
     J_NEV,
@@ -34,7 +35,7 @@ from .layout import (
     WORK_BUDGET_EXCEEDED,
     new_scratch,
 )
-from .stages import advance_air, advance_sinkage, advance_stuck
+from .stages import advance_air, advance_sinkage, advance_stuck, impulse_arrest
 
 drop_stale_cache(__file__)
 
@@ -171,4 +172,16 @@ def advance(
                 break
         if status != OK:
             break
+    return status
+
+
+def arrest_pending(st: KernelState, u: float, prm: np.ndarray, events: list[tuple[float, int, int]]) -> int:
+    """Carry out now the impulse model's arrest that a landing left pending (``FLAG_IMPACT``), so
+    that a caller can sample the state on both sides of it; returns a status (``OK`` if none was
+    pending). A stage change it makes is appended to ``events`` as ``(t, SINKAGE, to)``."""
+    if not st.int_state[J_FLAGS] & FLAG_IMPACT:
+        return OK
+    status = int(impulse_arrest(st.y, st.float_state, st.int_state, float(u), prm))
+    if st.stage != SINKAGE:
+        events.append((st.t, SINKAGE, st.stage))
     return status

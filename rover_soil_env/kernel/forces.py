@@ -90,6 +90,28 @@ def bump_linear(zone, prm):
 
 
 @jit
+def spring_energy(d, prm):
+    """Energy stored in the spring and the bump stops at compression ``d`` [J]: ``int_0^d (k_s x + F_bump(x)) dx``."""
+    e = 0.5 * prm[K_S] * d * d
+    if d > prm[D_MAX]:
+        e += 0.5 * prm[K_BUMP] * (d - prm[D_MAX]) ** 2
+    elif d < prm[D_MIN]:
+        e += 0.5 * prm[K_BUMP] * (d - prm[D_MIN]) ** 2
+    return e
+
+
+@jit
+def spring_force(d, prm):
+    """Spring and bump-stop force at compression ``d`` [N], the derivative of :func:`spring_energy`."""
+    f = prm[K_S] * d
+    if d > prm[D_MAX]:
+        f += prm[K_BUMP] * (d - prm[D_MAX])
+    elif d < prm[D_MIN]:
+        f += prm[K_BUMP] * (d - prm[D_MIN])
+    return f
+
+
+@jit
 def suspension_push(d, dd, u, zone, prm):
     """``P = k_s d + c_s d' + F_bump + u`` [N] (up on the body, down on the wheel)."""
     kb, f0 = bump_linear(zone, prm)

@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 
 from .dopri import dense_state, dp_step, hermite_travel
-from .forces import bump_linear, reaction, rut_force, soil_force, soil_work, zone_of
+from .forces import bump_linear, reaction, rut_force, soil_force, soil_work, spring_energy, spring_force, zone_of
 from .jit import drop_stale_cache, jit, jit_inline
 from .layout import (
     AIR,
@@ -464,31 +464,40 @@ def enter_after_v_zero(y, float_state, int_state, u, prm):
 
 
 @jit
-def arrest_depth(z0, energy, prm):
-    """Depth ``z1 > z0`` [m] where the plastic work from ``z0`` equals ``energy`` [J]:
-    ``W(z1) = W(z0) + energy`` with ``W(z) = int_0^z F dz``; the wheel radius when even the radius
-    does not absorb it (buried).
+def arrest_excess(z, z0, d0, load, energy, prm):
+    """``f(z) = W(z) - W(z0) - load (z - z0) - [S(d0) - S(d0 - (z - z0))] - energy`` [J]: the soil's
+    plastic work from ``z0`` to ``z`` (``W(z) = int_0^z F dz``) minus the energy the arrest hands
+    it; ``S`` is the spring's and bump stops' :func:`~.forces.spring_energy`, the stroke shrinking
+    as the wheel sinks under the held body."""
+    dz = z - z0
+    released = spring_energy(d0, prm) - spring_energy(d0 - dz, prm)
+    return soil_work(z, prm) - soil_work(z0, prm) - load * dz - released - energy
 
-    For the power law ``F = C z^p`` this is ``z1 = (z0^(p+1) + (p+1) energy / C)^(1/(p+1))``; for
-    the series laws, the root of ``f(z) = W(z) - W(z0) - energy``: ``f(z0) < 0``, ``f' = F > 0``
-    and, with a rising loading curve, ``f`` is convex, so Newton's method from the radius (where
-    ``f > 0``) falls monotonically onto the root; a step that leaves the bracket is replaced by
-    bisection.
+
+@jit
+def arrest_depth(z0, d0, load, energy, prm):
+    """Depth ``z1 > z0`` [m] where :func:`arrest_excess` is zero; the wheel radius when even the
+    radius does not absorb the energy (buried).
+
+    ``f(z0) = -energy < 0``, ``f' = F(z) - load - F_spring(d0 - (z - z0))`` and
+    ``f'' = F'(z) + k_s (+ k_bump)``: with a rising loading curve ``f`` is convex and has one root
+    above ``z0``, so Newton's method from the radius (where ``f > 0``) falls monotonically onto
+    it; a step that leaves the bracket is replaced by bisection. With neither load nor spring and
+    the power law ``F = C z^p`` the root is ``(z0^(p+1) + (p+1) energy / C)^(1/(p+1))``.
     """
-    target = soil_work(z0, prm) + energy
     a, b = z0, prm[RADIUS]
-    if soil_work(b, prm) <= target:
+    if arrest_excess(b, z0, d0, load, energy, prm) <= 0.0:
         return b
     x = b
     for _ in range(ARREST_MAX_ITER):
-        fx = soil_work(x, prm) - target
+        fx = arrest_excess(x, z0, d0, load, energy, prm)
         if fx > 0.0:
             b = x
         elif fx < 0.0:
             a = x
         else:
             return x
-        slope = soil_force(x, prm)
+        slope = soil_force(x, prm) - load - spring_force(d0 - (x - z0), prm)
         x_new = x - fx / slope if slope > 0.0 else 0.5 * (a + b)
         if not (a < x_new < b):
             x_new = 0.5 * (a + b)
@@ -504,21 +513,26 @@ def impulse_arrest(y, float_state, int_state, u, prm):
     is stopped at once; returns ``BURIED`` or ``OK``.
 
     Momentum (Eqs. 27-28 integrated over a contact of duration ``tau -> 0``): the soil's impulse
-    ``J = m_us v0`` takes the wheel's momentum, while the finite forces (gravity, spring, damper,
-    bump stop, actuator) give either mass an impulse of order ``tau``. So the body keeps its
-    position and velocity and the wheel stops where it is. The rut it leaves: the soil's plastic
-    work takes the wheel's kinetic energy, ``W(z1) - W(z0) = m_us v0^2 / 2``
-    (:func:`arrest_depth`). The finite forces act after the arrest, in the time-resolved stages:
-    the wheel, at rest at ``z1`` with the stroke shortened by ``z1 - z0``, takes STUCK, AIR or a
-    (quasi-static) SINKAGE from rest as after any stop (:func:`enter_after_v_zero`), and the
-    actuator's force works over the stroke lost.
+    ``J = m_us v0`` takes the wheel's momentum, while the finite forces give either mass an
+    impulse of order ``tau``. So the body keeps its position and velocity, and the wheel stops.
+    Energy: no time passes, so the damper does no work; the wheel's kinetic energy and the work of
+    the other forces on the wheel over its sinkage ``z1 - z0`` (gravity and actuator, constant; the
+    spring and bump stops, whose stroke shrinks by ``z1 - z0`` under the held body) all go into
+    the soil's plastic work (:func:`arrest_depth`):
+
+        W(z1) - W(z0) = m_us v0^2 / 2 + (m_us g + u) (z1 - z0) + S(d0) - S(d0 - (z1 - z0))
+
+    so the jump conserves mechanical energy plus soil work minus actuator work exactly. The rut
+    deepens to ``z1``, and the wheel, at rest, takes STUCK, AIR or a (quasi-static) SINKAGE from
+    rest as after any stop (:func:`enter_after_v_zero`).
     """
     int_state[J_FLAGS] &= ~FLAG_IMPACT
     zone = int_state[J_ZONE]
     z0 = y[Z_US]
     v0 = y[V_US]
     d0 = y[Z_S] - z0
-    z1 = arrest_depth(z0, 0.5 * prm[M_US] * v0 * v0, prm)
+    load = prm[M_US] * prm[GRAV] + u
+    z1 = arrest_depth(z0, d0, load, 0.5 * prm[M_US] * v0 * v0, prm)
     d1 = y[Z_S] - z1
     float_state[F_WORK] -= u * (d1 - d0)
     if u != 0.0:

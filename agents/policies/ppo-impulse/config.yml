@@ -43,7 +43,7 @@ total_timesteps: 2002944
 history:
 - timesteps: 2000000
   seed: 0
-  wall_time_s: 148.5
+  wall_time_s: 144.4
   resumed: false
   state: completed
 eval_freq: 20000
