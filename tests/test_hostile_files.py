@@ -408,6 +408,9 @@ def test_sigint_during_oracle_planning_exits_at_once_without_traceback_or_leftov
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        # Ctrl-C as in a terminal: a run started in the background of a non-interactive shell
+        # (`cmd &`) ignores SIGINT, and a child inherits that, so the signal would never arrive
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     # the parent, the forkserver and at least one planner (evaluate: and its two figure workers)
     started = 5 if command == "evaluate" else 3

@@ -257,3 +257,23 @@ def test_the_comparison_on_a_few_scenarios():
     table = impulse.impulse_table(comparisons=[c, c], count=6, seed=3)
     for label, _, _ in impulse.LABELS.values():
         assert table.count(f"| 0 | {label} [") == 2
+
+
+def test_rover_soil_evaluate_plays_the_impulse_model(tmp_path, monkeypatch, capsys):
+    """``rover-soil evaluate --contact-model impulse``: the results name the model, and the zero-force
+    rover plays the impulse model's episodes (its success differs from the full model's on this set)."""
+    from agents.evaluation.evaluate import main
+
+    monkeypatch.setenv("ROVER_SOIL_CACHE_DIR", str(tmp_path / "cache"))
+    rates = {}
+    for model in ("full", "impulse"):
+        out = tmp_path / model
+        args = ["--controllers", "passive", "--suspension", "damped", "--scenarios", "40", "--no-progress"]
+        assert main([*args, "--contact-model", model, "--out", str(out)]) == 0
+        text = (out / "results.md").read_text()
+        assert ("contact model impulse" in text) == (model == "impulse")
+        rates[model] = text
+    assert rates["full"] != rates["impulse"]
+    with pytest.raises(SystemExit):
+        main(["--contact-model", "soft", "--no-progress"])
+    assert "--contact-model: invalid choice: 'soft' (choose from 'full', 'impulse')" in capsys.readouterr().err

@@ -97,6 +97,7 @@ from agents.training.policies import POLICY_DIR, make_controller
 from agents.training.project import load_project_config
 from agents.training.schema import ConfigError
 from agents.training.status import looks_like_run
+from rover_soil_env.dynamics import CONTACT_MODELS
 from rover_soil_env.envs.config import EnvConfig, Scenarios
 from rover_soil_env.envs.hard import SensorNoise
 from rover_soil_env.envs.spec import ENV_ID, HARD_ENV_ID
@@ -588,6 +589,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--showcase", type=int, default=0, help="index of the scenario plotted as time series")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.add_argument("--soil", help="fix every scenario's soil: a preset name or a soil file (.yml/.json)")
+    p.add_argument(
+        "--contact-model",
+        choices=list(CONTACT_MODELS),
+        help="the contact model of every setting: full (the default) or impulse, an instantaneous plastic arrest "
+        "(docs/physics.md); the oracle plans on it (its labels are planned once and cached)",
+    )
     return p
 
 
@@ -619,6 +626,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             trust_pickle=args.trust_pickle,
             soil=args.soil,
             suspensions=settings,
+            env_kwargs=None if args.contact_model is None else {"contact_model": args.contact_model},
             figure_workers=min(2, available_workers()),
         )
     except (ConfigError, ValueError) as exc:

@@ -101,7 +101,10 @@ def report_markdown(results: Sequence[Evaluation]) -> str:
     for ev in results:
         n = len(ev.scenarios.n)
         parts.append(f"#### {SUSPENSION_TITLES[ev.suspension]} ({ev.suspension})\n")
-        parts.append(f"{n} scenarios, seed {ev.seed}.\n")
+        contact = ev.env_kwargs.get("contact_model", "full")
+        parts.append(
+            f"{n} scenarios, seed {ev.seed}" + ("" if contact == "full" else f", contact model {contact}") + ".\n"
+        )
         parts.append(markdown_table(ev))
         notes = [
             "SWC, SWE, SWT: success weighted by the oracle's task cost, energy (at least 1 J) and time, "
