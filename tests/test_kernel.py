@@ -3,6 +3,7 @@ output and Newton's method on the Runge-Kutta step length (issue 11, cheaper sin
 of a stage."""
 
 import copy
+import importlib
 import os
 import subprocess
 import sys
@@ -227,3 +228,28 @@ def test_rut_force_is_the_loading_curve_at_the_current_rut_depth():
         assert rut_force(float_state, prm) == soil_force(z, prm)
         assert float_state[F_RUT_AT] == z and float_state[F_RUT_FORCE] == soil_force(z, prm)
     assert soil_force(0.034, prm) > soil_force(0.012, prm) > 0.0  # the depths give different forces
+
+
+@pytest.mark.skipif(not kn.JIT_ENABLED, reason="numba's cache")
+def test_stale_cache_entries_are_dropped_from_a_numba_cache_dir_too(tmp_path, monkeypatch):
+    """A NUMBA_CACHE_DIR kept from an older tree served functions compiled with an older kernel
+    inlined (the foreign-CPU CI pass computed wrong sinkages from one): entries older than the
+    kernel's sources go there as beside the sources; newer ones stay. The folder is numba's own."""
+    import numba.core.caching as caching
+    from numba.core import config as numba_config
+
+    kjit = importlib.import_module("rover_soil_env.kernel.jit")  # the package's `jit` is the decorator
+    module = str(ROOT / "rover_soil_env" / "envs" / "core.py")
+    monkeypatch.setattr(numba_config, "CACHE_DIR", str(tmp_path))
+    where = kjit.numba_cache_dirs(module)[-1]
+    locator = getattr(caching, "_CacheLocator", None)
+    if locator is not None:  # numba's private helper, when this numba has it
+        assert where == tmp_path / locator.get_suitable_cache_subpath(module)
+    where.mkdir(parents=True)
+    stale, fresh = where / "core.step_range-343.py311.nbi", where / "core.step_range-343.py311.1.nbc"
+    stale.write_bytes(b"old")
+    fresh.write_bytes(b"new")
+    old = kjit.kernel_mtime() - 3600.0
+    os.utime(stale, (old, old))
+    kjit.drop_stale_cache(module)
+    assert not stale.exists() and fresh.exists()

@@ -10,6 +10,7 @@ debugging or coverage), with ``prange`` as ``range``.
 
 from __future__ import annotations
 
+import hashlib
 import os
 from collections.abc import Callable
 from pathlib import Path
@@ -94,23 +95,42 @@ def cache_ready() -> bool:
     return any(cache.glob("core.step_batch-*.nbi")) if cache.is_dir() else False
 
 
+def numba_cache_dirs(module_file: str) -> list[Path]:
+    """Where numba keeps the cache of ``module_file``'s compiled functions: ``__pycache__`` beside it
+    and, with ``NUMBA_CACHE_DIR`` set, ``<NUMBA_CACHE_DIR>/<folder>_<sha1 of the folder's path>``
+    (numba's ``_CacheLocator.get_suitable_cache_subpath``, written out here: it is private)."""
+    from numba.core import config as numba_config
+
+    src = Path(module_file).resolve()
+    dirs = [src.parent / "__pycache__"]
+    user = getattr(numba_config, "CACHE_DIR", "")
+    if user:
+        folder = os.path.dirname(os.path.abspath(module_file))
+        digest = hashlib.sha1(folder.encode()).hexdigest()
+        dirs.append(Path(user) / f"{os.path.split(folder)[-1]}_{digest}")
+    return dirs
+
+
 def drop_stale_cache(module_file: str) -> None:
     """Remove numba cache entries of ``module_file`` that are older than the kernel's sources.
 
     numba keys a cached function on its own source file only; a function that calls a kernel
     function of another file is compiled with it inlined, so after a kernel edit its cache
-    would be served stale. Every module with compiled functions calls this at import.
+    would be served stale. Every module with compiled functions calls this at import. Both
+    cache places are cleaned (:func:`numba_cache_dirs`): a ``NUMBA_CACHE_DIR`` kept from an
+    older version of the package served stale code too (a foreign-CPU CI pass with its cache
+    kept from an earlier tree computed wrong sinkages).
     """
     if not JIT_ENABLED:
         return
     newest = kernel_mtime()
     src = Path(module_file)
-    cache_dir = src.parent / "__pycache__"
-    if not cache_dir.is_dir():
-        return
-    for entry in cache_dir.glob(f"{src.stem}.*.nb[ic]"):
-        try:
-            if entry.stat().st_mtime < newest:
-                entry.unlink()
-        except OSError:  # pragma: no cover - a concurrent process removed it
-            pass
+    for cache_dir in numba_cache_dirs(module_file):
+        if not cache_dir.is_dir():
+            continue
+        for entry in cache_dir.glob(f"{src.stem}.*.nb[ic]"):
+            try:
+                if entry.stat().st_mtime < newest:
+                    entry.unlink()
+            except OSError:  # pragma: no cover - a concurrent process removed it
+                pass
