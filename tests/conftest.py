@@ -2,7 +2,8 @@
 
 ``ROOT`` is also importable (``from conftest import ROOT``) for the few places that need the
 root outside a test: module-level data paths, ``parametrize`` lists and helpers' defaults. So
-are the helpers that several test files use (one test file per module): ``_write``, the oracle's
+are the helpers that several test files use (one test file per module): ``_write``,
+``damper_loss_running`` (the energy balances of tests/test_dynamics.py and tests/test_impulse.py), the oracle's
 ``SMALL`` search and ``_replay_in_plain_env``, ``TINY_SWEEP`` and the process helpers of the sweep
 tests; ``close_figures`` is a fixture (``pytest.mark.usefixtures("close_figures")``).
 
@@ -177,3 +178,32 @@ def close_figures():
     import matplotlib.pyplot as plt
 
     plt.close("all")
+
+
+def damper_loss_running(traj: Any) -> np.ndarray:
+    """Running ``int c_s (d')^2 dt`` [J], shape (N,): Simpson's rule on each smooth piece, the pieces
+    cut at the stage changes and between two samples of one instant (an arrest's two sides)."""
+    from scipy import integrate
+
+    t = traj.t
+    dv2 = traj.rover.c_s * (traj.v_s - traj.v_us) ** 2
+    changes = {when for when, _, _ in traj.events}
+    pieces, start = [], 0
+    for k in range(1, t.size):
+        if t[k] == t[k - 1]:
+            pieces.append((start, k - 1))
+            start = k
+        elif t[k] in changes:
+            pieces.append((start, k))
+            start = k
+    pieces.append((start, t.size - 1))
+    out = np.zeros_like(t)
+    acc = 0.0
+    for a, b in pieces:
+        if b > a:
+            part = integrate.cumulative_simpson(dv2[a : b + 1], x=t[a : b + 1], initial=0.0)
+            out[a : b + 1] = acc + part
+            acc += part[-1]
+        else:
+            out[a] = acc
+    return out

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import damper_loss_running
 from scipy import integrate, optimize
 
 import rover_soil_env.kernel as kn
@@ -158,7 +159,7 @@ def test_energy_balance(zeta):
 
     traj = simulate(rover, SAND, drop_height=0.25, duration=0.9, output_dt=2e-5, force=force)
     e0 = traj.mechanical_energy()[0]
-    balance = traj.mechanical_energy() + traj.soil_work() + _damper_loss_running(traj) - traj.actuator_work
+    balance = traj.mechanical_energy() + traj.soil_work() + damper_loss_running(traj) - traj.actuator_work
     scale = abs(e0) + traj.soil_work()[-1]
     assert np.max(np.abs(balance - e0)) / scale < 1e-6  # independent: energy balance (measured here: <= 1.6e-9)
     # the actuator work is the closed form -sum u (delta d) per hold; check against quadrature too
@@ -170,21 +171,6 @@ def test_energy_balance(zeta):
     # independent: dense-sample sum of |u delta d| (measured here: <= 1.1e-7, turning points inside samples)
     assert traj.actuator_abs_work[-1] == pytest.approx(np.sum(abs_power), rel=1e-6)
     assert traj.actuator_abs_work[-1] > abs(traj.actuator_work[-1])  # independent: triangle inequality
-
-
-def _damper_loss_running(traj):
-    out = np.zeros_like(traj.t)
-    dv2 = traj.rover.c_s * (traj.v_s - traj.v_us) ** 2
-    cut = sorted({0.0, float(traj.t[-1]), *[t for t, _, _ in traj.events]})
-    acc = 0.0
-    for a, b in zip(cut[:-1], cut[1:]):
-        idx = np.where((traj.t >= a) & (traj.t <= b))[0]
-        if idx.size < 2:
-            continue
-        part = integrate.cumulative_simpson(dv2[idx], x=traj.t[idx], initial=0.0)
-        out[idx] = acc + part
-        acc += part[-1]
-    return out
 
 
 def test_rigid_suspension_limit_matches_energy_solution():

@@ -6,6 +6,7 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import damper_loss_running
 from gymnasium.utils.env_checker import check_env
 
 import rover_soil_env  # noqa: F401  (registers the envs)
@@ -82,35 +83,6 @@ def test_the_arrest_takes_the_wheels_momentum_and_leaves_the_body():
     assert work == pytest.approx(0.5 * r.m_us * v0**2 + r.m_us * r.gravity * z1 - 0.5 * r.k_s * z1**2, rel=1e-12)
 
 
-def _damper_loss(traj) -> np.ndarray:
-    """Running ``int c_s (d')^2 dt`` [J], shape (N,): Simpson's rule on each smooth piece, the pieces
-    cut at the stage changes and between two samples of one instant (an arrest's two sides)."""
-    from scipy import integrate
-
-    t = traj.t
-    dv2 = traj.rover.c_s * (traj.v_s - traj.v_us) ** 2
-    changes = {t for t, _, _ in traj.events}
-    pieces, start = [], 0
-    for k in range(1, t.size):
-        if t[k] == t[k - 1]:
-            pieces.append((start, k - 1))
-            start = k
-        elif t[k] in changes:
-            pieces.append((start, k))
-            start = k
-    pieces.append((start, t.size - 1))
-    out = np.zeros_like(t)
-    acc = 0.0
-    for a, b in pieces:
-        if b > a:
-            part = integrate.cumulative_simpson(dv2[a : b + 1], x=t[a : b + 1], initial=0.0)
-            out[a : b + 1] = acc + part
-            acc += part[-1]
-        else:
-            out[a] = acc
-    return out
-
-
 @pytest.mark.parametrize("zeta", [0.0, 0.3])
 @pytest.mark.parametrize("with_force", [False, True], ids=["passive", "actuated"])
 def test_the_impulse_model_conserves_energy_through_every_arrest(zeta, with_force):
@@ -136,7 +108,7 @@ def test_the_impulse_model_conserves_energy_through_every_arrest(zeta, with_forc
     arrests = sum(1 for _, a, b in traj.events if (a, b) == ("air", "sinkage"))
     assert arrests >= 1
     e0 = traj.mechanical_energy()[0]
-    balance = traj.mechanical_energy() + traj.soil_work() + _damper_loss(traj) - traj.actuator_work
+    balance = traj.mechanical_energy() + traj.soil_work() + damper_loss_running(traj) - traj.actuator_work
     scale = abs(e0) + traj.soil_work()[-1]
     assert np.max(np.abs(balance - e0)) / scale < 1e-6
 
