@@ -258,7 +258,9 @@ class RoverParameters:
         """Copy with fields changed (validated again)."""
         return replace(self, **changes)  # type: ignore[arg-type]
 
-    def kernel_params(self, *, rtol: float, atol_position: float, atol_velocity: float) -> np.ndarray:
+    def kernel_params(
+        self, *, rtol: float, atol_position: float, atol_velocity: float, contact_model: str = "full"
+    ) -> np.ndarray:
         """The kernel's fixed parameter block (:func:`rover_soil_env.kernel.fixed_params`), shape (N_FIXED,)."""
         return kn.fixed_params(
             m_s=self.m_s,
@@ -273,6 +275,7 @@ class RoverParameters:
             rtol=rtol,
             atol_z=atol_position,
             atol_v=atol_velocity,
+            contact_model=CONTACT_MODELS.index(contact_model),
         )
 
 
@@ -431,8 +434,9 @@ class RoverSimulator:
         self._contact_model = check_choice("contact_model", contact_model, CONTACT_MODELS)
         self.rover, self.soil, self.law = rover, soil, law
         p, coef = contact_law(soil, rover, law)
-        fixed = rover.kernel_params(rtol=rtol, atol_position=atol_position, atol_velocity=atol_velocity)
-        fixed[kn.CONTACT] = CONTACT_MODELS.index(self.contact_model)
+        fixed = rover.kernel_params(
+            rtol=rtol, atol_position=atol_position, atol_velocity=atol_velocity, contact_model=self.contact_model
+        )
         self.params = kn.pack_params(fixed, p, coef)
 
     # --- start states ----------------------------------------------------------------------

@@ -124,7 +124,6 @@ class RoverBatch:
         self.soil = np.zeros((num, 3))
         self.drop_height = np.zeros(num)
         # the configuration's rover: its kernel parameters and per-rover constants, kept for every reset
-        self._contact = float(kn.CONTACT_MODELS.index(cfg.contact_model))
         self._fixed = self._kernel_params(cfg.rover)
         self._constants = np.array(rover_constants(cfg.rover))
         self.params[:, :N_FIXED] = self._fixed
@@ -233,9 +232,12 @@ class RoverBatch:
         )
 
     def _kernel_params(self, rover: RoverParameters) -> np.ndarray:
-        fixed = rover.kernel_params(rtol=ENV_RTOL, atol_position=ENV_ATOL_POSITION, atol_velocity=ENV_ATOL_VELOCITY)
-        fixed[kn.CONTACT] = self._contact
-        return fixed
+        return rover.kernel_params(
+            rtol=ENV_RTOL,
+            atol_position=ENV_ATOL_POSITION,
+            atol_velocity=ENV_ATOL_VELOCITY,
+            contact_model=self.cfg.contact_model,
+        )
 
     def step(self, actions: np.ndarray, active: np.ndarray) -> None:
         """Advance the active rovers by one control period with normalised actions in [-1, 1], shape (N,).

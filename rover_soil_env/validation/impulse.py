@@ -185,14 +185,6 @@ def _ci(values: np.ndarray, statistic, seed: int) -> tuple[float, float, float]:
     return float(statistic(values, axis=-1)), float(res.confidence_interval.low), float(res.confidence_interval.high)
 
 
-def _mean(x: np.ndarray, axis: int = -1) -> np.ndarray:
-    return np.mean(x, axis=axis)
-
-
-def _median(x: np.ndarray, axis: int = -1) -> np.ndarray:
-    return np.median(x, axis=axis)
-
-
 def errors(c: Comparison) -> dict[str, np.ndarray]:
     """Per-scenario errors of the impulse model: relative for depths and accelerations [-], in
     ms for the pull-out time; NaN where either model has no value."""
@@ -226,8 +218,8 @@ def error_rows(c: Comparison, seed: int) -> list[str]:
     rows = []
     for name, err in errors(c).items():
         label, unit, scale = LABELS[name]
-        mean = _ci(err, _mean, seed)
-        med = _ci(np.abs(err), _median, seed)
+        mean = _ci(err, np.mean, seed)
+        med = _ci(np.abs(err), np.median, seed)
         p95 = float(np.nanpercentile(np.abs(err), 95)) if np.isfinite(err).any() else math.nan
         n = int(np.isfinite(err).sum())
         rows.append(
@@ -239,7 +231,7 @@ def error_rows(c: Comparison, seed: int) -> list[str]:
 
 def agreement_row(c: Comparison, seed: int) -> str:
     """Markdown row: the success rates of both models and how often their labels agree."""
-    agree = _ci((c.success_full == c.success_impulse).astype(float), _mean, seed)
+    agree = _ci((c.success_full == c.success_impulse).astype(float), np.mean, seed)
     one_pull = np.isfinite(c.full[:, 2]) != np.isfinite(c.impulse[:, 2])
     return (
         f"| {c.damping_ratio:g} | {100 * c.success_full.mean():.1f} | {100 * c.success_impulse.mean():.1f} "
